@@ -1,0 +1,87 @@
+"""Everything the controller needs from Pinocchio at one state, computed once per tick.
+
+All frame quantities are LOCAL_WORLD_ALIGNED: the velocity of the frame's origin and its
+angular velocity, both in world axes. Drift terms are the accelerations at dv = 0
+(J_dot v, "classical" for the linear part), from a forward pass with zero acceleration.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from walking.model import RobotModel
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class Kinematics:
+    """Mass matrix, nonlinear terms, CoM and frame quantities at (q, v)."""
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self._zero_a = np.zeros(robot.nv)
+        self.q = pin.neutral(robot.model)
+        self.v = np.zeros(robot.nv)
+        self._upper = np.triu_indices(robot.nv, 1)
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        model, data = self.model, self.data
+        self.q, self.v = q, v
+        pin.computeAllTerms(model, data, q, v)
+        M = data.M
+        M[self._upper[1], self._upper[0]] = M[self._upper]  # crba fills the upper triangle
+        self.M = M.copy()
+        self.h = data.nle.copy()
+        self.J_com = data.Jcom.copy()
+        # CoM drift and frame drifts: forward pass with zero acceleration.
+        pin.centerOfMass(model, data, q, v, self._zero_a)
+        self.com = data.com[0].copy()
+        self.com_velocity = data.vcom[0].copy()
+        self.com_drift = data.acom[0].copy()
+        pin.updateFramePlacements(model, data)
+
+    # --- frames ---
+    def placement(self, frame_id: int) -> pin.SE3:
+        return self.data.oMf[frame_id]
+
+    def position(self, frame_id: int) -> np.ndarray:
+        return self.data.oMf[frame_id].translation
+
+    def rotation(self, frame_id: int) -> np.ndarray:
+        return self.data.oMf[frame_id].rotation
+
+    def jacobian(self, frame_id: int) -> np.ndarray:
+        """6 x nv, rows (linear, angular), LOCAL_WORLD_ALIGNED."""
+        return pin.getFrameJacobian(self.model, self.data, frame_id, LWA)
+
+    def velocity(self, frame_id: int) -> np.ndarray:
+        """(linear, angular) velocity, 6, LOCAL_WORLD_ALIGNED."""
+        return pin.getFrameVelocity(self.model, self.data, frame_id, LWA).vector
+
+    def drift(self, frame_id: int) -> np.ndarray:
+        """Classical acceleration at dv = 0: (linear, angular), 6, LOCAL_WORLD_ALIGNED."""
+        return pin.getFrameClassicalAcceleration(self.model, self.data, frame_id, LWA).vector
+
+    def point_jacobians(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
+        """Linear Jacobians of points fixed in a frame, stacked: (3k) x nv.
+
+        v_p = v_o + omega x r = v_o - [r]x omega, with r = R p_local (world axes).
+        """
+        J = self.jacobian(frame_id)
+        R = self.rotation(frame_id)
+        r = points_local_m @ R.T  # (k, 3)
+        J_lin, J_ang = J[:3], J[3:]
+        out = np.empty((3 * len(r), J.shape[1]))
+        for i, (rx, ry, rz) in enumerate(r):
+            # -[r]x = [[0, rz, -ry], [-rz, 0, rx], [ry, -rx, 0]]
+            out[3 * i + 0] = J_lin[0] + rz * J_ang[1] - ry * J_ang[2]
+            out[3 * i + 1] = J_lin[1] - rz * J_ang[0] + rx * J_ang[2]
+            out[3 * i + 2] = J_lin[2] + ry * J_ang[0] - rx * J_ang[1]
+        return out
+
+    def points_world(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
+        oMf = self.data.oMf[frame_id]
+        return points_local_m @ oMf.rotation.T + oMf.translation

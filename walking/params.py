@@ -1,0 +1,178 @@
+"""Every tunable number of a walk, declared once.
+
+Each field carries its unit, valid range and help text in its metadata, so the CLI
+(`walking.cli`), the app's sliders and `metrics.json` are all generated from these
+dataclasses. Values are validated in `__post_init__`; a bad value raises
+`ParameterError` naming the field, the value and the range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from walking.errors import ParameterError
+
+SWING_RULES = ("finite-difference", "continuous-acceleration")
+CONE_CHOICES = ("inner", "outer")
+
+
+def _num(default: float, lo: float, hi: float, unit: str, help: str, group: str,
+         live: bool = False) -> Any:
+    """A float parameter with its range. `live` means it applies at the next control tick;
+    otherwise it applies from the next step (gait re-planning)."""
+    return field(default=default, metadata=dict(kind="float", lo=lo, hi=hi, unit=unit,
+                                                help=help, group=group, live=live))
+
+
+def _choice(default: str, choices: tuple[str, ...], help: str, group: str) -> Any:
+    return field(default=default, metadata=dict(kind="choice", choices=choices, unit="",
+                                                help=help, group=group, live=False))
+
+
+def _flag(default: bool, help: str, group: str) -> Any:
+    return field(default=default, metadata=dict(kind="bool", unit="", help=help, group=group,
+                                                live=False))
+
+
+@dataclass(frozen=True)
+class WalkParams:
+    """All parameters of one walk. Units are SI (m, s, N, N m); weights are unitless."""
+
+    # --- gait (applies from the next step) ---
+    distance: float = _num(0.5, 0.0, 3.0, "m", "distance to walk forward", "gait")
+    step_length: float = _num(0.08, 0.01, 0.15, "m", "forward travel of one footstep", "gait")
+    spread: float = _num(0.06, 0.05, 0.10, "m",
+                         "lateral distance of each foot from the walking line", "gait")
+    offset: float = _num(0.05, 0.0, 0.07, "m",
+                         "how far the single-support CoM target is moved from the support "
+                         "foot centre toward the walking line", "gait")
+    com_height: float = _num(0.47, 0.40, 0.475, "m", "CoM height above the ground", "gait")
+    swing_height: float = _num(0.10, 0.005, 0.12, "m", "swing-foot apex height", "gait")
+    t_dsp: float = _num(0.1, 0.05, 2.0, "s", "double-support duration", "gait")
+    t_ssp: float = _num(0.1, 0.05, 2.0, "s", "single-support (swing) duration", "gait")
+    swing_rule: str = _choice("continuous-acceleration", SWING_RULES,
+                              "swing-foot mid-point velocity rule", "gait")
+
+    # --- contact model ---
+    mu: float = _num(0.7, 0.1, 1.5, "", "friction coefficient used by the QP cones", "contact",
+                     live=True)
+    cone: str = _choice("inner", CONE_CHOICES,
+                        "linearized cone: inner (mu/sqrt2) or outer (mu) pyramid", "contact")
+    ground_friction: float = _num(1.0, 0.1, 2.0, "", "DART ground/foot Coulomb friction",
+                                  "contact")
+
+    # --- task weights (apply at the next tick) ---
+    # Reading of the method's "2, 5, 1, 1 for the CoM, 3, 5, 3, 1 for the right leg and
+    # 3, 5, 1, 3 for the left leg": one weight per FSM phase, in the order
+    # (stand, DSP, SSP swinging right, SSP swinging left). Per foot that is
+    # stand 3, DSP 5, swing 3, stance 1, the same for both feet.
+    w_com_stand: float = _num(2.0, 0.0, 1000.0, "", "CoM task weight while standing", "weights",
+                              live=True)
+    w_com_dsp: float = _num(5.0, 0.0, 1000.0, "", "CoM task weight in double support",
+                            "weights", live=True)
+    w_com_ssp: float = _num(1.0, 0.0, 1000.0, "", "CoM task weight in single support",
+                            "weights", live=True)
+    w_foot_stand: float = _num(3.0, 0.0, 1000.0, "", "foot task weight while standing",
+                               "weights", live=True)
+    w_foot_dsp: float = _num(5.0, 0.0, 1000.0, "", "foot task weight in double support",
+                             "weights", live=True)
+    w_foot_swing: float = _num(3.0, 0.0, 1000.0, "", "swing-foot task weight", "weights",
+                               live=True)
+    w_foot_stance: float = _num(1.0, 0.0, 1000.0, "", "stance-foot task weight in single "
+                                "support", "weights", live=True)
+    w_chest: float = _num(1.0, 0.0, 1000.0, "", "chest orientation task weight", "weights",
+                          live=True)
+    w_pelvis: float = _num(1.0, 0.0, 1000.0, "", "pelvis orientation task weight", "weights",
+                           live=True)
+    w_posture: float = _num(0.01, 0.0, 10.0, "", "joint posture task weight", "weights",
+                            live=True)
+    regularization: float = _num(1e-6, 1e-9, 1e-2, "", "QP regularization r on all variables",
+                                 "weights", live=True)
+
+    # --- gains (apply at the next tick); Kd is critically damped: 2 sqrt(Kp) ---
+    kp_com: float = _num(100.0, 0.0, 2000.0, "1/s^2", "CoM task stiffness", "gains", live=True)
+    kp_foot: float = _num(100.0, 0.0, 2000.0, "1/s^2", "foot task stiffness", "gains", live=True)
+    kp_orientation: float = _num(100.0, 0.0, 2000.0, "1/s^2",
+                                 "chest and pelvis orientation stiffness", "gains", live=True)
+    kp_posture: float = _num(10.0, 0.0, 2000.0, "1/s^2", "posture task stiffness", "gains",
+                             live=True)
+
+    # --- simulation ---
+    torque_limits: bool = _flag(True, "respect the URDF joint torque limits (QP bounds)", "sim")
+    joint_damping: float = _num(0.0, 0.0, 2.0, "N m s/rad",
+                                "viscous joint friction applied by DART (not modelled by the "
+                                "QP)", "sim")
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            validate_value(f, getattr(self, f.name))
+        if self.step_length > 0 and self.distance > 0 and self.distance / self.step_length > 200:
+            raise ParameterError(
+                f"distance/step_length = {self.distance / self.step_length:.0f} steps; "
+                "at most 200 steps per walk")
+
+    @property
+    def cone_mu(self) -> float:
+        """The friction coefficient of the linearized pyramid's faces."""
+        return self.mu / math.sqrt(2.0) if self.cone == "inner" else self.mu
+
+    def replace(self, **changes: Any) -> WalkParams:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def param_fields() -> tuple[dataclasses.Field, ...]:
+    return fields(WalkParams)
+
+
+def param_field(name: str) -> dataclasses.Field:
+    for f in fields(WalkParams):
+        if f.name == name:
+            return f
+    raise ParameterError(f"unknown parameter {name!r}; known: {[f.name for f in fields(WalkParams)]}")
+
+
+def validate_value(f: dataclasses.Field, value: Any) -> None:
+    """Raise ParameterError unless `value` is valid for field `f`."""
+    meta = f.metadata
+    kind = meta["kind"]
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{f.name} = {value!r}: expected a number in "
+                                 f"[{meta['lo']}, {meta['hi']}]")
+        if not math.isfinite(value) or not meta["lo"] <= value <= meta["hi"]:
+            raise ParameterError(f"{f.name} = {value!r} is outside [{meta['lo']}, {meta['hi']}]"
+                                 f"{' ' + meta['unit'] if meta['unit'] else ''}")
+    elif kind == "choice":
+        if value not in meta["choices"]:
+            raise ParameterError(f"{f.name} = {value!r}: expected one of {list(meta['choices'])}")
+    elif kind == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{f.name} = {value!r}: expected true or false")
+
+
+def clamp_value(name: str, value: Any) -> tuple[Any, str | None]:
+    """Coerce a value from an untrusted client into the field's range.
+
+    Returns (value, notice). A finite number outside the range is clamped (notice says
+    so); anything else that cannot be used raises ParameterError.
+    """
+    f = param_field(name)
+    meta = f.metadata
+    if meta["kind"] == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{name}: {value!r} is not a number")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParameterError(f"{name}: {value!r} is not finite")
+        clamped = min(max(value, meta["lo"]), meta["hi"])
+        if clamped != value:
+            return clamped, f"{name}: {value:g} clamped to {clamped:g} (range [{meta['lo']:g}, {meta['hi']:g}])"
+        return value, None
+    validate_value(f, value)
+    return value, None

@@ -1,0 +1,177 @@
+"""The whole-body QP (proxsuite, dense, warm-started).
+
+Variables x = [dv, u, f_1 .. f_k] (the method's form), with
+
+    min_x  1/2 x^T Q x + q^T x,   Q = sum_i w_i W_i^T W_i + r I,  q = -sum_i w_i W_i^T t_i
+    s.t.   M dv - S u - sum_i J_i^T f_i = -h            (dynamics, nv rows)
+           friction pyramid on each f_i                  (walking.contacts)
+           -tau_max <= u <= tau_max                      (URDF limits, optional)
+
+The method writes the weighted sum as sum w_i ||W_i x - t_i||^2 and we use exactly that
+(each task enters Q with its weight w_i, not w_i^2).
+
+By default the QP is solved in an equivalent reduced form (`eliminate_torques=True`):
+the actuated rows of the dynamics give u = M_a dv + h_a - J_a^T f, so u is substituted;
+only the 6 floating-base rows remain as equalities, the torque limits become inequality
+rows on (dv, f), and the regularization r ||u||^2 becomes r ||M_a dv + h_a - J_a^T f||^2.
+The minimizer is the same as the full QP's (tests/test_qp.py checks it), at about half the
+cost. Three instances exist, one per contact set (both feet, left, right), as in the
+method's controller, controllerL and controllerR.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import proxsuite
+
+from walking.contacts import ROWS_PER_POINT, contact_points_local, friction_pyramid
+from walking.errors import QPError
+from walking.kinematics import Kinematics
+from walking.model import NV_BASE, RobotModel
+from walking.tasks import TaskTerm
+
+# Bounded solver effort: one tick must never stall the loop.
+QP_MAX_ITER = 200
+QP_EPS_ABS = 1e-6
+QP_BIG = 1e20  # proxsuite's "no bound"
+
+
+@dataclass(frozen=True)
+class QPSolution:
+    dv: np.ndarray  # (nv,)
+    tau_nm: np.ndarray  # (na,) actuated joint torques
+    forces_n: np.ndarray  # (k, 3) contact forces at the contact points, world axes
+    contact_points_world_m: np.ndarray  # (k, 3)
+    status: str
+    iterations: int
+    solve_time_us: float
+
+
+class WholeBodyQP:
+    """The QP for one contact set (a tuple of sides in contact)."""
+
+    def __init__(self, robot: RobotModel, contact_sides: tuple[str, ...],
+                 eliminate_torques: bool = True) -> None:
+        self.robot = robot
+        self.contact_sides = contact_sides
+        self.eliminate_torques = eliminate_torques
+        self.nv, self.na = robot.nv, robot.na
+        self.points_local = contact_points_local()
+        self.n_points = len(contact_sides) * len(self.points_local)
+        self.nf = 3 * self.n_points
+        nv, na, nf = self.nv, self.na, self.nf
+        self.n = nv + nf if eliminate_torques else nv + na + nf
+        self.n_eq = NV_BASE if eliminate_torques else nv
+        self.n_friction = ROWS_PER_POINT * self.n_points
+        self.n_in = self.n_friction + (na if eliminate_torques else 0)
+        self._f0 = self.n - nf  # first force column
+        self._qp = self._new_solver()
+        self._initialized = False
+        self._mu_tilde: float | None = None
+        self._C = np.zeros((self.n_in, self.n))
+        self._l = np.zeros(self.n_in)
+        self._u = np.zeros(self.n_in)
+
+    def _set_friction(self, mu_tilde: float) -> None:
+        if self._mu_tilde == mu_tilde:
+            return
+        C_f, l_f, u_f = friction_pyramid(mu_tilde, self.n_points)
+        self._C[: self.n_friction, self._f0:] = C_f
+        self._l[: self.n_friction] = l_f
+        self._u[: self.n_friction] = u_f
+        self._mu_tilde = mu_tilde
+
+    def contact_jacobian(self, kin: Kinematics) -> np.ndarray:
+        """Stacked linear Jacobians of all contact points, (3k) x nv."""
+        if not self.contact_sides:
+            return np.zeros((0, self.nv))
+        return np.vstack([kin.point_jacobians(self.robot.foot_frame_id[s], self.points_local)
+                          for s in self.contact_sides])
+
+    def solve(self, kin: Kinematics, tasks: list[TaskTerm], mu_tilde: float,
+              regularization: float, torque_limits: bool) -> QPSolution:
+        """Solve at the state in `kin`. Raises QPError when there is no usable solution."""
+        nv, na, nf, n = self.nv, self.na, self.nf, self.n
+        M, h = kin.M, kin.h
+        Jc = self.contact_jacobian(kin)
+        H = np.zeros((n, n))
+        g = np.zeros(n)
+        for task in tasks:
+            if task.inactive:
+                continue
+            J, w = task.jacobian, task.weight
+            H[:nv, :nv] += w * (J.T @ J)
+            g[:nv] -= w * (J.T @ task.target)
+        H[np.diag_indices(n)] += regularization
+        self._set_friction(mu_tilde)
+        tau_max = self.robot.effort_limit_nm if torque_limits else np.full(na, QP_BIG)
+        if self.eliminate_torques:
+            # u = B x + h_a with B = [M_a, -J_a^T]
+            B = np.hstack([M[NV_BASE:], -Jc[:, NV_BASE:].T])
+            h_a = h[NV_BASE:]
+            H += regularization * (B.T @ B)
+            g += regularization * (B.T @ h_a)
+            A = np.hstack([M[:NV_BASE], -Jc[:, :NV_BASE].T])
+            b = -h[:NV_BASE]
+            self._C[self.n_friction:] = B
+            self._l[self.n_friction:] = -tau_max - h_a
+            self._u[self.n_friction:] = tau_max - h_a
+            box = {}
+        else:
+            S = np.zeros((nv, na))
+            S[NV_BASE:] = np.eye(na)
+            A = np.hstack([M, -S, -Jc.T])
+            b = -h
+            l_box = np.full(n, -QP_BIG)
+            u_box = np.full(n, QP_BIG)
+            l_box[nv:nv + na] = -tau_max
+            u_box[nv:nv + na] = tau_max
+            box = {"l_box": l_box, "u_box": u_box}
+        if not (np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(A).all()
+                and np.isfinite(b).all()):
+            raise QPError("NON_FINITE", "non-finite QP data (state or task targets)")
+        start = time.perf_counter()
+        if not self._initialized:
+            self._qp.init(H, g, A, b, self._C, self._l, self._u, **box)
+            self._initialized = True
+        else:
+            self._qp.update(H, g, A, b, self._C, self._l, self._u, **box)
+        self._qp.solve()
+        solve_us = (time.perf_counter() - start) * 1e6
+        res = self._qp.results
+        status = res.info.status.name.replace("PROXQP_", "")
+        x = res.x
+        if status != "SOLVED":
+            raise QPError(status, f"after {res.info.iter} iterations")
+        if not np.isfinite(x).all():
+            raise QPError("NON_FINITE", "solution has NaN or inf")
+        dv = x[:nv].copy()
+        f = x[self._f0:].copy()
+        if self.eliminate_torques:
+            tau = M[NV_BASE:] @ dv + h[NV_BASE:] - Jc[:, NV_BASE:].T @ f
+        else:
+            tau = x[nv:nv + na].copy()
+        points = (np.vstack([kin.points_world(self.robot.foot_frame_id[s], self.points_local)
+                             for s in self.contact_sides])
+                  if self.contact_sides else np.zeros((0, 3)))
+        return QPSolution(dv, tau, f.reshape(-1, 3), points, status, int(res.info.iter),
+                          solve_us)
+
+    def reset_warm_start(self) -> None:
+        """Forget the previous solution (the next solve starts cold)."""
+        self._initialized = False
+        self._qp = self._new_solver()
+
+    def _new_solver(self) -> proxsuite.proxqp.dense.QP:
+        qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in,
+                                       box_constraints=not self.eliminate_torques)
+        s = qp.settings
+        s.eps_abs = QP_EPS_ABS
+        s.eps_rel = 0.0
+        s.max_iter = QP_MAX_ITER
+        s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        s.verbose = False
+        return qp

@@ -1,0 +1,198 @@
+"""The physics: iCub in a dartpy world at 1 kHz.
+
+Modelling choices (each measured or needed for a faithful, fast simulation):
+
+- The robot is free-floating: only gravity, ground contact, the controller's joint
+  torques, optional viscous joint friction (`joint_damping`, 0 by default because the QP's
+  Pinocchio model has none) and, on request, a push on the pelvis act on it.
+- Collision: every robot collision shape is removed and each foot gets one box
+  (0.1565 x 0.061 x 0.02 m, bottom on the sole plane), giving 4 contacts per foot, like
+  the 4 contact points of the method. The ground is a welded box with its top at z = 0.
+  Non-foot contact with the ground is detected kinematically (see `lowest_body_height`).
+- URDF joint damping (1 N m s/rad in the URDF) is replaced by `joint_damping`.
+- Position limits are not enforced by DART (the QP posture task keeps joints away).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import dartpy as dart
+import numpy as np
+
+from walking import model as M
+from walking.errors import ModelError
+
+TIME_STEP_S = 0.001
+GROUND_SIZE_M = (20.0, 20.0, 0.1)
+GRAVITY_M_S2 = 9.81
+# Bodies whose origins, when this close to the ground, mean a non-foot contact (a fall).
+NON_FOOT_BODIES = ("l_hand", "r_hand", "l_lower_leg", "r_lower_leg", "root_link", "head",
+                   "l_forearm", "r_forearm", "chest")
+NON_FOOT_CONTACT_HEIGHT_M = 0.05
+
+
+@dataclass(frozen=True)
+class FootContact:
+    """Contact measured by DART on one foot: total world force and centre of pressure."""
+
+    force_world_n: np.ndarray  # (3,)
+    points_world_m: np.ndarray  # (k, 3)
+    point_forces_world_n: np.ndarray  # (k, 3)
+
+    @property
+    def in_contact(self) -> bool:
+        return self.force_world_n[2] > 1.0
+
+
+class DartSim:
+    """dartpy world with iCub and a ground box. The only object that touches dartpy."""
+
+    def __init__(self, ground_friction: float = 1.0, joint_damping: float = 0.0) -> None:
+        self.world = dart.simulation.World()
+        self.world.setTimeStep(TIME_STEP_S)
+        self.world.setGravity([0.0, 0.0, -GRAVITY_M_S2])
+        loader = dart.utils.DartLoader()
+        loader.addPackageDirectory("example-robot-data", str(M.share_dir()))
+        skel = loader.parseSkeleton(str(M.urdf_path()))
+        if skel is None:
+            raise ModelError(f"DART could not parse {M.urdf_path()}")
+        self.skel = skel
+        if skel.getNumDofs() != 35:
+            raise ModelError(f"expected 35 DOFs in DART, got {skel.getNumDofs()}")
+        self._setup_collision(ground_friction)
+        for i in range(skel.getNumJoints()):
+            joint = skel.getJoint(i)
+            for k in range(joint.getNumDofs()):
+                joint.setDampingCoefficient(k, joint_damping if i > 0 else 0.0)
+                joint.setCoulombFriction(k, 0.0)
+        self.world.addSkeleton(skel)
+        self._ground = self._make_ground(ground_friction)
+        self.world.addSkeleton(self._ground)
+        self._foot_bodies = {side: skel.getBodyNode(M.SOLE_FRAME[side].replace("sole", "foot"))
+                             for side in M.SIDES}
+        self._body_to_side = {self._foot_bodies[s].getName(): s for s in M.SIDES}
+        self._non_foot = [skel.getBodyNode(n) for n in NON_FOOT_BODIES]
+        self._pelvis = skel.getBodyNode(M.PELVIS_FRAME)
+        self._zeros6 = np.zeros(6)
+        self._pending_force: np.ndarray | None = None
+
+    # --- construction ---
+    def _setup_collision(self, friction: float) -> None:
+        skel = self.skel
+        for i in range(skel.getNumBodyNodes()):
+            body = skel.getBodyNode(i)
+            for shape_node in list(body.getShapeNodes()):
+                if shape_node.hasCollisionAspect():
+                    shape_node.removeCollisionAspect()
+                    shape_node.removeDynamicsAspect()
+        size = np.array([M.FOOT_X_MAX_M - M.FOOT_X_MIN_M, M.FOOT_Y_MAX_M - M.FOOT_Y_MIN_M,
+                         M.FOOT_BOX_HEIGHT_M])
+        # The box sits on the sole plane (sole-frame z in [0, height]).
+        centre = M.foot_box_center_in_sole() + np.array([0, 0, M.FOOT_BOX_HEIGHT_M / 2])
+        for side in M.SIDES:
+            sole_name = M.SOLE_FRAME[side]
+            sole = skel.getBodyNode(sole_name)
+            # The sole link is welded to the foot; put the box on the foot body itself so
+            # contacts are reported on the foot.
+            foot = skel.getBodyNode(sole_name.replace("sole", "foot"))
+            if sole is None or foot is None:
+                raise ModelError(f"foot bodies for {side} missing in DART")
+            sole_in_foot = sole.getTransform(foot)
+            tf = dart.math.Isometry3()
+            tf.set_translation(sole_in_foot.multiply(centre))
+            tf.set_rotation(sole_in_foot.rotation())
+            node = foot.createShapeNode(dart.dynamics.BoxShape(size), f"{side}_foot_box")
+            node.setRelativeTransform(tf)
+            node.createCollisionAspect()
+            node.createDynamicsAspect().setFrictionCoeff(friction)
+
+    @staticmethod
+    def _make_ground(friction: float) -> dart.dynamics.Skeleton:
+        ground = dart.dynamics.Skeleton("ground")
+        _, body = ground.createWeldJointAndBodyNodePair()
+        node = body.createShapeNode(dart.dynamics.BoxShape(np.array(GROUND_SIZE_M)), "ground")
+        tf = dart.math.Isometry3()
+        tf.set_translation([0.0, 0.0, -GROUND_SIZE_M[2] / 2])
+        node.setRelativeTransform(tf)
+        node.createCollisionAspect()
+        node.createDynamicsAspect().setFrictionCoeff(friction)
+        return ground
+
+    # --- state ---
+    @property
+    def time_s(self) -> float:
+        return self.world.getTime()
+
+    def set_state(self, q_pin: np.ndarray, v_pin: np.ndarray | None = None) -> None:
+        R = M.base_rotation_from_q_pin(q_pin)
+        self.skel.setPositions(M.q_pin_to_dart(q_pin))
+        self.skel.setVelocities(np.zeros(35) if v_pin is None else M.v_pin_to_dart(v_pin, R))
+        self.skel.resetAccelerations()
+        self.skel.resetGeneralizedForces()
+        self.world.setTime(0.0)
+        self._pending_force = None
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) in Pinocchio's conventions, read from DART."""
+        q = M.q_dart_to_pin(self.skel.getPositions())
+        R = M.base_rotation_from_q_pin(q)
+        return q, M.v_dart_to_pin(self.skel.getVelocities(), R)
+
+    def state_is_finite(self) -> bool:
+        return bool(np.isfinite(self.skel.getPositions()).all()
+                    and np.isfinite(self.skel.getVelocities()).all())
+
+    # --- stepping ---
+    def push(self, force_world_n: np.ndarray) -> None:
+        """Apply `force_world_n` at the pelvis origin during the next step (an impulse of
+        force * TIME_STEP_S)."""
+        self._pending_force = np.asarray(force_world_n, dtype=float)
+
+    def step(self, tau_actuated_nm: np.ndarray) -> None:
+        self.skel.setForces(np.concatenate([self._zeros6, tau_actuated_nm]))
+        if self._pending_force is not None:
+            self._pelvis.addExtForce(self._pending_force, np.zeros(3), False, True)
+        self.world.step()
+        if self._pending_force is not None:
+            self._pelvis.clearExternalForces()
+            self._pending_force = None
+
+    # --- measurements ---
+    def foot_contacts(self) -> dict[str, FootContact]:
+        points = {s: [] for s in M.SIDES}
+        forces = {s: [] for s in M.SIDES}
+        for c in self.world.getLastCollisionResult().getContacts():
+            b1 = c.collisionObject1.getShapeFrame().asShapeNode().getBodyNodePtr().getName()
+            b2 = c.collisionObject2.getShapeFrame().asShapeNode().getBodyNodePtr().getName()
+            if b1 in self._body_to_side:
+                side, sign = self._body_to_side[b1], 1.0
+            elif b2 in self._body_to_side:
+                side, sign = self._body_to_side[b2], -1.0
+            else:
+                continue
+            points[side].append(np.array(c.point))
+            forces[side].append(sign * np.array(c.force))
+        out = {}
+        for s in M.SIDES:
+            p = np.array(points[s]).reshape(-1, 3)
+            f = np.array(forces[s]).reshape(-1, 3)
+            out[s] = FootContact(f.sum(axis=0) if len(f) else np.zeros(3), p, f)
+        return out
+
+    def lowest_non_foot_height_m(self) -> float:
+        """Lowest origin height of the bodies in NON_FOOT_BODIES (a fall if near 0)."""
+        return min(float(b.getWorldTransform().translation()[2]) for b in self._non_foot)
+
+    def com_world_m(self) -> np.ndarray:
+        """Whole-body CoM from DART."""
+        return np.array(self.skel.getCOM())
+
+    def body_transform(self, body_name: str) -> np.ndarray:
+        """4x4 world transform of a DART body."""
+        return self.skel.getBodyNode(body_name).getWorldTransform().matrix()
+
+    def foot_centre_world_m(self, side: str) -> np.ndarray:
+        """World position of the centre of a foot's support rectangle, from DART."""
+        sole = self.skel.getBodyNode(M.SOLE_FRAME[side])
+        return np.array(sole.getWorldTransform().multiply(M.foot_box_center_in_sole()))

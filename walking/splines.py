@@ -1,0 +1,55 @@
+"""Cubic Hermite splines, time-scaled to any duration.
+
+On the unit interval, H(s) = h00(s) p0 + h10(s) m0 + h01(s) p1 + h11(s) m1 with
+h00 = 2s^3 - 3s^2 + 1, h10 = s^3 - 2s^2 + s, h01 = -2s^3 + 3s^2, h11 = s^3 - s^2.
+Over a duration T, s = t / T and the tangents are velocities times T, so
+p(t) = H(t/T), p'(t) = H'(s) / T, p''(t) = H''(s) / T^2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def hermite_basis(s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(h, dh/ds, d2h/ds2), each ordered (h00, h10, h01, h11)."""
+    s2, s3 = s * s, s * s * s
+    h = np.array([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2])
+    dh = np.array([6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s])
+    ddh = np.array([12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2])
+    return h, dh, ddh
+
+
+@dataclass(frozen=True)
+class CubicHermite:
+    """A vector cubic Hermite segment from p0 (velocity v0) to p1 (velocity v1) in duration_s.
+
+    Evaluation outside [0, duration_s] holds the end points with zero velocity and
+    acceleration.
+    """
+
+    p0: np.ndarray
+    v0: np.ndarray
+    p1: np.ndarray
+    v1: np.ndarray
+    duration_s: float
+
+    def __post_init__(self) -> None:
+        if not self.duration_s > 0:
+            raise ValueError(f"duration_s = {self.duration_s!r} must be > 0")
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position, velocity, acceleration) at time t in [0, duration_s]."""
+        T = self.duration_s
+        if t < 0.0:
+            return self.p0.copy(), np.zeros_like(self.p0), np.zeros_like(self.p0)
+        if t > T:
+            return self.p1.copy(), np.zeros_like(self.p1), np.zeros_like(self.p1)
+        h, dh, ddh = hermite_basis(t / T)
+        m0, m1 = self.v0 * T, self.v1 * T
+        pos = h[0] * self.p0 + h[1] * m0 + h[2] * self.p1 + h[3] * m1
+        vel = (dh[0] * self.p0 + dh[1] * m0 + dh[2] * self.p1 + dh[3] * m1) / T
+        acc = (ddh[0] * self.p0 + ddh[1] * m0 + ddh[2] * self.p1 + ddh[3] * m1) / (T * T)
+        return pos, vel, acc

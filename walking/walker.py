@@ -1,0 +1,395 @@
+"""The closed loop: FSM + trajectories + tasks + QP + DART, one control tick per sim step.
+
+`Walker` is the whole backend behind one small API (reset, tick, run, set_params,
+snapshot, push), used headless by `python -m walking` and by the app's sim thread.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from walking import model as M
+from walking.contacts import pyramid_mu
+from walking.errors import QPError
+from walking.footsteps import Footstep, generate_footsteps, initial_feet, lateral_sign
+from walking.fsm import Phase, PhaseSpec, build_schedule
+from walking.kinematics import Kinematics
+from walking.params import WalkParams
+from walking.qp import QPSolution, WholeBodyQP
+from walking.sim import TIME_STEP_S, DartSim
+from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
+from walking.trajectories import (Reference, SwingTrajectory, com_target, com_trajectory,
+                                  swing_trajectory)
+
+# --- fall detection ---
+FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
+FALL_TILT_RAD = 0.7  # pelvis z axis this far from vertical
+# --- faults ---
+QP_HOLD_MAX_TICKS = 20  # hold the last good torques this many ticks, then stop
+# --- touchdown ---
+TOUCHDOWN_FORCE_N = 5.0  # vertical force on the swing foot that counts as touchdown
+TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing end
+
+
+@dataclass(frozen=True)
+class TickLog:
+    """One control tick, world frame; 'actual' values come from the DART state."""
+
+    t: float
+    phase: str
+    com_des: np.ndarray
+    com: np.ndarray
+    foot_des: dict[str, np.ndarray]
+    foot: dict[str, np.ndarray]
+    force_z: dict[str, float]
+    qp_solve_us: float
+    qp_status: str
+    qp_iterations: int
+    tau: np.ndarray
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """An immutable picture of the walk for renderers (the app) and tests."""
+
+    t: float
+    phase: str
+    q: np.ndarray  # Pinocchio configuration, from DART
+    com: np.ndarray
+    com_des: np.ndarray
+    footsteps: tuple[Footstep, ...]
+    next_footstep_index: int  # index in footsteps of the next (or current) landing
+    feet_in_contact: tuple[str, ...]
+    foot_corners: dict[str, np.ndarray]  # (4, 3) world corners of each foot's sole
+    contact_points: np.ndarray  # (k, 3) DART contact points
+    contact_forces: np.ndarray  # (k, 3) DART contact forces
+    mu_tilde: float
+    com_plan: np.ndarray  # (n, 3) samples of the current CoM trajectory
+    swing_plan: np.ndarray  # (n, 3) samples of the current swing trajectory (or empty)
+    fell: bool
+    fall_reason: str
+    finished: bool
+    message: str
+    params: WalkParams
+
+
+@dataclass
+class WalkStats:
+    qp_solve_us: list[float] = field(default_factory=list)
+    qp_iterations: list[int] = field(default_factory=list)
+    qp_failures: int = 0
+    qp_cold_restarts: int = 0
+    steps_completed: int = 0
+    peak_tau_nm: np.ndarray | None = None
+    tick_us: list[float] = field(default_factory=list)
+
+
+class Walker:
+    """iCub walking in DART under the whole-body QP."""
+
+    def __init__(self, params: WalkParams | None = None, log: bool = True,
+                 eliminate_torques: bool = True) -> None:
+        self.robot = M.load_robot_model()
+        self.params = params or WalkParams()
+        self._log_enabled = log
+        self._eliminate = eliminate_torques
+        self.kin = Kinematics(self.robot)
+        self.controllers = {
+            sides: WholeBodyQP(self.robot, sides, eliminate_torques)
+            for sides in (("left", "right"), ("left",), ("right",))
+        }
+        self.sim: DartSim | None = None
+        self.reset()
+
+    # ------------------------------------------------------------------ setup
+    def reset(self, params: WalkParams | None = None) -> None:
+        """Back to the initial standing state (exactly), with `params` if given."""
+        if params is not None:
+            self.params = params
+        p = self.params
+        if self.sim is None or self._sim_key != (p.ground_friction, p.joint_damping):
+            self.sim = DartSim(p.ground_friction, p.joint_damping)
+            self._sim_key = (p.ground_friction, p.joint_damping)
+        self.q0 = M.standing_configuration(self.robot, p.spread, p.com_height)
+        self.sim.set_state(self.q0)
+        for qp in self.controllers.values():
+            qp.reset_warm_start()
+        self.kin.update(*self.sim.state())
+        self.R_chest_des = self.kin.rotation(self.robot.chest_frame_id).copy()
+        self.R_pelvis_des = self.kin.rotation(self.robot.pelvis_frame_id).copy()
+        self.R_foot_des = {s: self.kin.rotation(self.robot.foot_frame_id[s]).copy()
+                           for s in M.SIDES}
+        feet = initial_feet(p.spread)
+        self.footsteps = generate_footsteps(p.distance, p.step_length, p.spread)
+        self.schedule: list[PhaseSpec] = build_schedule(self.footsteps, p.t_dsp, p.t_ssp)
+        self._feet_landed = {s: feet[s].position_world_m.copy() for s in M.SIDES}
+        self.phase_index = 0
+        self.phase_time = 0.0
+        self.fell = False
+        self.fall_reason = ""
+        self.fall_time_s: float | None = None
+        self.message = ""
+        self.stats = WalkStats(peak_tau_nm=np.zeros(self.robot.na))
+        self.logs: list[TickLog] = []
+        self._last_solution: QPSolution | None = None
+        self._hold_ticks = 0
+        self._pending_params: WalkParams | None = None
+        self._anchor: dict[str, np.ndarray] = {}
+        self._com_traj = None
+        self._start_phase()
+
+    @property
+    def phase(self) -> Phase:
+        return Phase.FALLEN if self.fell else self.schedule[self.phase_index].phase
+
+    @property
+    def spec(self) -> PhaseSpec:
+        return self.schedule[self.phase_index]
+
+    @property
+    def time_s(self) -> float:
+        return self.sim.time_s
+
+    @property
+    def finished(self) -> bool:
+        """Standing at the end of the walk (or fallen)."""
+        return self.fell or (self.phase_index == len(self.schedule) - 1
+                             and self.phase_time >= FINAL_SETTLE_S)
+
+    # ------------------------------------------------------------------ params
+    def set_params(self, params: WalkParams) -> None:
+        """Live fields (weights, gains, mu) apply at the next tick; gait fields from the next
+        step: the remaining footsteps are re-planned at the next DSP start."""
+        gait_changed = any(
+            getattr(params, f) != getattr(self.params, f)
+            for f in ("distance", "step_length", "spread", "offset", "com_height",
+                      "swing_height", "t_dsp", "t_ssp", "swing_rule", "cone"))
+        if gait_changed:
+            self._pending_params = params
+        live = {f: getattr(params, f) for f in LIVE_FIELDS}
+        self.params = self.params.replace(**live)
+        if self._pending_params is not None:
+            self._pending_params = self._pending_params.replace(**live)
+
+    def _apply_pending_params(self) -> None:
+        """At a DSP start: adopt new gait params and re-plan the footsteps still ahead."""
+        if self._pending_params is None:
+            return
+        p = self._pending_params
+        self._pending_params = None
+        self.params = p
+        done = [s for s in self.schedule[: self.phase_index]]
+        # Steps already completed stay; plan the rest from the current feet.
+        feet_x = min(self._feet_landed[s][0] for s in M.SIDES)
+        lead_x = max(self._feet_landed[s][0] for s in M.SIDES)
+        lead_side = max(M.SIDES, key=lambda s: self._feet_landed[s][0])
+        remaining = max(p.distance - (lead_x - 0.0), 0.0)
+        steps = []
+        if remaining > 1e-3 or abs(lead_x - feet_x) > 1e-3 or any(
+                abs(abs(self._feet_landed[s][1]) - p.spread) > 1e-3 for s in M.SIDES):
+            first = "left" if lead_side == "right" else "right"
+            if abs(lead_x - feet_x) < 1e-3:
+                first = self.schedule[self.phase_index].footstep.side \
+                    if self.schedule[self.phase_index].footstep else "right"
+            steps = generate_footsteps(max(p.distance - feet_x, 0.0), p.step_length, p.spread,
+                                       x0=feet_x, first_side=first)
+            # Footprints behind the leading foot would be backward steps: skip them.
+            steps = [s for s in steps if s.x >= lead_x - 1e-9 or s.side == lead_side]
+        completed = [s.footstep for s in done if s.phase.swing_side and s.footstep]
+        self.footsteps = completed + steps
+        self.schedule = done + build_schedule(steps, p.t_dsp, p.t_ssp, initial_stand_s=0.0)[1:]
+        # The phase now at phase_index is the new schedule's first DSP.
+
+    # ------------------------------------------------------------------ phases
+    def _start_phase(self) -> None:
+        p = self.params
+        spec = self.spec
+        kin = self.kin
+        com_now = kin.com.copy()
+        for s in M.SIDES:
+            self._anchor[s] = kin.position(self.robot.foot_frame_id[s]).copy()
+        self._swing: SwingTrajectory | None = None
+        if spec.phase is Phase.DSP:
+            if spec.footstep is not None:
+                support = spec.support_side
+                target = com_target(support, self._anchor[support], p.offset, p.com_height)
+            else:
+                mid = (self._anchor["left"] + self._anchor["right"]) / 2
+                target = np.array([mid[0], mid[1], p.com_height])
+            self._com_traj = com_trajectory(com_now, target, spec.duration_s)
+        elif spec.phase in (Phase.SSP_LEFT, Phase.SSP_RIGHT):
+            hold = self._com_traj.p1 if self._com_traj is not None else com_now
+            self._com_traj = com_trajectory(hold, hold, spec.duration_s)
+            side = spec.phase.swing_side
+            self._swing = swing_trajectory(self._anchor[side], spec.footstep.position_world_m,
+                                           p.swing_height, spec.duration_s, p.swing_rule)
+        else:  # STAND: hold the CoM where the last phase put it
+            hold = self._com_traj.p1 if self._com_traj is not None else com_now
+            self._com_traj = com_trajectory(hold, hold, 1.0)
+
+    def _advance_phase(self) -> None:
+        spec = self.spec
+        if spec.phase.swing_side:
+            self._feet_landed[spec.phase.swing_side] = spec.footstep.position_world_m.copy()
+            self.stats.steps_completed += 1
+        self.phase_index += 1
+        self.phase_time = 0.0
+        if self.spec.phase is Phase.DSP:
+            self._apply_pending_params()
+        self._start_phase()
+
+    def _swing_landed(self, side: str) -> bool:
+        return self.sim.foot_contacts()[side].force_world_n[2] > TOUCHDOWN_FORCE_N
+
+    # ------------------------------------------------------------------ control
+    def _references(self) -> tuple[Reference, dict[str, Reference]]:
+        t = self.phase_time
+        com_ref = Reference(*self._com_traj.evaluate(min(t, self._com_traj.duration_s)))
+        zero = np.zeros(3)
+        feet = {s: Reference(self._anchor[s], zero, zero) for s in M.SIDES}
+        if self._swing is not None:
+            side = self.spec.phase.swing_side
+            feet[side] = self._swing.evaluate(min(t, self._swing.duration_s))
+        return com_ref, feet
+
+    def _weights(self) -> tuple[float, dict[str, float]]:
+        p = self.params
+        phase = self.spec.phase
+        if phase is Phase.STAND:
+            return p.w_com_stand, {s: p.w_foot_stand for s in M.SIDES}
+        if phase is Phase.DSP:
+            return p.w_com_dsp, {s: p.w_foot_dsp for s in M.SIDES}
+        swing = phase.swing_side
+        return p.w_com_ssp, {s: (p.w_foot_swing if s == swing else p.w_foot_stance)
+                             for s in M.SIDES}
+
+    def task_terms(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> list[TaskTerm]:
+        p, kin, robot = self.params, self.kin, self.robot
+        w_com, w_feet = self._weights()
+        terms = [com_task(kin, com_ref, p.kp_com, w_com)]
+        for s in M.SIDES:
+            terms.append(pose_task(kin, robot.foot_frame_id[s], foot_refs[s], self.R_foot_des[s],
+                                   p.kp_foot, w_feet[s], f"{s}_foot"))
+        terms.append(orientation_task(kin, robot.chest_frame_id, self.R_chest_des,
+                                      p.kp_orientation, p.w_chest, "chest"))
+        terms.append(orientation_task(kin, robot.pelvis_frame_id, self.R_pelvis_des,
+                                      p.kp_orientation, p.w_pelvis, "pelvis"))
+        terms.append(posture_task(kin, self.q0, p.kp_posture, p.w_posture))
+        return terms
+
+    def _solve(self, terms: list[TaskTerm]) -> QPSolution | None:
+        p = self.params
+        qp = self.controllers[self.spec.phase.support_sides]
+        mu_tilde = pyramid_mu(p.mu, p.cone)
+        try:
+            return qp.solve(self.kin, terms, mu_tilde, p.regularization, p.torque_limits)
+        except QPError:
+            self.stats.qp_cold_restarts += 1
+            qp.reset_warm_start()
+            try:
+                return qp.solve(self.kin, terms, mu_tilde, p.regularization, p.torque_limits)
+            except QPError as err:
+                self.stats.qp_failures += 1
+                self.message = str(err)
+                return None
+
+    def tick(self) -> None:
+        """One control tick and one 1 ms physics step."""
+        if self.finished:
+            return
+        start = time.perf_counter()
+        q, v = self.sim.state()
+        self.kin.update(q, v)
+        spec = self.spec
+        # Phase transitions (time-based; a swing waits for touchdown up to a bound).
+        if self.phase_time >= spec.duration_s - 1e-9:
+            side = spec.phase.swing_side
+            overdue = self.phase_time - spec.duration_s
+            if side is None or self._swing_landed(side) or overdue >= TOUCHDOWN_WAIT_MAX_S:
+                self._advance_phase()
+        com_ref, foot_refs = self._references()
+        terms = self.task_terms(com_ref, foot_refs)
+        sol = self._solve(terms)
+        if sol is None:
+            self._hold_ticks += 1
+            if self._last_solution is None or self._hold_ticks > QP_HOLD_MAX_TICKS:
+                self._declare_fall(f"QP failed for {self._hold_ticks} ticks: {self.message}")
+                return
+            tau = self._last_solution.tau_nm
+            status, solve_us, iters = "HELD", float("nan"), 0
+        else:
+            self._hold_ticks = 0
+            self._last_solution = sol
+            tau = sol.tau_nm
+            status, solve_us, iters = sol.status, sol.solve_time_us, sol.iterations
+            self.stats.qp_solve_us.append(solve_us)
+            self.stats.qp_iterations.append(iters)
+        if self.params.torque_limits:
+            tau = np.clip(tau, -self.robot.effort_limit_nm, self.robot.effort_limit_nm)
+        np.maximum(self.stats.peak_tau_nm, np.abs(tau), out=self.stats.peak_tau_nm)
+        self.sim.step(tau)
+        self.phase_time += TIME_STEP_S
+        self.stats.tick_us.append((time.perf_counter() - start) * 1e6)
+        if self._log_enabled:
+            self._log(com_ref, foot_refs, status, solve_us, iters, tau)
+        self._check_fall()
+
+    def _log(self, com_ref: Reference, foot_refs: dict[str, Reference], status: str,
+             solve_us: float, iters: int, tau: np.ndarray) -> None:
+        sim = self.sim
+        contacts = sim.foot_contacts()
+        self.logs.append(TickLog(
+            t=sim.time_s, phase=self.spec.phase.value, com_des=com_ref.position.copy(),
+            com=sim.com_world_m(),
+            foot_des={s: foot_refs[s].position.copy() for s in M.SIDES},
+            foot={s: sim.foot_centre_world_m(s) for s in M.SIDES},
+            force_z={s: float(contacts[s].force_world_n[2]) for s in M.SIDES},
+            qp_solve_us=solve_us, qp_status=status, qp_iterations=iters, tau=tau.copy()))
+
+    # ------------------------------------------------------------------ faults
+    def _declare_fall(self, reason: str) -> None:
+        self.fell = True
+        self.fall_reason = reason
+        self.fall_time_s = self.sim.time_s
+        self.message = f"fell at t = {self.sim.time_s:.3f} s: {reason}"
+
+    def _check_fall(self) -> None:
+        sim = self.sim
+        if not sim.state_is_finite():
+            self._declare_fall("non-finite simulation state")
+            return
+        T = sim.body_transform(M.PELVIS_FRAME)
+        height = T[2, 3]
+        tilt = math.acos(max(-1.0, min(1.0, T[2, 2])))
+        if height < FALL_PELVIS_HEIGHT_M:
+            self._declare_fall(f"pelvis height {height:.3f} m < {FALL_PELVIS_HEIGHT_M} m")
+        elif tilt > FALL_TILT_RAD:
+            self._declare_fall(f"pelvis tilt {tilt:.2f} rad > {FALL_TILT_RAD} rad")
+        elif (low := sim.lowest_non_foot_height_m()) < NON_FOOT_CONTACT_M:
+            self._declare_fall(f"a non-foot body touched the ground (height {low:.3f} m)")
+
+    # ------------------------------------------------------------------ running
+    def run(self, max_sim_time_s: float | None = None) -> None:
+        """Tick until the walk is finished (standing at the end) or fallen."""
+        limit = max_sim_time_s if max_sim_time_s is not None else self.planned_duration_s() + 3.0
+        while not self.finished and self.sim.time_s < limit:
+            self.tick()
+
+    def planned_duration_s(self) -> float:
+        return sum(s.duration_s for s in self.schedule if math.isfinite(s.duration_s)) \
+            + FINAL_SETTLE_S
+
+    def push(self, impulse_world_ns: np.ndarray) -> None:
+        """A push on the pelvis: `impulse_world_ns` [N s] delivered over one 1 ms step."""
+        self.sim.push(np.asarray(impulse_world_ns, float) / TIME_STEP_S)
+
+
+FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finished
+NON_FOOT_CONTACT_M = 0.05
+LIVE_FIELDS = tuple(
+    f.name for f in __import__("dataclasses").fields(WalkParams) if f.metadata.get("live"))
