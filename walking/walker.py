@@ -384,6 +384,9 @@ class Walker:
         return sum(s.duration_s for s in self.schedule if math.isfinite(s.duration_s)) \
             + FINAL_SETTLE_S
 
+    def snapshot(self) -> Snapshot:
+        return make_snapshot(self)
+
     def push(self, impulse_world_ns: np.ndarray) -> None:
         """A push on the pelvis: `impulse_world_ns` [N s] delivered over one 1 ms step."""
         self.sim.push(np.asarray(impulse_world_ns, float) / TIME_STEP_S)
@@ -393,3 +396,37 @@ FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finishe
 NON_FOOT_CONTACT_M = 0.05
 LIVE_FIELDS = tuple(
     f.name for f in __import__("dataclasses").fields(WalkParams) if f.metadata.get("live"))
+
+
+def _sample(traj, n: int = 30) -> np.ndarray:
+    ts = np.linspace(0.0, traj.duration_s, n)
+    if isinstance(traj, SwingTrajectory):
+        return np.array([traj.evaluate(t).position for t in ts])
+    return np.array([traj.evaluate(t)[0] for t in ts])
+
+
+def make_snapshot(w: Walker) -> Snapshot:
+    """An immutable picture of `w` now (all arrays copied; DART values for 'actual')."""
+    sim = w.sim
+    q, _ = sim.state()
+    contacts = sim.foot_contacts()
+    in_contact = tuple(s for s in M.SIDES if contacts[s].in_contact)
+    corners = {}
+    for s in M.SIDES:
+        T = sim.body_transform(M.SOLE_FRAME[s])
+        local = M.foot_corners_in_sole()
+        corners[s] = local @ T[:3, :3].T + T[:3, 3]
+    points = np.vstack([contacts[s].points_world_m for s in M.SIDES])
+    forces = np.vstack([contacts[s].point_forces_world_n for s in M.SIDES])
+    done = sum(1 for s in w.schedule[: w.phase_index] if s.phase.swing_side)
+    com_ref, _ = w._references()
+    return Snapshot(
+        t=sim.time_s, phase=w.phase.value, q=q, com=sim.com_world_m(),
+        com_des=com_ref.position.copy(), footsteps=tuple(w.footsteps),
+        next_footstep_index=done, feet_in_contact=in_contact, foot_corners=corners,
+        contact_points=points, contact_forces=forces,
+        mu_tilde=pyramid_mu(w.params.mu, w.params.cone),
+        com_plan=_sample(w._com_traj),
+        swing_plan=_sample(w._swing) if w._swing is not None else np.zeros((0, 3)),
+        fell=w.fell, fall_reason=w.fall_reason, finished=w.finished, message=w.message,
+        params=w.params)

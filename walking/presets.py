@@ -1,0 +1,35 @@
+"""Named parameter sets.
+
+- `seed`: the method's results section exactly (T_DSP = T_SSP = 0.1 s, offset 0.05 m,
+  CoM height 0.47 m, swing apex 0.1 m, distance 0.5 m, spread 0.06 m, step 0.08 m, its
+  weights). Not physically possible for iCub: it runs, falls, and the feasibility report
+  says why (walking.feasibility).
+- `seed-feasible`: the method's geometry at the shortest phase durations that walk.
+- `classroom`: a calm gait that looks good at real time.
+"""
+
+from __future__ import annotations
+
+from walking.errors import ParameterError
+from walking.params import WalkParams
+
+# Weights that track well (feet stiff, CoM firm, posture light); used by the walking
+# presets. The method's own weights are WalkParams' defaults.
+_TRACKING_WEIGHTS = dict(
+    w_com_stand=10.0, w_com_dsp=10.0, w_com_ssp=10.0,
+    w_foot_stand=100.0, w_foot_dsp=100.0, w_foot_swing=100.0, w_foot_stance=100.0,
+)
+
+PRESETS: dict[str, WalkParams] = {
+    "seed": WalkParams(),
+    "seed-feasible": WalkParams(t_dsp=0.3, t_ssp=0.3, **_TRACKING_WEIGHTS),
+    "classroom": WalkParams(t_dsp=0.4, t_ssp=0.6, step_length=0.05, swing_height=0.03,
+                            offset=0.02, **_TRACKING_WEIGHTS),
+}
+
+
+def preset(name: str) -> WalkParams:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ParameterError(f"unknown preset {name!r}; available: {sorted(PRESETS)}") from None
