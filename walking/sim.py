@@ -15,6 +15,9 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from dataclasses import dataclass
 
 import dartpy as dart
@@ -30,6 +33,21 @@ GRAVITY_M_S2 = 9.81
 NON_FOOT_BODIES = ("l_hand", "r_hand", "l_lower_leg", "r_lower_leg", "root_link", "head",
                    "l_forearm", "r_forearm", "chest")
 NON_FOOT_CONTACT_HEIGHT_M = 0.05
+
+
+@contextlib.contextmanager
+def _stderr_silenced():
+    """Send the C-level stderr to /dev/null for the duration (DART's loader warnings)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
 
 
 @dataclass(frozen=True)
@@ -54,7 +72,10 @@ class DartSim:
         self.world.setGravity([0.0, 0.0, -GRAVITY_M_S2])
         loader = dart.utils.DartLoader()
         loader.addPackageDirectory("example-robot-data", str(M.share_dir()))
-        skel = loader.parseSkeleton(str(M.urdf_path()))
+        with _stderr_silenced():
+            # DART warns once per massless URDF frame link (l_sole, *_dh_frame, ...); they
+            # carry no inertia in Pinocchio either.
+            skel = loader.parseSkeleton(str(M.urdf_path()))
         if skel is None:
             raise ModelError(f"DART could not parse {M.urdf_path()}")
         self.skel = skel

@@ -85,3 +85,37 @@ def swing_trajectory(p0_world_m: np.ndarray, p1_world_m: np.ndarray, swing_heigh
     half = t_ssp_s / 2.0
     return SwingTrajectory(CubicHermite(p0, zero, pm, vm, half),
                            CubicHermite(pm, vm, p1, zero, half))
+
+
+def phase_trajectories(phase_kind: str, duration_s: float, support_side: str | None,
+                       swing_side: str | None, swing_target_world_m: np.ndarray | None,
+                       com_start_world_m: np.ndarray, com_hold_world_m: np.ndarray | None,
+                       feet_world_m: dict[str, np.ndarray], params) -> tuple[
+                           CubicHermite, SwingTrajectory | None]:
+    """The CoM trajectory (and swing trajectory) of one FSM phase.
+
+    - "dsp" before a step: from the CoM now to `com_target` over the support foot.
+    - "dsp" at the end of the walk (`support_side` None): to the middle of the feet.
+    - "ssp": the CoM holds `com_hold_world_m` (where the DSP put it); the swing foot goes
+      from where it is to `swing_target_world_m`.
+    - "stand": the CoM holds `com_hold_world_m` (or the CoM now at the very start).
+
+    Args:
+        feet_world_m: the feet's current centre positions (world).
+        params: a WalkParams.
+    """
+    p = params
+    hold = com_start_world_m if com_hold_world_m is None else com_hold_world_m
+    if phase_kind == "dsp":
+        if support_side is not None:
+            target = com_target(support_side, feet_world_m[support_side], p.offset,
+                                p.com_height)
+        else:
+            mid = (feet_world_m["left"] + feet_world_m["right"]) / 2
+            target = np.array([mid[0], mid[1], p.com_height])
+        return com_trajectory(com_start_world_m, target, duration_s), None
+    if phase_kind == "ssp":
+        swing = swing_trajectory(feet_world_m[swing_side], swing_target_world_m,
+                                 p.swing_height, duration_s, p.swing_rule)
+        return com_trajectory(hold, hold, duration_s), swing
+    return com_trajectory(hold, hold, duration_s if np.isfinite(duration_s) else 1.0), None

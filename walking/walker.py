@@ -23,8 +23,7 @@ from walking.params import WalkParams
 from walking.qp import QPSolution, WholeBodyQP
 from walking.sim import TIME_STEP_S, DartSim
 from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
-from walking.trajectories import (Reference, SwingTrajectory, com_target, com_trajectory,
-                                  swing_trajectory)
+from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
 
 # --- fall detection ---
 FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
@@ -207,30 +206,16 @@ class Walker:
 
     # ------------------------------------------------------------------ phases
     def _start_phase(self) -> None:
-        p = self.params
         spec = self.spec
         kin = self.kin
-        com_now = kin.com.copy()
         for s in M.SIDES:
             self._anchor[s] = kin.position(self.robot.foot_frame_id[s]).copy()
-        self._swing: SwingTrajectory | None = None
-        if spec.phase is Phase.DSP:
-            if spec.footstep is not None:
-                support = spec.support_side
-                target = com_target(support, self._anchor[support], p.offset, p.com_height)
-            else:
-                mid = (self._anchor["left"] + self._anchor["right"]) / 2
-                target = np.array([mid[0], mid[1], p.com_height])
-            self._com_traj = com_trajectory(com_now, target, spec.duration_s)
-        elif spec.phase in (Phase.SSP_LEFT, Phase.SSP_RIGHT):
-            hold = self._com_traj.p1 if self._com_traj is not None else com_now
-            self._com_traj = com_trajectory(hold, hold, spec.duration_s)
-            side = spec.phase.swing_side
-            self._swing = swing_trajectory(self._anchor[side], spec.footstep.position_world_m,
-                                           p.swing_height, spec.duration_s, p.swing_rule)
-        else:  # STAND: hold the CoM where the last phase put it
-            hold = self._com_traj.p1 if self._com_traj is not None else com_now
-            self._com_traj = com_trajectory(hold, hold, 1.0)
+        kind = {Phase.DSP: "dsp", Phase.STAND: "stand"}.get(spec.phase, "ssp")
+        self._com_traj, self._swing = phase_trajectories(
+            kind, spec.duration_s, spec.support_side, spec.phase.swing_side,
+            spec.footstep.position_world_m if spec.footstep is not None else None,
+            kin.com.copy(), self._com_traj.p1 if self._com_traj is not None else None,
+            self._anchor, self.params)
 
     def _advance_phase(self) -> None:
         spec = self.spec

@@ -1,0 +1,302 @@
+"""Is a gait physically possible for iCub? Inverse dynamics of the planned trajectories.
+
+Before a walk, the nominal plan (CoM and swing splines of every phase, feet and pelvis as
+planned, perfect tracking assumed) is turned into a whole-body motion q(t) by inverse
+kinematics at every millisecond, differentiated to v(t), a(t), and checked against what
+the ground and the motors can do:
+
+- unilateral contact: the total vertical ground force m (a_com,z + g) must stay >= 0;
+- friction: |F_xy| <= mu F_z (mu from the parameters, the pyramid's mu~);
+- centre of pressure: the ZMP, from the CoM motion and the centroidal angular momentum
+  rate, must stay inside the support polygon (one foot in SSP, both in DSP);
+- joint torques in single support: tau = rnea(q, v, a) - J_c^T w, with the stance-foot
+  wrench w from the floating-base rows (unique on one foot), within the URDF limits. On two
+  feet the split of the wrench is not unique, so no torque verdict is given there.
+
+The inverse kinematics moves the floating base and the legs only (arms and torso hold
+their posture), so the CoM plan is carried by the legs, as the QP does when walking.
+
+Each check reports its worst value, where (time and phase) and by how much it breaks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from walking import model as M
+from walking.contacts import pyramid_mu
+from walking.footsteps import generate_footsteps, initial_feet
+from walking.fsm import INITIAL_STAND_S, Phase, build_schedule
+from walking.params import WalkParams
+from walking.sim import GRAVITY_M_S2
+from walking.trajectories import phase_trajectories
+
+SAMPLE_DT_S = 0.002
+IK_ITERATIONS = 30
+IK_TOLERANCE = 1e-12
+FINAL_STAND_S = 0.2
+
+
+@dataclass(frozen=True)
+class Violation:
+    requirement: str
+    worst_value: float
+    allowed: str
+    time_s: float
+    phase: str
+    detail: str
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    feasible: bool
+    violations: tuple[Violation, ...]
+    min_vertical_force_n: float
+    max_vertical_force_n: float
+    max_friction_ratio: float
+    max_zmp_outside_m: float
+    max_torque_ratio: float
+    max_torque_joint: str
+    max_torque_nm: float
+    peak_com_horizontal_acc_m_s2: float
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["violations"] = [asdict(v) for v in self.violations]
+        return d
+
+    def summary(self) -> str:
+        if self.feasible:
+            return "feasibility: all requirements met by the planned motion"
+        lines = ["feasibility: the planned motion breaks:"]
+        for v in self.violations:
+            lines.append(f"  - {v.requirement}: {v.detail} (at t = {v.time_s:.3f} s, {v.phase})")
+        return "\n".join(lines)
+
+
+def nominal_plan(params: WalkParams):
+    """Yield (t, phase, com (p, v, a), {side: foot position}, {side: foot velocity}...)
+    of the ideal walk, sampled every SAMPLE_DT_S. Feet positions are foot centres."""
+    p = params
+    feet0 = initial_feet(p.spread)
+    feet = {s: feet0[s].position_world_m.copy() for s in M.SIDES}
+    steps = generate_footsteps(p.distance, p.step_length, p.spread)
+    schedule = build_schedule(steps, p.t_dsp, p.t_ssp, initial_stand_s=INITIAL_STAND_S)
+    com = np.array([0.0, 0.0, p.com_height])
+    com_hold = None
+    t0 = 0.0
+    samples = []
+    for spec in schedule:
+        duration = spec.duration_s if np.isfinite(spec.duration_s) else FINAL_STAND_S
+        kind = {Phase.DSP: "dsp", Phase.STAND: "stand"}.get(spec.phase, "ssp")
+        com_traj, swing = phase_trajectories(
+            kind, duration, spec.support_side, spec.phase.swing_side,
+            spec.footstep.position_world_m if spec.footstep is not None else None,
+            com, com_hold, feet, p)
+        n = int(round(duration / SAMPLE_DT_S))
+        for k in range(n):
+            t = k * SAMPLE_DT_S
+            c = com_traj.evaluate(t)
+            foot_pos = {s: feet[s].copy() for s in M.SIDES}
+            if swing is not None:
+                foot_pos[spec.phase.swing_side] = swing.evaluate(t).position
+            samples.append((t0 + t, spec.phase, c, foot_pos))
+        t0 += n * SAMPLE_DT_S
+        com = com_traj.p1.copy()
+        com_hold = com_traj.p1.copy()
+        if swing is not None:
+            feet[spec.phase.swing_side] = swing.second.p1.copy()
+    return samples
+
+
+def _leg_and_base_dofs(robot: M.RobotModel) -> np.ndarray:
+    """Velocity indices the IK may move: the floating base and both legs (arms and torso
+    keep their posture, so the CoM is carried by the legs as in the walk)."""
+    free = list(range(M.NV_BASE))
+    for prefix in ("l_", "r_"):
+        for name in ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch", "ankle_roll"):
+            free.append(M.NV_BASE + M.joint_index(robot, prefix + name))
+    return np.array(free)
+
+
+def _ik(robot: M.RobotModel, data: pin.Data, q: np.ndarray, com: np.ndarray,
+        feet: dict[str, np.ndarray], R_pelvis: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """Gauss-Newton on feet poses, CoM position and pelvis orientation (18 unknowns)."""
+    model = robot.model
+    for _ in range(IK_ITERATIONS):
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        errs, jacs = [], []
+        for s in M.SIDES:
+            fid = robot.foot_frame_id[s]
+            target = pin.SE3(np.eye(3), feet[s])
+            errs.append(pin.log6(data.oMf[fid].actInv(target)).vector)
+            jacs.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL))
+        errs.append(com - pin.centerOfMass(model, data, q))
+        jacs.append(pin.jacobianCenterOfMass(model, data, q))
+        fid = robot.pelvis_frame_id
+        errs.append(pin.log3(data.oMf[fid].rotation.T @ R_pelvis))
+        jacs.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL)[3:])
+        e = np.concatenate(errs)
+        if e @ e < IK_TOLERANCE:
+            break
+        J = np.vstack(jacs)[:, free]
+        dq = np.zeros(model.nv)
+        dq[free] = np.linalg.lstsq(J, e, rcond=None)[0]
+        q = pin.integrate(model, q, dq)
+    return q
+
+
+def check_feasibility(params: WalkParams) -> FeasibilityReport:
+    """Inverse dynamics of `params`' nominal plan; see the module docstring."""
+    robot = M.load_robot_model()
+    model = robot.model
+    data = model.createData()
+    q = M.standing_configuration(robot, params.spread, params.com_height)
+    pin.framesForwardKinematics(model, data, q)
+    R_pelvis = data.oMf[robot.pelvis_frame_id].rotation.copy()
+    free = _leg_and_base_dofs(robot)
+    samples = nominal_plan(params)
+    qs = []
+    for _t, _phase, com, feet in samples:
+        q = _ik(robot, data, q, com[0], feet, R_pelvis, free)
+        qs.append(q)
+    dt = SAMPLE_DT_S
+    n = len(qs)
+    phases = [sample[1] for sample in samples]
+    mass = robot.mass_kg
+    mu_tilde = pyramid_mu(params.mu, params.cone)
+    corners_local = M.foot_corners_in_centre_frame()
+    worst = dict(fz_min=(np.inf, 0), fz_max=(-np.inf, 0), friction=(0.0, 0), zmp=(0.0, 0),
+                 torque=(0.0, 0, 0, 0.0), acc=(0.0, 0))
+    effort = robot.effort_limit_nm
+    for k in range(2, n - 2):
+        # Differences inside one phase only: the plan's accelerations jump at phase
+        # boundaries, and a stencil across one would blend two phases' contacts.
+        if phases[k + 1] is not phases[k]:
+            i0, i1, i2 = k - 2, k - 1, k
+        elif phases[k - 1] is not phases[k]:
+            i0, i1, i2 = k, k + 1, k + 2
+        else:
+            i0, i1, i2 = k - 1, k, k + 1
+        d01 = pin.difference(model, qs[i0], qs[i1])
+        d12 = pin.difference(model, qs[i1], qs[i2])
+        qk = qs[k]
+        ak = (d12 - d01) / (dt * dt)
+        vk = (d01 + d12) / (2 * dt) + ak * (k - i1) * dt
+        t, phase, com, _feet = samples[k]
+        tau = pin.rnea(model, data, qk, vk, ak)
+        pin.computeCentroidalMomentumTimeVariation(model, data, qk, vk, ak)
+        dh = data.dhg.vector  # rate of centroidal momentum: (linear, angular) about the CoM
+        c = data.com[0]
+        F = dh[:3] + np.array([0.0, 0.0, mass * GRAVITY_M_S2])  # total ground force
+        dL = dh[3:]
+        acc_h = float(np.linalg.norm(dh[:2]) / mass)
+        if acc_h > worst["acc"][0]:
+            worst["acc"] = (acc_h, k)
+        if F[2] < worst["fz_min"][0]:
+            worst["fz_min"] = (float(F[2]), k)
+        if F[2] > worst["fz_max"][0]:
+            worst["fz_max"] = (float(F[2]), k)
+        ratio = float(np.linalg.norm(F[:2]) / F[2]) if F[2] > 1e-6 else np.inf
+        if ratio > worst["friction"][0]:
+            worst["friction"] = (ratio, k)
+        # ZMP on z = 0: moment about p of the ground wrench vanishes in x, y.
+        if F[2] > 1e-6:
+            zmp = np.array([c[0] - (c[2] * F[0] + dL[1]) / F[2],
+                            c[1] - (c[2] * F[1] - dL[0]) / F[2]])
+        else:
+            zmp = np.array([np.inf, np.inf])
+        pin.computeJointJacobians(model, data, qk)
+        pin.updateFramePlacements(model, data)
+        support = phase.support_sides
+        pts = np.vstack([corners_local @ data.oMf[robot.foot_frame_id[s]].rotation.T
+                         + data.oMf[robot.foot_frame_id[s]].translation for s in support])
+        outside = _distance_outside_box(zmp, pts[:, :2])
+        if outside > worst["zmp"][0]:
+            worst["zmp"] = (outside, k)
+        if len(support) != 1:
+            continue  # on two feet the wrench split is not unique: no torque verdict
+        # The contact wrench at the stance foot centre from the floating-base rows.
+        Jc = np.vstack([pin.getFrameJacobian(model, data, robot.foot_frame_id[s],
+                                             pin.LOCAL_WORLD_ALIGNED) for s in support])
+        w = np.linalg.lstsq(Jc[:, :6].T, tau[:6], rcond=None)[0]
+        tau_j = tau[6:] - Jc[:, 6:].T @ w
+        ratios = np.abs(tau_j) / effort
+        j = int(np.argmax(ratios))
+        if ratios[j] > worst["torque"][0]:
+            worst["torque"] = (float(ratios[j]), k, j, float(tau_j[j]))
+    names = [model.names[i] for i in range(2, model.njoints)]
+
+    def at(k: int) -> tuple[float, str]:
+        return samples[k][0], samples[k][1].value
+
+    violations = []
+    fz, k = worst["fz_min"]
+    if fz < 0:
+        violations.append(Violation(
+            "unilateral contact", fz, ">= 0 N", *at(k),
+            f"the ground would have to pull with {-fz:.0f} N (vertical force "
+            f"{fz:.0f} .. {worst['fz_max'][0]:.0f} N; weight {mass * GRAVITY_M_S2:.0f} N)"))
+    fr, k = worst["friction"]
+    if fr > mu_tilde:
+        violations.append(Violation(
+            "friction", fr, f"<= {mu_tilde:.3f}", *at(k),
+            f"|F_xy| / F_z reaches {fr:.2f}, the pyramid allows {mu_tilde:.2f}"))
+    zo, k = worst["zmp"]
+    if zo > 1e-3:
+        violations.append(Violation(
+            "centre of pressure", zo, "inside the support polygon", *at(k),
+            f"the ZMP leaves the support polygon by {zo * 1000:.0f} mm "
+            f"(peak horizontal CoM acceleration {worst['acc'][0]:.1f} m/s^2)"))
+    tr, k, j, tj = worst["torque"]
+    if tr > 1.0:
+        violations.append(Violation(
+            "joint torque", tr, "<= 1 x URDF limit", *at(k),
+            f"{names[j]} needs {abs(tj):.0f} N m, limit {effort[j]:.0f} N m ({tr:.1f}x)"))
+    return FeasibilityReport(
+        feasible=not violations, violations=tuple(violations),
+        min_vertical_force_n=worst["fz_min"][0], max_vertical_force_n=worst["fz_max"][0],
+        max_friction_ratio=worst["friction"][0], max_zmp_outside_m=worst["zmp"][0],
+        max_torque_ratio=tr, max_torque_joint=names[j] if tr > 0 else "",
+        max_torque_nm=abs(tj), peak_com_horizontal_acc_m_s2=worst["acc"][0])
+
+
+def _distance_outside_box(point: np.ndarray, corners: np.ndarray) -> float:
+    """Distance of a 2D `point` outside the convex hull of `corners`; 0 inside."""
+    if not np.isfinite(point).all():
+        return np.inf
+    hull = convex_hull(corners)
+    edges = np.roll(hull, -1, axis=0) - hull
+    # Outward normals of a counter-clockwise hull.
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]])
+    if np.all(np.einsum("ij,ij->i", normals, point - hull) <= 0):
+        return 0.0
+    s = np.clip(np.einsum("ij,ij->i", point - hull, edges) / np.einsum("ij,ij->i", edges, edges),
+                0.0, 1.0)
+    closest = hull + s[:, None] * edges
+    return float(np.min(np.linalg.norm(point - closest, axis=1)))
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull (monotone chain) of 2D points."""
+    pts = sorted(map(tuple, np.round(points, 12)))
+    if len(pts) <= 2:
+        return np.array(pts)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])

@@ -1,0 +1,174 @@
+"""What a run writes: metrics.json, trajectory.csv and the method's figures as PNGs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from walking import model as M
+from walking.feasibility import FeasibilityReport
+from walking.walker import Walker
+
+CSV_COLUMNS = (
+    ["t", "phase"]
+    + [f"com_des_{a}" for a in "xyz"] + [f"com_{a}" for a in "xyz"]
+    + [f"lfoot_des_{a}" for a in "xyz"] + [f"lfoot_{a}" for a in "xyz"]
+    + [f"rfoot_des_{a}" for a in "xyz"] + [f"rfoot_{a}" for a in "xyz"]
+    + ["f_left_z", "f_right_z", "qp_solve_us", "qp_status"]
+)
+
+
+def log_arrays(walker: Walker) -> dict[str, np.ndarray]:
+    logs = walker.logs
+    return {
+        "t": np.array([lg.t for lg in logs]),
+        "phase": np.array([lg.phase for lg in logs]),
+        "com_des": np.array([lg.com_des for lg in logs]).reshape(-1, 3),
+        "com": np.array([lg.com for lg in logs]).reshape(-1, 3),
+        **{f"{s}_des": np.array([lg.foot_des[s] for lg in logs]).reshape(-1, 3)
+           for s in M.SIDES},
+        **{s: np.array([lg.foot[s] for lg in logs]).reshape(-1, 3) for s in M.SIDES},
+    }
+
+
+def rms(a: np.ndarray, b: np.ndarray) -> float:
+    """RMS of the Euclidean distance between two (n, 3) position series."""
+    if len(a) == 0:
+        return float("nan")
+    return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
+
+
+def compute_metrics(walker: Walker, wall_time_s: float,
+                    feasibility: FeasibilityReport | None) -> dict[str, Any]:
+    arr = log_arrays(walker)
+    stats = walker.stats
+    solve = np.array(stats.qp_solve_us) if stats.qp_solve_us else np.array([np.nan])
+    tick = np.array(stats.tick_us) if stats.tick_us else np.array([np.nan])
+    names = [walker.robot.model.names[i] for i in range(2, walker.robot.model.njoints)]
+    swing_err = {}
+    for s in M.SIDES:
+        mask = np.array([ph == f"ssp_{s}" for ph in arr["phase"]], dtype=bool)
+        swing_err[s] = rms(arr[s][mask], arr[f"{s}_des"][mask]) if mask.any() else float("nan")
+    com = arr["com"]
+    sim_time = walker.time_s
+    return {
+        "fell": walker.fell,
+        "fall_time_s": walker.fall_time_s,
+        "fall_reason": walker.fall_reason,
+        "finished_standing": walker.finished and not walker.fell,
+        "distance_walked_m": float(com[-1, 0] - com[0, 0]) if len(com) else 0.0,
+        "steps_completed": stats.steps_completed,
+        "steps_planned": sum(1 for s in walker.schedule if s.phase.swing_side),
+        "com_rms_error_m": rms(com, arr["com_des"]),
+        "com_z_min_m": float(com[:, 2].min()) if len(com) else float("nan"),
+        "com_z_max_m": float(com[:, 2].max()) if len(com) else float("nan"),
+        "lfoot_rms_error_m": rms(arr["left"], arr["left_des"]),
+        "rfoot_rms_error_m": rms(arr["right"], arr["right_des"]),
+        "lfoot_swing_rms_error_m": swing_err["left"],
+        "rfoot_swing_rms_error_m": swing_err["right"],
+        "sim_time_s": sim_time,
+        "wall_time_s": wall_time_s,
+        "real_time_factor": sim_time / wall_time_s if wall_time_s > 0 else float("nan"),
+        "tick_us_median": float(np.median(tick)),
+        "tick_us_p99": float(np.percentile(tick, 99)),
+        "qp_solve_us_median": float(np.median(solve)),
+        "qp_solve_us_p99": float(np.percentile(solve, 99)),
+        "qp_iterations_median": float(np.median(stats.qp_iterations)) if stats.qp_iterations
+        else float("nan"),
+        "qp_failures": stats.qp_failures,
+        "qp_cold_restarts": stats.qp_cold_restarts,
+        "peak_torque_nm": dict(zip(names, map(float, stats.peak_tau_nm))),
+        "torque_limit_nm": dict(zip(names, map(float, walker.robot.effort_limit_nm))),
+        "feasibility": feasibility.to_dict() if feasibility is not None else None,
+        "parameters": walker.params.to_dict(),
+    }
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    return x
+
+
+def write_metrics(metrics: dict[str, Any], path: Path) -> None:
+    path.write_text(json.dumps(_json_safe(metrics), indent=2) + "\n")
+
+
+def write_csv(walker: Walker, path: Path) -> None:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(CSV_COLUMNS)
+        for lg in walker.logs:
+            writer.writerow(
+                [f"{lg.t:.4f}", lg.phase]
+                + [f"{v:.6f}" for v in (*lg.com_des, *lg.com, *lg.foot_des["left"],
+                                        *lg.foot["left"], *lg.foot_des["right"],
+                                        *lg.foot["right"])]
+                + [f"{lg.force_z['left']:.3f}", f"{lg.force_z['right']:.3f}",
+                   f"{lg.qp_solve_us:.1f}", lg.qp_status])
+
+
+def write_plots(walker: Walker, out_dir: Path) -> list[Path]:
+    """The method's figures: swing trajectory and velocities for both mid-point rules,
+    CoM desired vs actual, each foot desired vs actual."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from walking.trajectories import swing_trajectory
+
+    p = walker.params
+    written = []
+    # Swing trajectory for both rules (a first full step: 2 x step_length forward).
+    p0 = np.array([0.0, -p.spread, 0.0])
+    p1 = np.array([2 * p.step_length, -p.spread, 0.0])
+    ts = np.linspace(0.0, p.t_ssp, 400)
+    for rule in ("finite-difference", "continuous-acceleration"):
+        traj = swing_trajectory(p0, p1, p.swing_height, p.t_ssp, rule)
+        refs = [traj.evaluate(t) for t in ts]
+        pos = np.array([r.position for r in refs])
+        vel = np.array([r.velocity for r in refs])
+        acc = np.array([r.acceleration for r in refs])
+        fig = plt.figure(figsize=(13, 4))
+        ax = fig.add_subplot(1, 3, 1, projection="3d")
+        ax.plot(pos[:, 0], pos[:, 1], pos[:, 2])
+        ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title=f"swing path ({rule})")
+        for k, (data, label) in enumerate(((vel, "velocity [m/s]"),
+                                           (acc, "acceleration [m/s^2]"))):
+            ax2 = fig.add_subplot(1, 3, 2 + k)
+            for i, a in enumerate("xyz"):
+                ax2.plot(ts, data[:, i], label=a)
+            ax2.axvline(p.t_ssp / 2, color="grey", lw=0.5)
+            ax2.set(xlabel="t [s]", ylabel=label, title=label.split()[0])
+            ax2.legend()
+        fig.tight_layout()
+        path = out_dir / f"swing_{rule}.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        written.append(path)
+    arr = log_arrays(walker)
+    for key, title in (("com", "CoM"), ("left", "left foot"), ("right", "right foot")):
+        fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+        for i, a in enumerate("xyz"):
+            axes[i].plot(arr["t"], arr[f"{key}_des"][:, i], "--", label="desired")
+            axes[i].plot(arr["t"], arr[key][:, i], label="actual (DART)")
+            axes[i].set_ylabel(f"{a} [m]")
+        axes[0].legend()
+        axes[0].set_title(f"{title}: desired vs actual")
+        axes[-1].set_xlabel("t [s]")
+        fig.tight_layout()
+        path = out_dir / f"{key if key == 'com' else key + '_foot'}.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        written.append(path)
+    return written
