@@ -207,8 +207,8 @@ INITIAL_BASE_YAW_RAD = np.pi
 
 def standing_configuration(robot: RobotModel, spread_m: float, com_height_m: float,
                            iterations: int = 200, tol: float = 1e-10) -> np.ndarray:
-    """Pinocchio q with both soles flat on z = 0 at (0, +-spread), the pelvis upright and
-    facing +x, and the CoM at (x of the feet centres, 0, com_height).
+    """Pinocchio q with both feet flat on z = 0, their support-rectangle centres at
+    (0, +-spread, 0), the pelvis upright and facing +x, and the CoM at (0, 0, com_height).
 
     Damped least squares on the stacked 6D sole errors, 3D CoM error and pelvis
     orientation error.
@@ -222,11 +222,9 @@ def standing_configuration(robot: RobotModel, spread_m: float, com_height_m: flo
             q[7 + joint_index(robot, prefix + name)] = value
     q[2] = com_height_m + 0.12
 
-    centre = foot_box_center_in_sole()
-    R_target = pin.utils.rpyToMatrix(0, 0, 0.0)
-    sole_targets = {
-        "left": pin.SE3(R_target, np.array([-centre[0], spread_m, 0.0])),
-        "right": pin.SE3(R_target, np.array([-centre[0], -spread_m, 0.0])),
+    foot_targets = {
+        "left": pin.SE3(np.eye(3), np.array([0.0, spread_m, 0.0])),
+        "right": pin.SE3(np.eye(3), np.array([0.0, -spread_m, 0.0])),
     }
     com_target = np.array([0.0, 0.0, com_height_m])
     R_pelvis_target = pin.utils.rpyToMatrix(0, 0, INITIAL_BASE_YAW_RAD)
@@ -242,8 +240,8 @@ def standing_configuration(robot: RobotModel, spread_m: float, com_height_m: flo
         pin.updateFramePlacements(model, data)
         errors, jacobians = [], []
         for side in SIDES:
-            fid = robot.sole_frame_id[side]
-            err = pin.log6(data.oMf[fid].actInv(sole_targets[side])).vector
+            fid = robot.foot_frame_id[side]
+            err = pin.log6(data.oMf[fid].actInv(foot_targets[side])).vector
             J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
             errors.append(err)
             jacobians.append(J)

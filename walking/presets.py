@@ -23,7 +23,7 @@ _TRACKING_WEIGHTS = dict(
 PRESETS: dict[str, WalkParams] = {
     "seed": WalkParams(),
     "seed-feasible": WalkParams(t_dsp=0.3, t_ssp=0.3, **_TRACKING_WEIGHTS),
-    "classroom": WalkParams(t_dsp=0.4, t_ssp=0.6, step_length=0.05, swing_height=0.03,
+    "classroom": WalkParams(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
                             offset=0.02, **_TRACKING_WEIGHTS),
 }
 

@@ -1,0 +1,412 @@
+"""The simulation thread: the only code that touches the Walker (and so DART, Pinocchio's
+controller model and proxsuite).
+
+GUI callbacks never call the walker. They validate a value and `submit` a command; the
+sim thread drains the command queue between control ticks, keeps its own validated
+parameter store (`RunnerState.params`) and publishes an immutable `RunnerState` that the
+renderer reads. Reading the state is a single attribute load, so no lock is needed.
+
+Pacing: the sim thread runs ticks in chunks of at most `CHUNK_WALL_S` of wall time and
+then sleeps `YIELD_S`. dartpy's ``world.step()`` holds the GIL, so without these sleeps
+viser's event loop and the renderer would starve.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import enum
+import math
+import queue
+import threading
+import time
+import traceback
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from walking.errors import ParameterError, WalkingError
+from walking.params import WalkParams, clamp_value
+from walking.sim import TIME_STEP_S
+from walking.walker import Snapshot, Walker
+
+# --- pacing ---
+CHUNK_WALL_S = 0.010  # longest run of ticks before the sim thread yields
+YIELD_S = 0.001  # sleep after each chunk: viser's event loop and the renderer run then
+IDLE_POLL_S = 0.02  # how long a paused sim thread waits for a command
+PUBLISH_PERIOD_S = 1.0 / 60.0  # snapshots published at most this often while running
+MAX_LAG_S = 0.1  # further behind real time than this, the sim stops trying to catch up
+RATE_WINDOW_S = 1.0  # window of the measured real-time factor
+# --- notices ---
+NOTICE_HISTORY = 50
+
+
+class Speed(enum.Enum):
+    """Playback speed: sim seconds per wall second."""
+
+    SLOW_MOTION = "0.25x (slow motion)"
+    REAL_TIME = "1x (real time)"
+    AS_FAST_AS_POSSIBLE = "as fast as possible"
+
+    @property
+    def factor(self) -> float:
+        return {Speed.SLOW_MOTION: 0.25, Speed.REAL_TIME: 1.0,
+                Speed.AS_FAST_AS_POSSIBLE: math.inf}[self]
+
+
+# --------------------------------------------------------------------------- commands
+@dataclass(frozen=True)
+class SetParam:
+    """Set one WalkParams field (the value has been validated by the caller; the sim
+    thread validates again, together with the other fields)."""
+
+    name: str
+    value: Any
+
+
+@dataclass(frozen=True)
+class LoadPreset:
+    name: str
+
+
+@dataclass(frozen=True)
+class Walk:
+    pass
+
+
+@dataclass(frozen=True)
+class Pause:
+    pass
+
+
+@dataclass(frozen=True)
+class Reset:
+    """Back to the exact initial standing state, with the current parameter store."""
+
+
+@dataclass(frozen=True)
+class SingleStep:
+    """Advance one control tick (TIME_STEP_S) while paused."""
+
+
+@dataclass(frozen=True)
+class SetSpeed:
+    speed: Speed
+
+
+@dataclass(frozen=True)
+class Push:
+    """An impulse on the pelvis [N s], world frame, delivered during the next tick."""
+
+    impulse_world_ns: tuple[float, float, float]
+
+
+Command = SetParam | LoadPreset | Walk | Pause | Reset | SingleStep | SetSpeed | Push
+
+
+# --------------------------------------------------------------------------- notices
+@dataclass(frozen=True)
+class Notice:
+    """A message for the user. `id` increases by one per notice."""
+
+    id: int
+    level: str  # "info", "warning" or "error"
+    text: str
+
+
+class NoticeBoard:
+    """Thread-safe list of the latest notices (GUI callbacks and the sim thread post)."""
+
+    def __init__(self, history: int = NOTICE_HISTORY) -> None:
+        self._lock = threading.Lock()
+        self._notices: collections.deque[Notice] = collections.deque(maxlen=history)
+        self._next_id = 1
+
+    def post(self, level: str, text: str) -> Notice:
+        with self._lock:
+            notice = Notice(self._next_id, level, text)
+            self._next_id += 1
+            self._notices.append(notice)
+            return notice
+
+    def since(self, last_id: int) -> tuple[Notice, ...]:
+        """Notices with id > last_id, oldest first."""
+        with self._lock:
+            return tuple(n for n in self._notices if n.id > last_id)
+
+    def latest(self, count: int) -> tuple[Notice, ...]:
+        with self._lock:
+            return tuple(self._notices)[-count:]
+
+
+# --------------------------------------------------------------------------- state
+@dataclass(frozen=True)
+class RunnerState:
+    """What the sim thread publishes; never mutated after publication."""
+
+    snapshot: Snapshot
+    params: WalkParams  # the validated store: what the controls must show
+    running: bool
+    speed: Speed
+    processed_seq: int  # every command with seq <= this has been applied
+    real_time_factor: float  # measured sim s per wall s over the last RATE_WINDOW_S
+    ticks: int  # control ticks since the app started
+
+
+class SimThreadError(RuntimeError):
+    """The sim thread could not start (the walker failed to build)."""
+
+
+class SimRunner:
+    """Owns the Walker in its own thread and applies queued commands between ticks.
+
+    Args:
+        params: the initial parameter store.
+        presets: named parameter sets that `LoadPreset` can load.
+        notices: where notices go (shared with the GUI).
+        walker_factory: builds the walker, in the sim thread.
+    """
+
+    def __init__(self, params: WalkParams, presets: Mapping[str, WalkParams],
+                 notices: NoticeBoard | None = None,
+                 walker_factory: Callable[[WalkParams], Walker] | None = None) -> None:
+        self._store = params
+        self._presets = dict(presets)
+        self.notices = notices or NoticeBoard()
+        self._factory = walker_factory or (lambda p: Walker(p, log=False))
+        self._queue: queue.Queue[tuple[int, Command]] = queue.Queue()
+        self._seq_lock = threading.Lock()
+        self._next_seq = 1
+        self._stop = threading.Event()
+        self._ready = threading.Event()
+        self._thread = threading.Thread(target=self._main, name="sim", daemon=True)
+        self._state: RunnerState | None = None
+        self._startup_error: BaseException | None = None
+        # Sim-thread-only fields below.
+        self._walker: Walker | None = None
+        self._running = False
+        self._speed = Speed.REAL_TIME
+        self._processed_seq = 0
+        self._ticks = 0
+        self._anchor_wall_s = 0.0
+        self._anchor_sim_s = 0.0
+        self._rate_samples: collections.deque[tuple[float, float]] = collections.deque()
+        self._last_publish_s = -math.inf
+        self._dirty = True  # something changed since the last publication
+
+    # ------------------------------------------------------------ any thread
+    def start(self) -> None:
+        self._thread.start()
+
+    def wait_ready(self, timeout_s: float = 30.0) -> RunnerState:
+        """Block until the walker is built and a first state is published."""
+        if not self._ready.wait(timeout_s):
+            raise SimThreadError(f"the sim thread did not start within {timeout_s} s")
+        if self._startup_error is not None:
+            raise SimThreadError(f"the walker could not be built: {self._startup_error}") \
+                from self._startup_error
+        assert self._state is not None  # set before _ready
+        return self._state
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout_s)
+
+    def submit(self, command: Command) -> int:
+        """Queue a command for the sim thread; returns its sequence number."""
+        with self._seq_lock:
+            seq = self._next_seq
+            self._next_seq += 1
+            self._queue.put((seq, command))
+        return seq
+
+    def state(self) -> RunnerState | None:
+        """The latest published state (None before the walker is built)."""
+        return self._state
+
+    @property
+    def preset_names(self) -> tuple[str, ...]:
+        return tuple(self._presets)
+
+    # ------------------------------------------------------------ sim thread
+    def _main(self) -> None:
+        try:
+            self._walker = self._factory(self._store)
+            self._publish(force=True)
+        except BaseException as err:  # reported by wait_ready
+            self._startup_error = err
+            return
+        finally:
+            self._ready.set()
+        while not self._stop.is_set():
+            try:
+                self._drain(block_s=None if self._running else IDLE_POLL_S)
+                if self._running:
+                    self._advance()
+                self._publish()
+            except Exception as err:  # a backend bug must not kill the app silently
+                self._running = False
+                self.notices.post("error", f"simulation error, paused: {err!r}")
+                traceback.print_exc()
+                self._publish(force=True)
+                time.sleep(IDLE_POLL_S)
+
+    def _drain(self, block_s: float | None) -> None:
+        """Apply every queued command (waiting up to block_s for the first one)."""
+        store_changed = False
+        while True:
+            try:
+                if block_s is not None:
+                    seq, command = self._queue.get(timeout=block_s)
+                    block_s = None
+                else:
+                    seq, command = self._queue.get_nowait()
+            except queue.Empty:
+                break
+            store_changed |= self._apply(command)
+            self._processed_seq = seq
+            self._dirty = True
+            self._last_publish_s = -math.inf  # publish the effect at once
+        if store_changed:
+            self._adopt_store()
+
+    def _apply(self, command: Command) -> bool:
+        """Apply one command; True if the parameter store changed."""
+        w = self._walker
+        match command:
+            case SetParam(name=name, value=value):
+                return self._set_param(name, value)
+            case LoadPreset(name=name):
+                if name not in self._presets:
+                    self.notices.post("warning", f"unknown preset {name!r}; available: "
+                                      f"{sorted(self._presets)}")
+                    return False
+                changed = self._presets[name] != self._store
+                self._store = self._presets[name]
+                self.notices.post("info", f"preset {name!r} loaded")
+                return changed
+            case Walk():
+                if w.fell or w.finished:
+                    self.notices.post("warning", "the walk is over: press Reset first")
+                else:
+                    self._running = True
+                    self._reanchor()
+            case Pause():
+                self._running = False
+            case Reset():
+                w.reset(self._store)
+                self._running = False
+                self.notices.post("info", "reset to the initial standing state")
+            case SingleStep():
+                self._running = False
+                if w.fell or w.finished:
+                    self.notices.post("warning", "the walk is over: press Reset first")
+                else:
+                    self._tick()
+            case SetSpeed(speed=speed):
+                self._speed = speed
+                self._reanchor()
+            case Push(impulse_world_ns=impulse):
+                impulse_array = np.asarray(impulse, dtype=float)
+                if impulse_array.shape != (3,) or not np.isfinite(impulse_array).all():
+                    self.notices.post("warning", f"push {impulse!r} rejected: expected 3 "
+                                      "finite numbers [N s]")
+                else:
+                    w.push(impulse_array)
+                    self.notices.post("info", f"push of {np.linalg.norm(impulse_array):.2f}"
+                                      " N s on the pelvis" +
+                                      ("" if self._running else " (applies at the next tick)"))
+            case _:
+                self.notices.post("warning", f"unknown command {command!r} ignored")
+        return False
+
+    def _set_param(self, name: str, value: Any) -> bool:
+        try:
+            valid, clamp_notice = clamp_value(name, value)
+            new_store = dataclasses.replace(self._store, **{name: valid})
+        except (ParameterError, TypeError) as err:
+            self.notices.post("warning", f"rejected: {err}")
+            return False
+        if clamp_notice:
+            self.notices.post("warning", clamp_notice)
+        changed = new_store != self._store
+        self._store = new_store
+        return changed
+
+    def _adopt_store(self) -> None:
+        """Hand the new store to the walker. At the initial state (t = 0) the walker is
+        reset with it, so even gait and simulation fields show at once."""
+        w = self._walker
+        try:
+            if w.time_s == 0.0:
+                w.reset(self._store)
+            else:
+                w.set_params(self._store)
+        except WalkingError as err:
+            self.notices.post("error", f"parameters not applied: {err}")
+
+    def _reanchor(self) -> None:
+        self._anchor_wall_s = time.perf_counter()
+        self._anchor_sim_s = self._walker.time_s
+        self._rate_samples.clear()
+
+    def _tick(self) -> None:
+        w = self._walker
+        w.tick()
+        self._ticks += 1
+        self._dirty = True
+        if w.fell:
+            self._running = False
+            self.notices.post("error", f"the robot fell: {w.fall_reason or w.message}. "
+                              "Paused; press Reset to start again")
+        elif w.finished:
+            self._running = False
+            self.notices.post("info", f"walk finished at t = {w.time_s:.2f} s")
+
+    def _advance(self) -> None:
+        """Run ticks for at most CHUNK_WALL_S, paced to the speed, then yield."""
+        w = self._walker
+        start = time.perf_counter()
+        factor = self._speed.factor
+        if math.isfinite(factor):
+            due_sim_s = self._anchor_sim_s + factor * (start - self._anchor_wall_s)
+            lag_s = due_sim_s - w.time_s
+            if lag_s > MAX_LAG_S:  # too slow for this speed: stop trying to catch up
+                self._reanchor()
+                lag_s = 0.0
+            ticks_due = int(lag_s / TIME_STEP_S)
+            if ticks_due <= 0:
+                time.sleep(min(TIME_STEP_S / factor, IDLE_POLL_S))
+                return
+        else:
+            ticks_due = math.inf
+        done = 0
+        while (done < ticks_due and self._running
+               and time.perf_counter() - start < CHUNK_WALL_S):
+            self._tick()
+            done += 1
+        now = time.perf_counter()
+        self._rate_samples.append((now, w.time_s))
+        while self._rate_samples and now - self._rate_samples[0][0] > RATE_WINDOW_S:
+            self._rate_samples.popleft()
+        time.sleep(YIELD_S)
+
+    def _real_time_factor(self) -> float:
+        if not self._running or len(self._rate_samples) < 2:
+            return 0.0
+        (wall0, sim0), (wall1, sim1) = self._rate_samples[0], self._rate_samples[-1]
+        return (sim1 - sim0) / (wall1 - wall0) if wall1 > wall0 else 0.0
+
+    def _publish(self, force: bool = False) -> None:
+        now = time.perf_counter()
+        if not force and (not self._dirty or now - self._last_publish_s < PUBLISH_PERIOD_S):
+            return
+        self._last_publish_s = now
+        self._dirty = False
+        self._state = RunnerState(
+            snapshot=self._walker.snapshot(), params=self._store, running=self._running,
+            speed=self._speed, processed_seq=self._processed_seq,
+            real_time_factor=self._real_time_factor(), ticks=self._ticks)

@@ -1,0 +1,310 @@
+"""Drawing one `Snapshot` into the viser scene.
+
+Everything here is world frame, metres, z up, the ground at z = 0. The renderer thread
+calls `SceneRenderer.draw` about 30 times a second; scene nodes are created once and
+then only their poses or points are updated (footprints are rebuilt when the plan or
+the next footstep changes, which happens once per step).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from app.robot_meshes import RobotMeshes
+from walking import model as M
+from walking.contacts import cone_edges_world
+from walking.footsteps import Footstep
+from walking.walker import Snapshot
+
+# --- colours (RGB) ---
+LEFT_RGB = (40, 110, 230)
+RIGHT_RGB = (225, 60, 45)
+NEXT_STEP_RGB = (250, 200, 0)
+DONE_DIM = 0.35  # completed footprints: this much of their colour over light grey
+DIM_BASE_RGB = (205, 205, 205)
+SUPPORT_RGB = (30, 160, 70)
+COM_RGB = (25, 25, 25)
+COM_DESIRED_RGB = (130, 60, 200)
+SWING_PLAN_RGB = (245, 130, 0)
+CONE_RGB = (0, 150, 200)
+FORCE_RGB = (200, 0, 120)
+GROUND_RGB = (246, 246, 242)
+# --- sizes [m] ---
+FOOTPRINT_THICKNESS_M = 0.002
+FOOTPRINT_LIFT_M = 0.001  # above the ground so it does not z-fight the grid
+SUPPORT_LIFT_M = 0.003  # above the footprints
+SUPPORT_LINE_M = 0.006
+CURVE_LINE_M = 0.005
+CONE_LINE_M = 0.0025
+CONE_HEIGHT_M = 0.06
+COM_RADIUS_M = 0.02
+COM_DESIRED_RADIUS_M = 0.012
+COM_GROUND_RADIUS_M = 0.015
+COM_GROUND_FLATTENING = (1.0, 1.0, 0.1)  # the ground projection is a flat disc
+PLUMB_LINE_M = 0.002
+FORCE_SCALE_M_PER_N = 0.0012  # arrow length per newton (about 0.08 m per 70 N)
+FORCE_SHAFT_M = 0.004
+FORCE_HEAD_RADIUS_M = 0.01
+FORCE_HEAD_LENGTH_M = 0.02
+ACTIVE_CONTACT_FORCE_N = 1.0  # a contact point with less normal force is not drawn
+SUPPORT_FILL_OPACITY = 0.35
+FOOTPRINT_OPACITY = 0.9
+# --- ground and camera ---
+GRID_CELL_M = 0.1
+GRID_SECTION_M = 0.5
+GRID_SIZE_M = (6.0, 3.0)
+GRID_CENTRE_M = (1.5, 0.0, 0.0)
+CAMERA_POSITION_M = (1.05, -1.45, 0.85)
+CAMERA_LOOK_AT_M = (0.2, 0.0, 0.35)
+# Every polygon drawn has at most this many vertices (two feet, four corners each).
+MAX_SUPPORT_VERTICES = 2 * 4
+
+
+@dataclass(frozen=True)
+class _FootprintKey:
+    """What the footprints show; they are rebuilt when this changes."""
+
+    steps: tuple[tuple[str, float, float], ...]
+    next_index: int
+
+
+def convex_hull_xy(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull of the xy of `points` (Andrew's monotone chain).
+
+    Returns the hull vertices, (h, 2); collinear points are dropped.
+    """
+    xy = np.unique(np.asarray(points, float)[:, :2], axis=0)  # sorted by x, then y
+    if len(xy) < 3:
+        return xy
+
+    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    def half(seq: Sequence[np.ndarray]) -> list[np.ndarray]:
+        chain: list[np.ndarray] = []
+        for p in seq:
+            while len(chain) >= 2 and cross(chain[-2], chain[-1], p) <= 0:
+                chain.pop()
+            chain.append(p)
+        return chain
+
+    lower, upper = half(list(xy)), half(list(xy[::-1]))
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def polyline_segments(points: np.ndarray, closed: bool = False) -> np.ndarray:
+    """(n, 3) points -> (n - 1, 2, 3) segments (n segments if closed)."""
+    points = np.asarray(points, float)
+    ends = np.roll(points, -1, axis=0) if closed else points[1:]
+    starts = points if closed else points[:-1]
+    return np.stack([starts, ends], axis=1)
+
+
+def friction_cone_segments(apexes_world_m: np.ndarray, mu_tilde: float,
+                           height_m: float = CONE_HEIGHT_M) -> np.ndarray:
+    """Line segments of one linearized friction pyramid per apex: 4 edges and the 4
+    sides of the rim at `height_m` (8 segments per apex), (8 k, 2, 3)."""
+    edges = cone_edges_world(mu_tilde, height_m)  # (4, 3), opening along +z
+    segments = []
+    for apex in apexes_world_m:
+        rim = apex + edges
+        segments.extend(np.stack([np.broadcast_to(apex, rim.shape), rim], axis=1))
+        segments.extend(polyline_segments(rim, closed=True))
+    return np.array(segments).reshape(-1, 2, 3)
+
+
+def footprint_outline_world(centre_world_m: np.ndarray) -> np.ndarray:
+    """The 4 ground corners of a footprint whose support rectangle is centred at
+    `centre_world_m`, foot along +x, (4, 3)."""
+    return M.foot_corners_in_centre_frame() + np.array([centre_world_m[0], centre_world_m[1],
+                                                        0.0])
+
+
+def _dim(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
+    return tuple(int(round(DONE_DIM * c + (1 - DONE_DIM) * b))  # type: ignore[return-value]
+                 for c, b in zip(rgb, DIM_BASE_RGB))
+
+
+def _side_rgb(side: str) -> tuple[int, int, int]:
+    return LEFT_RGB if side == "left" else RIGHT_RGB
+
+
+def footstep_colors(footsteps: Sequence[Footstep], next_index: int) -> np.ndarray:
+    """RGB per footstep: side colour for planned ones, dimmed once done, NEXT_STEP_RGB for
+    the next (or current) landing. (n, 3) uint8."""
+    colors = []
+    for i, step in enumerate(footsteps):
+        if i < next_index:
+            colors.append(_dim(_side_rgb(step.side)))
+        elif i == next_index:
+            colors.append(NEXT_STEP_RGB)
+        else:
+            colors.append(_side_rgb(step.side))
+    return np.array(colors, dtype=np.uint8).reshape(-1, 3)
+
+
+class SceneRenderer:
+    """Creates the scene once and updates it from snapshots."""
+
+    def __init__(self, server: viser.ViserServer, meshes: RobotMeshes) -> None:
+        self._server = server
+        self._meshes = meshes
+        scene = server.scene
+        scene.set_up_direction("+z")
+        server.initial_camera.position = CAMERA_POSITION_M
+        server.initial_camera.look_at = CAMERA_LOOK_AT_M
+        scene.add_grid("/ground", width=GRID_SIZE_M[0], height=GRID_SIZE_M[1],
+                       position=GRID_CENTRE_M, cell_size=GRID_CELL_M,
+                       section_size=GRID_SECTION_M, plane_color=GROUND_RGB,
+                       plane_opacity=1.0, shadow_opacity=0.2)
+        self._robot = [
+            scene.add_mesh_simple(f"/robot/{mesh.name}", mesh.vertices_m, mesh.faces,
+                                  color=mesh.color_rgb, cast_shadow=True)
+            for mesh in meshes.meshes
+        ]
+        self._footprints: viser.BatchedMeshHandle | None = None
+        self._footprint_key: _FootprintKey | None = None
+        box = _box_mesh(M.FOOT_X_MAX_M - M.FOOT_X_MIN_M, M.FOOT_Y_MAX_M - M.FOOT_Y_MIN_M,
+                        FOOTPRINT_THICKNESS_M)
+        self._footprint_mesh = box
+        unit_square = np.zeros((1, 2, 3))
+        self._support_line = scene.add_line_segments(
+            "/support/outline", unit_square, SUPPORT_RGB, thickness=SUPPORT_LINE_M,
+            visible=False)
+        fan_faces = np.array([[0, i, i + 1] for i in range(1, MAX_SUPPORT_VERTICES - 1)],
+                             dtype=np.uint32)
+        self._support_fill = scene.add_mesh_simple(
+            "/support/fill", np.zeros((MAX_SUPPORT_VERTICES, 3), np.float32), fan_faces,
+            color=SUPPORT_RGB, opacity=SUPPORT_FILL_OPACITY, side="double",
+            cast_shadow=False, receive_shadow=False, visible=False)
+        self._com = scene.add_icosphere("/com/actual", COM_RADIUS_M, COM_RGB)
+        self._com_ground = scene.add_icosphere(
+            "/com/ground", COM_GROUND_RADIUS_M, COM_RGB, scale=COM_GROUND_FLATTENING,
+            cast_shadow=False)
+        self._plumb = scene.add_line_segments("/com/plumb", unit_square, COM_RGB,
+                                              thickness=PLUMB_LINE_M)
+        self._com_desired = scene.add_icosphere("/com/desired", COM_DESIRED_RADIUS_M,
+                                                COM_DESIRED_RGB, cast_shadow=False)
+        self._com_plan = scene.add_line_segments("/plan/com", unit_square, COM_DESIRED_RGB,
+                                                 thickness=CURVE_LINE_M, visible=False)
+        self._swing_plan = scene.add_line_segments(
+            "/plan/swing", unit_square, SWING_PLAN_RGB, thickness=CURVE_LINE_M,
+            visible=False)
+        self._cones = scene.add_line_segments("/contacts/cones", unit_square, CONE_RGB,
+                                              thickness=CONE_LINE_M, visible=False)
+        self._forces = scene.add_arrows(
+            "/contacts/forces", unit_square, FORCE_RGB, shaft_radius=FORCE_SHAFT_M,
+            head_radius=FORCE_HEAD_RADIUS_M, head_length=FORCE_HEAD_LENGTH_M,
+            visible=False)
+
+    def draw(self, snap: Snapshot) -> None:
+        """Update every scene node from `snap` (one batch of messages)."""
+        with self._server.atomic():
+            self._draw_robot(snap.q)
+            self._draw_footprints(snap.footsteps, snap.next_footstep_index)
+            self._draw_support(snap)
+            self._draw_com(snap)
+            self._draw_plans(snap)
+            self._draw_contacts(snap)
+
+    # ------------------------------------------------------------------ parts
+    def _draw_robot(self, q: np.ndarray) -> None:
+        poses = self._meshes.poses(q)
+        for handle, position, wxyz in zip(self._robot, poses.positions_world_m, poses.wxyz):
+            handle.position = position
+            handle.wxyz = wxyz
+
+    def _draw_footprints(self, footsteps: tuple[Footstep, ...], next_index: int) -> None:
+        key = _FootprintKey(tuple((s.side, round(float(s.position_world_m[0]), 6),
+                                   round(float(s.position_world_m[1]), 6))
+                                  for s in footsteps), next_index)
+        if key == self._footprint_key:
+            return
+        self._footprint_key = key
+        if self._footprints is not None:
+            self._footprints.remove()
+            self._footprints = None
+        if not footsteps:
+            return
+        n = len(footsteps)
+        positions = np.array([[s.position_world_m[0], s.position_world_m[1],
+                               FOOTPRINT_LIFT_M + FOOTPRINT_THICKNESS_M / 2]
+                              for s in footsteps])
+        vertices, faces = self._footprint_mesh
+        self._footprints = self._server.scene.add_batched_meshes_simple(
+            "/footsteps", vertices, faces,
+            batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+            batched_positions=positions,
+            batched_colors=footstep_colors(footsteps, next_index),
+            opacity=FOOTPRINT_OPACITY, side="double", cast_shadow=False,
+            receive_shadow=False)
+
+    def _draw_support(self, snap: Snapshot) -> None:
+        corners = [snap.foot_corners[s] for s in snap.feet_in_contact]
+        if not corners:
+            self._support_line.visible = False
+            self._support_fill.visible = False
+            return
+        hull = convex_hull_xy(np.vstack(corners))
+        if len(hull) < 3:
+            self._support_line.visible = False
+            self._support_fill.visible = False
+            return
+        hull3 = np.column_stack([hull, np.full(len(hull), SUPPORT_LIFT_M)])
+        self._support_line.points = polyline_segments(hull3, closed=True)
+        self._support_line.visible = True
+        # A fan with a fixed vertex count: pad with the last vertex (zero-area triangles).
+        padded = np.vstack([hull3, np.repeat(hull3[-1:], MAX_SUPPORT_VERTICES - len(hull3),
+                                             axis=0)])[:MAX_SUPPORT_VERTICES]
+        self._support_fill.vertices = padded.astype(np.float32)
+        self._support_fill.visible = True
+
+    def _draw_com(self, snap: Snapshot) -> None:
+        com = np.asarray(snap.com, float)
+        self._com.position = com
+        self._com_ground.position = (com[0], com[1], SUPPORT_LIFT_M)
+        self._plumb.points = np.array([[com, [com[0], com[1], 0.0]]])
+        self._com_desired.position = np.asarray(snap.com_des, float)
+
+    def _draw_plans(self, snap: Snapshot) -> None:
+        for handle, plan in ((self._com_plan, snap.com_plan),
+                             (self._swing_plan, snap.swing_plan)):
+            if len(plan) >= 2:
+                handle.points = polyline_segments(plan)
+                handle.visible = True
+            else:
+                handle.visible = False
+
+    def _draw_contacts(self, snap: Snapshot) -> None:
+        forces = np.asarray(snap.contact_forces, float).reshape(-1, 3)
+        points = np.asarray(snap.contact_points, float).reshape(-1, 3)
+        active = forces[:, 2] > ACTIVE_CONTACT_FORCE_N
+        if not active.any():
+            self._cones.visible = False
+            self._forces.visible = False
+            return
+        self._cones.points = friction_cone_segments(points[active], snap.mu_tilde)
+        self._cones.visible = True
+        tips = points[active] + FORCE_SCALE_M_PER_N * forces[active]
+        self._forces.points = np.stack([points[active], tips], axis=1)
+        self._forces.visible = True
+
+
+def _box_mesh(length_m: float, width_m: float, height_m: float) -> tuple[np.ndarray,
+                                                                         np.ndarray]:
+    """Vertices (8, 3) and faces (12, 3) of a box centred at the origin."""
+    half = np.array([length_m, width_m, height_m]) / 2
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
+    faces = np.array([
+        [0, 2, 3], [0, 3, 1],  # x-
+        [4, 5, 7], [4, 7, 6],  # x+
+        [0, 1, 5], [0, 5, 4],  # y-
+        [2, 6, 7], [2, 7, 3],  # y+
+        [0, 4, 6], [0, 6, 2],  # z-
+        [1, 3, 7], [1, 7, 5],  # z+
+    ], dtype=np.uint32)
+    return corners.astype(np.float32), faces

@@ -1,0 +1,447 @@
+"""The teaching app: a viser server, the side panel, and the renderer thread.
+
+Threads:
+- viser's event loop and its callback pool: callbacks only validate a value (with
+  `walking.params.clamp_value`) and submit a command to the `SimRunner`.
+- the sim thread (`app.runner`): the only code that touches the Walker.
+- the renderer thread (`TeachingApp._render_loop`): about 30 times a second it draws the
+  latest published state, shows notices, and writes the authoritative values back into
+  the controls (so a value a client sent that was clamped, rejected, or slipped past
+  the callbacks never stays on screen).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import socket
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import viser
+
+from app.robot_meshes import RobotMeshes
+from app.runner import (LoadPreset, Notice, NoticeBoard, Pause, Push, Reset, RunnerState,
+                        SetParam, SetSpeed, SimRunner, SingleStep, Speed, Walk)
+from app.scene import FORCE_SCALE_M_PER_N, SceneRenderer
+from walking.errors import ParameterError
+from walking.params import WalkParams, clamp_value, param_fields
+from walking.presets import PRESETS
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8080
+DEFAULT_PRESET = "classroom"
+RENDER_RATE_HZ = 30.0
+STATUS_PERIOD_S = 0.1  # the status text is rewritten at most this often
+# A control whose value differs from the authoritative one is written back once no
+# command for it is pending and no client has touched it for this long.
+RESYNC_GRACE_S = 0.5
+NOTICES_SHOWN = 6
+NOTICE_TOAST_S = 6.0
+# --- push ---
+PUSH_DEFAULT_NS = 3.0
+PUSH_MAX_NS = 15.0
+PUSH_STEP_NS = 0.1
+PUSH_DIRECTIONS = {
+    "forward (+x)": (1.0, 0.0, 0.0),
+    "backward (-x)": (-1.0, 0.0, 0.0),
+    "left (+y)": (0.0, 1.0, 0.0),
+    "right (-y)": (0.0, -1.0, 0.0),
+}
+# --- parameter controls ---
+GROUP_ORDER = ("gait", "contact", "weights", "gains", "sim")
+GROUP_TITLES = {"gait": "Gait", "contact": "Contact and friction", "weights": "Task weights",
+                "gains": "Task gains", "sim": "Simulation"}
+SLIDER_GROUPS = ("gait", "contact", "sim")  # other float groups get number boxes
+SLIDER_DIVISIONS = 100  # a slider's step is about (hi - lo) / this, rounded down to 10^k
+NUMBER_STEP = 0.001
+# Fields that the walker adopts only on Reset (it rebuilds the DART world or reads them
+# at setup). A field's metadata key "applies" overrides this when the backend gives it.
+RESET_ONLY_FIELDS = ("ground_friction", "joint_damping", "torque_limits")
+APPLIES_TEXT = {"tick": "next tick", "step": "next step", "reset": "on Reset"}
+PHASE_TEXT = {
+    "stand": "STAND (standing on both feet)",
+    "dsp": "DSP (double support: CoM shifts)",
+    "ssp_left": "SSP (left foot swinging)",
+    "ssp_right": "SSP (right foot swinging)",
+    "fallen": "FALLEN",
+}
+APPLY_NOTE = (
+    "**When changes apply.** Weights, gains and mu: at the next 1 ms control tick. "
+    "Gait values (step length, spread, CoM offset and height, swing height, T_DSP, "
+    "T_SSP, distance, swing rule, cone): from the next step, when the remaining "
+    "footsteps are re-planned at the next double support. Ground friction, joint damping "
+    "and torque limits: on Reset. Before the walk starts (t = 0) every change applies at "
+    "once.")
+
+
+class PortInUseError(OSError):
+    """The requested port is taken (viser would silently move to another one)."""
+
+
+def port_is_free(host: str, port: int) -> bool:
+    """True if a listening socket could bind (host, port) now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
+def applies_when(f: dataclasses.Field) -> str:
+    """"tick", "step" or "reset": when a change of field `f` reaches the walk."""
+    meta = f.metadata
+    if "applies" in meta:
+        return str(meta["applies"])
+    if meta.get("live"):
+        return "tick"
+    return "reset" if f.name in RESET_ONLY_FIELDS else "step"
+
+
+def slider_step(lo: float, hi: float) -> float:
+    """10^k just below (hi - lo) / SLIDER_DIVISIONS."""
+    span = (hi - lo) / SLIDER_DIVISIONS
+    step = 10.0 ** int(f"{span:e}".split("e")[1])
+    return step
+
+
+def control_label(f: dataclasses.Field) -> str:
+    unit = f.metadata.get("unit", "")
+    name = f.name.replace("_", " ")
+    return f"{name} [{unit}]" if unit else name
+
+
+def control_hint(f: dataclasses.Field) -> str:
+    meta = f.metadata
+    parts = [meta.get("help", "")]
+    if meta["kind"] == "float":
+        unit = f" {meta['unit']}" if meta.get("unit") else ""
+        parts.append(f"range {meta['lo']:g} to {meta['hi']:g}{unit}")
+    parts.append(f"applies: {APPLIES_TEXT[applies_when(f)]}")
+    return "; ".join(p for p in parts if p)
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):
+        return False
+
+
+@dataclass
+class _Control:
+    """A GUI input and where its authoritative value comes from."""
+
+    handle: Any
+    authoritative: Callable[[RunnerState], Any]
+    pending_seq: int = 0  # last command submitted for it (0: none)
+
+
+class TeachingApp:
+    """The whole app: viser server, sim runner, panel and renderer.
+
+    Args:
+        host, port: where to serve. The port must be free (PortInUseError otherwise).
+        preset: the parameter set the walk starts with.
+        verbose: let viser print its own banner.
+    """
+
+    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                 preset: str = DEFAULT_PRESET, verbose: bool = False) -> None:
+        if preset not in PRESETS:
+            raise ParameterError(f"unknown preset {preset!r}; available: {sorted(PRESETS)}")
+        if not port_is_free(host, port):
+            raise PortInUseError(f"port {port} on {host} is already in use")
+        self.server = viser.ViserServer(host=host, port=port, label="iCub walking",
+                                        verbose=verbose)
+        if self.server.get_port() != port:  # taken between the probe and the bind
+            self.server.stop()
+            raise PortInUseError(f"port {port} on {host} is already in use")
+        self.host, self.port = host, port
+        self.server.gui.configure_theme(show_share_button=False, control_width="large",
+                                        brand_color=(40, 110, 230))
+        self.notices = NoticeBoard()
+        self.runner = SimRunner(PRESETS[preset], PRESETS, self.notices)
+        self._preset = preset
+        self._speed = Speed.REAL_TIME
+        self._push_impulse_ns = PUSH_DEFAULT_NS
+        self._push_direction = next(iter(PUSH_DIRECTIONS))
+        self._lock = threading.Lock()  # guards the GUI-side values above and _controls
+        self._controls: dict[str, _Control] = {}
+        self._last_notice_id = 0
+        self._stop = threading.Event()
+        self._render_thread = threading.Thread(target=self._render_loop, name="render",
+                                               daemon=True)
+        self.frames_drawn = 0
+        self.draw_times_s: list[float] = []  # wall time of each scene draw (last 1000)
+        self.scene: SceneRenderer | None = None
+        self._build_panel(PRESETS[preset])
+        self._meshes = RobotMeshes()
+
+    @property
+    def url(self) -> str:
+        shown = "127.0.0.1" if self.host in ("0.0.0.0", "") else self.host
+        return f"http://{shown}:{self.port}/"
+
+    def start(self, timeout_s: float = 60.0) -> None:
+        """Build the walker (in the sim thread) and start drawing."""
+        self.runner.start()
+        state = self.runner.wait_ready(timeout_s)
+        self.scene = SceneRenderer(self.server, self._meshes)
+        self.scene.draw(state.snapshot)
+        self._render_thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._render_thread.is_alive():
+            self._render_thread.join(5.0)
+        self.runner.stop()
+        self.server.stop()
+
+    # ------------------------------------------------------------------ panel
+    def _build_panel(self, params: WalkParams) -> None:
+        gui = self.server.gui
+        gui.add_markdown("**iCub walking under a whole-body QP.** The robot, its planned "
+                         "footsteps and the contact forces are live from the simulation.")
+        with gui.add_folder("Simulation control"):
+            self._status = gui.add_markdown("starting...")
+            walk = gui.add_button("Walk", icon=viser.Icon.PLAYER_PLAY, color="green")
+            pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            step = gui.add_button("Single step (1 ms)", icon=viser.Icon.PLAYER_SKIP_FORWARD)
+            reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, color="red")
+            for button, command in ((walk, Walk()), (pause, Pause()), (step, SingleStep()),
+                                    (reset, Reset())):
+                button.on_click(lambda _event, c=command: self.runner.submit(c))
+            speed = gui.add_dropdown("speed", [s.value for s in Speed],
+                                     initial_value=self._speed.value,
+                                     hint="sim seconds per wall second")
+            speed.on_update(lambda _e: self._on_speed(speed))
+            self._add_gui_control("__speed", speed, lambda _s: self._speed.value)
+            preset = gui.add_dropdown("preset", list(PRESETS), initial_value=self._preset,
+                                      hint="load a named parameter set (applies like any "
+                                      "other change; Reset to start from it)")
+            preset.on_update(lambda _e: self._on_preset(preset))
+            self._add_gui_control("__preset", preset, lambda _s: self._preset)
+        with gui.add_folder("Push the robot"):
+            impulse = gui.add_slider("impulse [N s]", 0.0, PUSH_MAX_NS, PUSH_STEP_NS,
+                                     PUSH_DEFAULT_NS,
+                                     hint=f"range 0 to {PUSH_MAX_NS:g} N s, on the pelvis "
+                                     "during one 1 ms tick")
+            impulse.on_update(lambda _e: self._on_push_impulse(impulse))
+            self._add_gui_control("__push_impulse", impulse,
+                                  lambda _s: self._push_impulse_ns)
+            direction = gui.add_dropdown("direction", list(PUSH_DIRECTIONS),
+                                         initial_value=self._push_direction)
+            direction.on_update(lambda _e: self._on_push_direction(direction))
+            self._add_gui_control("__push_direction", direction,
+                                  lambda _s: self._push_direction)
+            push = gui.add_button("Push", icon=viser.Icon.HAND_STOP)
+            push.on_click(lambda _e: self._on_push())
+        gui.add_markdown(APPLY_NOTE)
+        self._notice_box = gui.add_markdown("**Notices:** none")
+        fields = param_fields()
+        for group in GROUP_ORDER:
+            group_fields = [f for f in fields if f.metadata["group"] == group]
+            if not group_fields:
+                continue
+            with gui.add_folder(GROUP_TITLES.get(group, group),
+                                expand_by_default=group == "gait"):
+                gui.add_markdown(_applies_summary(group_fields))
+                for f in group_fields:
+                    self._add_param_control(f, getattr(params, f.name))
+        gui.add_markdown(
+            "**Legend.** Footprints: blue left, red right, yellow the next landing, faded "
+            "once done. Green: support polygon of the feet in contact. Black ball: CoM, "
+            "with its ground projection; purple: desired CoM and its planned path; "
+            "orange: planned swing-foot path. Cyan: friction pyramids at the loaded "
+            "contact points; magenta arrows: contact forces "
+            f"({FORCE_SCALE_M_PER_N * 100:g} m per 100 N).")
+
+    def _add_gui_control(self, key: str, handle: Any,
+                         authoritative: Callable[[RunnerState], Any]) -> None:
+        self._controls[key] = _Control(handle, authoritative)
+
+    def _add_param_control(self, f: dataclasses.Field, value: Any) -> None:
+        gui = self.server.gui
+        meta = f.metadata
+        label, hint = control_label(f), control_hint(f)
+        if meta["kind"] == "float":
+            lo, hi = float(meta["lo"]), float(meta["hi"])
+            if meta["group"] in SLIDER_GROUPS:
+                handle = gui.add_slider(label, lo, hi, slider_step(lo, hi), float(value),
+                                        hint=hint)
+            else:
+                step = lo if lo > 0 else NUMBER_STEP
+                handle = gui.add_number(f"{label} ({lo:g} to {hi:g})", float(value), min=lo,
+                                        max=hi, step=step, hint=hint)
+        elif meta["kind"] == "choice":
+            handle = gui.add_dropdown(label, list(meta["choices"]), initial_value=value,
+                                      hint=hint)
+        else:
+            handle = gui.add_checkbox(label, bool(value), hint=hint)
+        name = f.name
+        handle.on_update(lambda _event: self._on_param(name, handle))
+        self._controls[name] = _Control(handle, lambda s: getattr(s.params, name))
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_param(self, name: str, handle: Any) -> None:
+        """Validate a client's value and queue it; never touches the walker."""
+        raw = handle.value
+        try:
+            value, notice = clamp_value(name, raw)
+        except ParameterError as err:
+            self.notices.post("warning", f"rejected: {err}")
+            return  # the renderer writes the authoritative value back
+        if notice:
+            self.notices.post("warning", notice)
+        seq = self.runner.submit(SetParam(name, value))
+        with self._lock:
+            self._controls[name].pending_seq = seq
+
+    def _on_preset(self, handle: Any) -> None:
+        name = handle.value
+        if name not in PRESETS:
+            self.notices.post("warning", f"rejected preset {name!r}; available: "
+                              f"{sorted(PRESETS)}")
+            return
+        with self._lock:
+            self._preset = name
+        seq = self.runner.submit(LoadPreset(name))
+        with self._lock:  # every parameter control waits for the preset to land
+            for key, control in self._controls.items():
+                if not key.startswith("__"):
+                    control.pending_seq = seq
+
+    def _on_speed(self, handle: Any) -> None:
+        try:
+            speed = Speed(handle.value)
+        except ValueError:
+            self.notices.post("warning", f"rejected speed {handle.value!r}; choose one of "
+                              f"{[s.value for s in Speed]}")
+            return
+        with self._lock:
+            self._speed = speed
+        self.runner.submit(SetSpeed(speed))
+
+    def _on_push_impulse(self, handle: Any) -> None:
+        raw = handle.value
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)) or raw != raw \
+                or raw in (float("inf"), float("-inf")):
+            self.notices.post("warning", f"rejected push impulse {raw!r}: expected a finite "
+                              "number of N s")
+            return
+        value = min(max(float(raw), 0.0), PUSH_MAX_NS)
+        if value != raw:
+            self.notices.post("warning", f"push impulse {raw:g} clamped to {value:g} N s "
+                              f"(range [0, {PUSH_MAX_NS:g}])")
+        with self._lock:
+            self._push_impulse_ns = value
+
+    def _on_push_direction(self, handle: Any) -> None:
+        if handle.value not in PUSH_DIRECTIONS:
+            self.notices.post("warning", f"rejected push direction {handle.value!r}")
+            return
+        with self._lock:
+            self._push_direction = handle.value
+
+    def _on_push(self) -> None:
+        with self._lock:
+            magnitude, direction = self._push_impulse_ns, PUSH_DIRECTIONS[self._push_direction]
+        self.runner.submit(Push(tuple(magnitude * d for d in direction)))
+
+    # ------------------------------------------------------------------ renderer
+    def _render_loop(self) -> None:
+        period = 1.0 / RENDER_RATE_HZ
+        last_snapshot = None
+        last_status = -1.0
+        next_frame = time.perf_counter()
+        while not self._stop.is_set():
+            state = self.runner.state()
+            try:
+                if state is not None and state.snapshot is not last_snapshot:
+                    start = time.perf_counter()
+                    self.scene.draw(state.snapshot)
+                    self.draw_times_s.append(time.perf_counter() - start)
+                    del self.draw_times_s[:-1000]
+                    self.frames_drawn += 1
+                    last_snapshot = state.snapshot
+                now = time.perf_counter()
+                if state is not None and now - last_status >= STATUS_PERIOD_S:
+                    self._status.content = _status_text(state)
+                    last_status = now
+                    self._resync_controls(state)
+                self._show_notices()
+            except Exception as err:  # keep drawing; report once per failure
+                self.notices.post("error", f"renderer error: {err!r}")
+                time.sleep(period)
+            next_frame += period
+            delay = next_frame - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                next_frame = time.perf_counter()
+
+    def _resync_controls(self, state: RunnerState) -> None:
+        """Write the authoritative value into every control that shows another one."""
+        now = time.time()
+        with self._lock:
+            items = [(c.handle, c.authoritative(state), c.pending_seq)
+                     for c in self._controls.values()]
+        for handle, value, pending_seq in items:
+            if pending_seq > state.processed_seq or _same(handle.value, value):
+                continue
+            if now - handle.update_timestamp < RESYNC_GRACE_S:
+                continue
+            handle.value = value
+
+    def _show_notices(self) -> None:
+        new = self.notices.since(self._last_notice_id)
+        if not new:
+            return
+        self._last_notice_id = new[-1].id
+        shown = self.notices.latest(NOTICES_SHOWN)
+        self._notice_box.content = "**Notices** (newest last):\n\n" + "\n".join(
+            f"- {_notice_line(n)}" for n in shown)
+        for notice in new:
+            if notice.level == "info":
+                continue
+            for client in self.server.get_clients().values():
+                client.add_notification(
+                    notice.level.capitalize(), notice.text, auto_close_seconds=NOTICE_TOAST_S,
+                    color="red" if notice.level == "error" else "yellow")
+
+
+def _notice_line(notice: Notice) -> str:
+    marker = {"info": "", "warning": "⚠ ", "error": "⛔ "}.get(notice.level, "")
+    return f"{marker}{notice.text}"
+
+
+def _applies_summary(fields: list[dataclasses.Field]) -> str:
+    whens = {applies_when(f) for f in fields}
+    if len(whens) == 1:
+        return f"*Changes here apply {APPLIES_TEXT[whens.pop()]}.*"
+    parts = [f"{f.name.replace('_', ' ')}: {APPLIES_TEXT[applies_when(f)]}" for f in fields]
+    return "*Changes apply:* " + "; ".join(parts) + "."
+
+
+def _status_text(state: RunnerState) -> str:
+    snap = state.snapshot
+    phase = PHASE_TEXT.get(snap.phase, snap.phase)
+    if snap.fell:
+        mode = f"**FELL:** {snap.fall_reason or snap.message}. Press Reset."
+    elif snap.finished:
+        mode = "**finished** (standing at the end). Press Reset to walk again."
+    elif state.running:
+        mode = (f"**walking** at {state.speed.value}, measured "
+                f"{state.real_time_factor:.2f}x real time")
+    else:
+        mode = "**paused**" + (" at the initial state" if snap.t == 0.0 else "")
+    done = min(snap.next_footstep_index, len(snap.footsteps))
+    contact = ", ".join(snap.feet_in_contact) or "none"
+    return (f"**Phase:** {phase}  \n**Sim time:** {snap.t:.3f} s  \n{mode}  \n"
+            f"**Footsteps done:** {done} of {len(snap.footsteps)}; "
+            f"**feet in contact:** {contact}")

@@ -1,0 +1,26 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from walking.model import load_robot_model
+
+
+@pytest.fixture(scope="session")
+def robot():
+    return load_robot_model()
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(1234)
+
+
+def random_state(robot, rng):
+    """A random configuration (limited joint range) and velocity."""
+    q = pin.neutral(robot.model)
+    q[:3] = rng.uniform(-1, 1, 3)
+    quat = rng.normal(size=4)
+    q[3:7] = quat / np.linalg.norm(quat)
+    q[7:] = rng.uniform(-0.8, 0.8, robot.na)
+    v = rng.normal(size=robot.nv)
+    return q, v

@@ -1,0 +1,35 @@
+import pytest
+
+from walking.feasibility import check_feasibility, convex_hull, _distance_outside_box
+from walking.presets import PRESETS
+
+import numpy as np
+
+
+@pytest.fixture(scope="module")
+def seed_report():
+    return check_feasibility(PRESETS["seed"])
+
+
+def test_seed_is_reported_infeasible_with_reasons(seed_report):
+    r = seed_report
+    assert not r.feasible
+    kinds = {v.requirement for v in r.violations}
+    assert {"joint torque", "friction", "centre of pressure"} <= kinds
+    assert r.max_torque_ratio > 5
+    assert r.peak_com_horizontal_acc_m_s2 > 20
+    assert "N m" in r.summary()
+
+
+def test_calm_gait_needs_no_impossible_torque():
+    r = check_feasibility(PRESETS["classroom"])
+    assert r.max_torque_ratio < 1.0
+    assert r.min_vertical_force_n > 0
+    assert r.max_friction_ratio < 0.2
+
+
+def test_zmp_distance_helper():
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    assert len(convex_hull(np.vstack([square, [[0.5, 0.5]]]))) == 4
+    assert _distance_outside_box(np.array([0.5, 0.5]), square) == 0.0
+    assert _distance_outside_box(np.array([2.0, 0.5]), square) == pytest.approx(1.0)

@@ -1,0 +1,66 @@
+import numpy as np
+import pinocchio as pin
+
+from tests.conftest import random_state
+from walking import model as M
+from walking.sim import DartSim
+
+
+def test_model_sizes(robot):
+    assert robot.nq == 36 and robot.nv == 35 and robot.na == 29
+    assert abs(robot.mass_kg - 28.347) < 1e-3
+
+
+def test_quaternion_rule_matches_pinocchio(rng):
+    for _ in range(20):
+        rotvec = rng.normal(size=3)
+        quat = M.quat_xyzw_from_rotvec(rotvec)
+        R = pin.Quaternion(quat[3], *quat[:3]).toRotationMatrix()
+        assert np.allclose(R, pin.exp3(rotvec), atol=1e-12)
+    assert np.allclose(M.quat_xyzw_from_rotvec(np.zeros(3)), [0, 0, 0, 1])
+
+
+def test_state_round_trips(robot, rng):
+    for _ in range(20):
+        q, v = random_state(robot, rng)
+        q_back = M.q_dart_to_pin(M.q_pin_to_dart(q))
+        # q and -q are the same rotation
+        assert np.allclose(pin.difference(robot.model, q, q_back), 0, atol=1e-10)
+        R = M.base_rotation_from_q_pin(q)
+        assert np.allclose(M.v_dart_to_pin(M.v_pin_to_dart(v, R), R), v, atol=1e-12)
+
+
+def test_dart_and_pinocchio_agree_on_poses_and_velocities(robot, rng):
+    sim = DartSim()
+    data = robot.model.createData()
+    for _ in range(5):
+        q, v = random_state(robot, rng)
+        sim.set_state(q, v)
+        pin.forwardKinematics(robot.model, data, q, v)
+        pin.updateFramePlacements(robot.model, data)
+        for name in ("l_sole", "r_sole", "chest", "root_link"):
+            fid = robot.model.getFrameId(name)
+            T_dart = sim.body_transform(name)
+            assert np.allclose(T_dart, data.oMf[fid].homogeneous, atol=1e-9), name
+            body = sim.skel.getBodyNode(name)
+            v_pin = pin.getFrameVelocity(robot.model, data, fid,
+                                         pin.LOCAL_WORLD_ALIGNED).vector
+            assert np.allclose(body.getLinearVelocity(), v_pin[:3], atol=1e-9), name
+            assert np.allclose(body.getAngularVelocity(), v_pin[3:], atol=1e-9), name
+        q2, v2 = sim.state()
+        assert np.allclose(pin.difference(robot.model, q, q2), 0, atol=1e-10)
+        assert np.allclose(v2, v, atol=1e-10)
+        assert np.allclose(sim.com_world_m(), pin.centerOfMass(robot.model, data, q), atol=1e-9)
+
+
+def test_standing_configuration(robot):
+    q = M.standing_configuration(robot, 0.06, 0.47)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    for side, y in (("left", 0.06), ("right", -0.06)):
+        placement = data.oMf[robot.foot_frame_id[side]]
+        assert np.allclose(placement.translation, [0, y, 0], atol=1e-5)
+        assert np.allclose(placement.rotation, np.eye(3), atol=1e-5)
+    assert np.allclose(pin.centerOfMass(robot.model, data, q), [0, 0, 0.47], atol=1e-5)
+    knee = q[7 + M.joint_index(robot, "l_knee")]
+    assert knee < -0.3  # bent, not hyperextended

@@ -1,0 +1,98 @@
+import numpy as np
+import pytest
+
+from walking import model as M
+from walking.contacts import pyramid_mu
+from walking.errors import QPError
+from walking.kinematics import Kinematics
+from walking.qp import WholeBodyQP
+from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
+from walking.trajectories import Reference
+
+MU = pyramid_mu(0.7, "inner")
+
+
+@pytest.fixture(scope="module")
+def standing(robot):
+    q = M.standing_configuration(robot, 0.06, 0.47)
+    kin = Kinematics(robot)
+    rng = np.random.default_rng(7)
+    kin.update(q, rng.normal(scale=0.05, size=robot.nv))
+    return q, kin
+
+
+def tasks_for(robot, kin, q0, com_offset=(0.0, 0.0, 0.0)):
+    zero = np.zeros(3)
+    com_ref = Reference(np.array([0.0, 0.0, 0.47]) + np.array(com_offset), zero, zero)
+    terms = [com_task(kin, com_ref, 100.0, 10.0)]
+    for s in M.SIDES:
+        fid = robot.foot_frame_id[s]
+        ref = Reference(kin.position(fid).copy(), zero, zero)
+        terms.append(pose_task(kin, fid, ref, np.eye(3), 100.0, 100.0, s))
+    terms.append(orientation_task(kin, robot.chest_frame_id, kin.rotation(robot.chest_frame_id),
+                                  100.0, 1.0, "chest"))
+    terms.append(posture_task(kin, q0, 10.0, 0.01))
+    return terms
+
+
+@pytest.mark.parametrize("sides", [("left", "right"), ("left",), ("right",)])
+def test_reduced_qp_equals_full_qp(robot, standing, sides):
+    q0, kin = standing
+    terms = tasks_for(robot, kin, q0, com_offset=(0.01, 0.02, 0.0))
+    full = WholeBodyQP(robot, sides, eliminate_torques=False).solve(kin, terms, MU, 1e-6, True)
+    red = WholeBodyQP(robot, sides, eliminate_torques=True).solve(kin, terms, MU, 1e-6, True)
+    # Same minimizer up to the solver's tolerance (QP_EPS_ABS on a problem whose forces are
+    # hundreds of newtons): agreement to 1e-5 relative.
+    scale_f = np.abs(full.forces_n).max()
+    assert np.allclose(full.forces_n, red.forces_n, atol=1e-5 * scale_f)
+    assert np.allclose(full.tau_nm, red.tau_nm, atol=1e-5 * scale_f)
+    assert np.allclose(full.dv, red.dv, atol=1e-5 * np.abs(full.dv).max())
+
+
+@pytest.mark.parametrize("eliminate", [True, False])
+def test_solution_satisfies_dynamics_friction_and_limits(robot, standing, eliminate):
+    q0, kin = standing
+    qp = WholeBodyQP(robot, ("left", "right"), eliminate_torques=eliminate)
+    sol = qp.solve(kin, tasks_for(robot, kin, q0, (0.0, 0.03, 0.0)), MU, 1e-6, True)
+    Jc = qp.contact_jacobian(kin)
+    tau_full = np.r_[np.zeros(6), sol.tau_nm]
+    residual = kin.M @ sol.dv + kin.h - tau_full - Jc.T @ sol.forces_n.reshape(-1)
+    assert np.abs(residual).max() < 1e-3
+    f = sol.forces_n
+    assert (f[:, 2] >= -1e-6).all()
+    assert (np.abs(f[:, 0]) <= MU * f[:, 2] + 1e-5).all()
+    assert (np.abs(f[:, 1]) <= MU * f[:, 2] + 1e-5).all()
+    assert (np.abs(sol.tau_nm) <= robot.effort_limit_nm + 1e-5).all()
+    assert f[:, 2].sum() == pytest.approx(robot.mass_kg * 9.81, rel=0.2)
+
+
+def test_torque_limits_bind_when_asked_for_too_much(robot, standing):
+    q0, kin = standing
+    terms = tasks_for(robot, kin, q0, (0.0, 0.0, 0.3))  # a violent jump
+    qp = WholeBodyQP(robot, ("left", "right"))
+    limited = qp.solve(kin, terms, MU, 1e-6, True)
+    free = WholeBodyQP(robot, ("left", "right")).solve(kin, terms, MU, 1e-6, False)
+    assert (np.abs(limited.tau_nm) <= robot.effort_limit_nm + 1e-5).all()
+    assert (np.abs(free.tau_nm) > robot.effort_limit_nm + 1e-3).any()
+
+
+def test_nan_data_raises(robot, standing):
+    q0, kin = standing
+    terms = tasks_for(robot, kin, q0)
+    bad = TaskTerm("bad", terms[0].jacobian, np.full(3, np.nan), 1.0, np.zeros(3))
+    with pytest.raises(QPError) as err:
+        WholeBodyQP(robot, ("left",)).solve(kin, [*terms, bad], MU, 1e-6, True)
+    assert err.value.status == "NON_FINITE"
+
+
+def test_extreme_weights_still_finite_or_raise(robot, standing):
+    q0, kin = standing
+    terms = tasks_for(robot, kin, q0, (0.0, 0.5, 0.0))
+    heavy = [TaskTerm(t.name, t.jacobian, t.target, t.weight * 1e8, t.error) for t in terms]
+    try:
+        sol = WholeBodyQP(robot, ("right",)).solve(kin, heavy, MU, 1e-9, True)
+    except QPError as err:
+        assert err.status
+    else:
+        assert np.isfinite(sol.tau_nm).all()
+        assert (np.abs(sol.tau_nm) <= robot.effort_limit_nm + 1e-4).all()
