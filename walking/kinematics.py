@@ -71,16 +71,15 @@ class Kinematics:
         v_p = v_o + omega x r = v_o - [r]x omega, with r = R p_local (world axes).
         """
         J = self.jacobian(frame_id)
-        R = self.rotation(frame_id)
-        r = points_local_m @ R.T  # (k, 3)
+        r = points_local_m @ self.rotation(frame_id).T  # (k, 3)
         J_lin, J_ang = J[:3], J[3:]
-        out = np.empty((3 * len(r), J.shape[1]))
-        for i, (rx, ry, rz) in enumerate(r):
-            # -[r]x = [[0, rz, -ry], [-rz, 0, rx], [ry, -rx, 0]]
-            out[3 * i + 0] = J_lin[0] + rz * J_ang[1] - ry * J_ang[2]
-            out[3 * i + 1] = J_lin[1] - rz * J_ang[0] + rx * J_ang[2]
-            out[3 * i + 2] = J_lin[2] + ry * J_ang[0] - rx * J_ang[1]
-        return out
+        # -[r]x J_ang, row by row: (r_z w_y - r_y w_z, r_x w_z - r_z w_x, r_y w_x - r_x w_y)
+        cross = np.empty((len(r), 3, J.shape[1]))
+        cross[:, 0] = r[:, 2, None] * J_ang[1] - r[:, 1, None] * J_ang[2]
+        cross[:, 1] = r[:, 0, None] * J_ang[2] - r[:, 2, None] * J_ang[0]
+        cross[:, 2] = r[:, 1, None] * J_ang[0] - r[:, 0, None] * J_ang[1]
+        cross += J_lin
+        return cross.reshape(3 * len(r), J.shape[1])
 
     def points_world(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
         oMf = self.data.oMf[frame_id]

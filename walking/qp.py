@@ -71,9 +71,18 @@ class WholeBodyQP:
         self._qp = self._new_solver()
         self._initialized = False
         self._mu_tilde: float | None = None
+        # QP data, preallocated and refilled every tick.
         self._C = np.zeros((self.n_in, self.n))
         self._l = np.zeros(self.n_in)
         self._u = np.zeros(self.n_in)
+        self._H = np.zeros((self.n, self.n))
+        self._g = np.zeros(self.n)
+        self._A = np.zeros((self.n_eq, self.n))
+        self._b = np.zeros(self.n_eq)
+        self._l_box = np.full(self.n, -QP_BIG)
+        self._u_box = np.full(self.n, QP_BIG)
+        self._diag = np.diag_indices(self.n)
+        self._no_limit = np.full(self.na, QP_BIG)
 
     def _set_friction(self, mu_tilde: float) -> None:
         if self._mu_tilde == mu_tilde:
@@ -94,44 +103,48 @@ class WholeBodyQP:
     def solve(self, kin: Kinematics, tasks: list[TaskTerm], mu_tilde: float,
               regularization: float, torque_limits: bool) -> QPSolution:
         """Solve at the state in `kin`. Raises QPError when there is no usable solution."""
-        nv, na, nf, n = self.nv, self.na, self.nf, self.n
+        nv, na, n, f0 = self.nv, self.na, self.n, self._f0
         M, h = kin.M, kin.h
         Jc = self.contact_jacobian(kin)
-        H = np.zeros((n, n))
-        g = np.zeros(n)
-        for task in tasks:
-            if task.inactive:
-                continue
-            J, w = task.jacobian, task.weight
-            H[:nv, :nv] += w * (J.T @ J)
-            g[:nv] -= w * (J.T @ task.target)
-        H[np.diag_indices(n)] += regularization
+        # Q = sum_i w_i W_i^T W_i + r I and q = -sum_i w_i W_i^T t_i, with W_i = [J_i 0]:
+        # one product of the stacked sqrt(w_i) J_i.
+        active = [t for t in tasks if not t.inactive]
+        sqrt_w = np.concatenate([np.full(len(t.target), np.sqrt(t.weight)) for t in active])
+        W = np.vstack([t.jacobian for t in active]) * sqrt_w[:, None]
+        target = np.concatenate([t.target for t in active]) * sqrt_w
+        H = self._H
+        g = self._g
+        H.fill(0.0)
+        g.fill(0.0)
+        H[:nv, :nv] = W.T @ W
+        g[:nv] = -(W.T @ target)
+        H[self._diag] += regularization
         self._set_friction(mu_tilde)
-        tau_max = self.robot.effort_limit_nm if torque_limits else np.full(na, QP_BIG)
+        tau_max = self.robot.effort_limit_nm if torque_limits else self._no_limit
+        A, b = self._A, self._b
         if self.eliminate_torques:
             # u = B x + h_a with B = [M_a, -J_a^T]
-            B = np.hstack([M[NV_BASE:], -Jc[:, NV_BASE:].T])
+            B = self._C[self.n_friction:]
+            B[:, :nv] = M[NV_BASE:]
+            B[:, f0:] = -Jc[:, NV_BASE:].T
             h_a = h[NV_BASE:]
             H += regularization * (B.T @ B)
             g += regularization * (B.T @ h_a)
-            A = np.hstack([M[:NV_BASE], -Jc[:, :NV_BASE].T])
-            b = -h[:NV_BASE]
-            self._C[self.n_friction:] = B
-            self._l[self.n_friction:] = -tau_max - h_a
-            self._u[self.n_friction:] = tau_max - h_a
+            A[:, :nv] = M[:NV_BASE]
+            A[:, f0:] = -Jc[:, :NV_BASE].T
+            b[:] = -h[:NV_BASE]
+            np.subtract(-tau_max, h_a, out=self._l[self.n_friction:])
+            np.subtract(tau_max, h_a, out=self._u[self.n_friction:])
             box = {}
         else:
-            S = np.zeros((nv, na))
-            S[NV_BASE:] = np.eye(na)
-            A = np.hstack([M, -S, -Jc.T])
-            b = -h
-            l_box = np.full(n, -QP_BIG)
-            u_box = np.full(n, QP_BIG)
-            l_box[nv:nv + na] = -tau_max
-            u_box[nv:nv + na] = tau_max
-            box = {"l_box": l_box, "u_box": u_box}
-        if not (np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(A).all()
-                and np.isfinite(b).all()):
+            A[:, :nv] = M
+            A[NV_BASE:, nv:nv + na] = -np.eye(na)
+            A[:, f0:] = -Jc.T
+            b[:] = -h
+            self._l_box[nv:nv + na] = -tau_max
+            self._u_box[nv:nv + na] = tau_max
+            box = {"l_box": self._l_box, "u_box": self._u_box}
+        if not (np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(b).all()):
             raise QPError("NON_FINITE", "non-finite QP data (state or task targets)")
         start = time.perf_counter()
         if not self._initialized:
@@ -149,7 +162,7 @@ class WholeBodyQP:
         if not np.isfinite(x).all():
             raise QPError("NON_FINITE", "solution has NaN or inf")
         dv = x[:nv].copy()
-        f = x[self._f0:].copy()
+        f = x[f0:].copy()
         if self.eliminate_torques:
             tau = M[NV_BASE:] @ dv + h[NV_BASE:] - Jc[:, NV_BASE:].T @ f
         else:

@@ -24,16 +24,7 @@ CSV_COLUMNS = (
 
 
 def log_arrays(walker: Walker) -> dict[str, np.ndarray]:
-    logs = walker.logs
-    return {
-        "t": np.array([lg.t for lg in logs]),
-        "phase": np.array([lg.phase for lg in logs]),
-        "com_des": np.array([lg.com_des for lg in logs]).reshape(-1, 3),
-        "com": np.array([lg.com for lg in logs]).reshape(-1, 3),
-        **{f"{s}_des": np.array([lg.foot_des[s] for lg in logs]).reshape(-1, 3)
-           for s in M.SIDES},
-        **{s: np.array([lg.foot[s] for lg in logs]).reshape(-1, 3) for s in M.SIDES},
-    }
+    return walker.log.arrays()
 
 
 def rms(a: np.ndarray, b: np.ndarray) -> float:
@@ -107,14 +98,15 @@ def write_csv(walker: Walker, path: Path) -> None:
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(CSV_COLUMNS)
-        for lg in walker.logs:
+        a = walker.log.arrays()
+        numbers = np.column_stack([a["com_des"], a["com"], a["left_des"], a["left"],
+                                   a["right_des"], a["right"]])
+        for i in range(len(walker.log)):
             writer.writerow(
-                [f"{lg.t:.4f}", lg.phase]
-                + [f"{v:.6f}" for v in (*lg.com_des, *lg.com, *lg.foot_des["left"],
-                                        *lg.foot["left"], *lg.foot_des["right"],
-                                        *lg.foot["right"])]
-                + [f"{lg.force_z['left']:.3f}", f"{lg.force_z['right']:.3f}",
-                   f"{lg.qp_solve_us:.1f}", lg.qp_status])
+                [f"{a['t'][i]:.4f}", a["phase"][i]]
+                + [f"{v:.6f}" for v in numbers[i]]
+                + [f"{a['f_left_z'][i]:.3f}", f"{a['f_right_z'][i]:.3f}",
+                   f"{a['qp_solve_us'][i]:.1f}", a["qp_status"][i]])
 
 
 def write_plots(walker: Walker, out_dir: Path) -> list[Path]:

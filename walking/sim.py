@@ -8,7 +8,8 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
 - Collision: every robot collision shape is removed and each foot gets one box
   (0.1565 x 0.061 x 0.02 m, bottom on the sole plane), giving 4 contacts per foot, like
   the 4 contact points of the method. The ground is a welded box with its top at z = 0.
-  Non-foot contact with the ground is detected kinematically (see `lowest_body_height`).
+  Non-foot contact with the ground is detected kinematically by the walker (origins of
+  NON_FOOT_BODIES near the ground).
 - URDF joint damping (1 N m s/rad in the URDF) is replaced by `joint_damping`.
 - Position limits are not enforced by DART (the QP posture task keeps joints away).
 """
@@ -29,10 +30,9 @@ from walking.errors import ModelError
 TIME_STEP_S = 0.001
 GROUND_SIZE_M = (20.0, 20.0, 0.1)
 GRAVITY_M_S2 = 9.81
-# Bodies whose origins, when this close to the ground, mean a non-foot contact (a fall).
+# Bodies whose origins near the ground mean a non-foot contact (a fall; the walker checks).
 NON_FOOT_BODIES = ("l_hand", "r_hand", "l_lower_leg", "r_lower_leg", "root_link", "head",
                    "l_forearm", "r_forearm", "chest")
-NON_FOOT_CONTACT_HEIGHT_M = 0.05
 
 
 @contextlib.contextmanager
@@ -92,8 +92,6 @@ class DartSim:
         self.world.addSkeleton(self._ground)
         self._foot_bodies = {side: skel.getBodyNode(M.SOLE_FRAME[side].replace("sole", "foot"))
                              for side in M.SIDES}
-        self._body_to_side = {self._foot_bodies[s].getName(): s for s in M.SIDES}
-        self._non_foot = [skel.getBodyNode(n) for n in NON_FOOT_BODIES]
         self._pelvis = skel.getBodyNode(M.PELVIS_FRAME)
         self._zeros6 = np.zeros(6)
         self._pending_force: np.ndarray | None = None
@@ -180,30 +178,34 @@ class DartSim:
             self._pending_force = None
 
     # --- measurements ---
-    def foot_contacts(self) -> dict[str, FootContact]:
-        points = {s: [] for s in M.SIDES}
-        forces = {s: [] for s in M.SIDES}
-        for c in self.world.getLastCollisionResult().getContacts():
-            b1 = c.collisionObject1.getShapeFrame().asShapeNode().getBodyNodePtr().getName()
-            b2 = c.collisionObject2.getShapeFrame().asShapeNode().getBodyNodePtr().getName()
-            if b1 in self._body_to_side:
-                side, sign = self._body_to_side[b1], 1.0
-            elif b2 in self._body_to_side:
-                side, sign = self._body_to_side[b2], -1.0
-            else:
-                continue
-            points[side].append(np.array(c.point))
-            forces[side].append(sign * np.array(c.force))
-        out = {}
-        for s in M.SIDES:
-            p = np.array(points[s]).reshape(-1, 3)
-            f = np.array(forces[s]).reshape(-1, 3)
-            out[s] = FootContact(f.sum(axis=0) if len(f) else np.zeros(3), p, f)
-        return out
+    def foot_contacts(self, foot_centres_world_m: dict[str, np.ndarray] | None = None
+                      ) -> dict[str, FootContact]:
+        """Contacts of the last step, per foot (world frame, force acting on the foot).
 
-    def lowest_non_foot_height_m(self) -> float:
-        """Lowest origin height of the bodies in NON_FOOT_BODIES (a fall if near 0)."""
-        return min(float(b.getWorldTransform().translation()[2]) for b in self._non_foot)
+        Only the foot boxes collide, and only with the ground, so each contact is a foot
+        touching the ground: it belongs to the nearer foot centre, and the force on the
+        foot is the one that pushes it up (DART reports it on collision object 1, which can
+        be either body). Pass the foot centres if they are known already.
+        """
+        if foot_centres_world_m is None:
+            foot_centres_world_m = {s: self.foot_centre_world_m(s) for s in M.SIDES}
+        result = self.world.getLastCollisionResult()
+        n = result.getNumContacts()
+        points = np.empty((n, 3))
+        forces = np.empty((n, 3))
+        for i in range(n):
+            c = result.getContact(i)
+            points[i] = c.point
+            forces[i] = c.force
+        forces[forces[:, 2] < 0] *= -1.0
+        d_left = np.sum((points[:, :2] - foot_centres_world_m["left"][:2]) ** 2, axis=1)
+        d_right = np.sum((points[:, :2] - foot_centres_world_m["right"][:2]) ** 2, axis=1)
+        left = d_left <= d_right
+        out = {}
+        for s, mask in (("left", left), ("right", ~left)):
+            f = forces[mask]
+            out[s] = FootContact(f.sum(axis=0), points[mask], f)
+        return out
 
     def com_world_m(self) -> np.ndarray:
         """Whole-body CoM from DART."""

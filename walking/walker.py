@@ -21,35 +21,22 @@ from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
 from walking.params import WalkParams
 from walking.qp import QPSolution, WholeBodyQP
-from walking.sim import TIME_STEP_S, DartSim
+from walking.recorder import Recorder
+from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim
 from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
 from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
 
 # --- fall detection ---
 FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
 FALL_TILT_RAD = 0.7  # pelvis z axis this far from vertical
+NON_FOOT_CONTACT_M = 0.05  # a NON_FOOT_BODIES origin this close to the ground
+# --- end of a walk ---
+FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finished
 # --- faults ---
 QP_HOLD_MAX_TICKS = 20  # hold the last good torques this many ticks, then stop
 # --- touchdown ---
 TOUCHDOWN_FORCE_N = 5.0  # vertical force on the swing foot that counts as touchdown
 TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing end
-
-
-@dataclass(frozen=True)
-class TickLog:
-    """One control tick, world frame; 'actual' values come from the DART state."""
-
-    t: float
-    phase: str
-    com_des: np.ndarray
-    com: np.ndarray
-    foot_des: dict[str, np.ndarray]
-    foot: dict[str, np.ndarray]
-    force_z: dict[str, float]
-    qp_solve_us: float
-    qp_status: str
-    qp_iterations: int
-    tau: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -103,6 +90,8 @@ class Walker:
             for sides in (("left", "right"), ("left",), ("right",))
         }
         self.sim: DartSim | None = None
+        self._non_foot_frames = [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES]
+        self._contacts = None
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -134,7 +123,7 @@ class Walker:
         self.fall_time_s: float | None = None
         self.message = ""
         self.stats = WalkStats(peak_tau_nm=np.zeros(self.robot.na))
-        self.logs: list[TickLog] = []
+        self.log = Recorder(self.robot.na)
         self._last_solution: QPSolution | None = None
         self._hold_ticks = 0
         self._pending_params: WalkParams | None = None
@@ -228,9 +217,6 @@ class Walker:
             self._apply_pending_params()
         self._start_phase()
 
-    def _swing_landed(self, side: str) -> bool:
-        return self.sim.foot_contacts()[side].force_world_n[2] > TOUCHDOWN_FORCE_N
-
     # ------------------------------------------------------------------ control
     def _references(self) -> tuple[Reference, dict[str, Reference]]:
         t = self.phase_time
@@ -290,12 +276,18 @@ class Walker:
         start = time.perf_counter()
         q, v = self.sim.state()
         self.kin.update(q, v)
+        contacts = self.sim.foot_contacts(  # of the last physics step
+            {s: self.kin.position(self.robot.foot_frame_id[s]) for s in M.SIDES})
+        self._contacts = contacts
+        if self._check_fall(q, v):
+            return
         spec = self.spec
         # Phase transitions (time-based; a swing waits for touchdown up to a bound).
         if self.phase_time >= spec.duration_s - 1e-9:
             side = spec.phase.swing_side
             overdue = self.phase_time - spec.duration_s
-            if side is None or self._swing_landed(side) or overdue >= TOUCHDOWN_WAIT_MAX_S:
+            landed = side is not None and contacts[side].force_world_n[2] > TOUCHDOWN_FORCE_N
+            if side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
                 self._advance_phase()
         com_ref, foot_refs = self._references()
         terms = self.task_terms(com_ref, foot_refs)
@@ -317,24 +309,19 @@ class Walker:
         if self.params.torque_limits:
             tau = np.clip(tau, -self.robot.effort_limit_nm, self.robot.effort_limit_nm)
         np.maximum(self.stats.peak_tau_nm, np.abs(tau), out=self.stats.peak_tau_nm)
+        if self._log_enabled:
+            # Desired and actual at the same instant; actual = DART's state (q, v read from
+            # DART this tick) through forward kinematics.
+            kin, robot = self.kin, self.robot
+            self.log.append(
+                self.sim.time_s, self.spec.phase, com_ref.position, kin.com,
+                {s: foot_refs[s].position for s in M.SIDES},
+                {s: kin.position(robot.foot_frame_id[s]) for s in M.SIDES},
+                {s: contacts[s].force_world_n[2] for s in M.SIDES},
+                solve_us, status, iters, tau)
         self.sim.step(tau)
         self.phase_time += TIME_STEP_S
         self.stats.tick_us.append((time.perf_counter() - start) * 1e6)
-        if self._log_enabled:
-            self._log(com_ref, foot_refs, status, solve_us, iters, tau)
-        self._check_fall()
-
-    def _log(self, com_ref: Reference, foot_refs: dict[str, Reference], status: str,
-             solve_us: float, iters: int, tau: np.ndarray) -> None:
-        sim = self.sim
-        contacts = sim.foot_contacts()
-        self.logs.append(TickLog(
-            t=sim.time_s, phase=self.spec.phase.value, com_des=com_ref.position.copy(),
-            com=sim.com_world_m(),
-            foot_des={s: foot_refs[s].position.copy() for s in M.SIDES},
-            foot={s: sim.foot_centre_world_m(s) for s in M.SIDES},
-            force_z={s: float(contacts[s].force_world_n[2]) for s in M.SIDES},
-            qp_solve_us=solve_us, qp_status=status, qp_iterations=iters, tau=tau.copy()))
 
     # ------------------------------------------------------------------ faults
     def _declare_fall(self, reason: str) -> None:
@@ -343,20 +330,26 @@ class Walker:
         self.fall_time_s = self.sim.time_s
         self.message = f"fell at t = {self.sim.time_s:.3f} s: {reason}"
 
-    def _check_fall(self) -> None:
-        sim = self.sim
-        if not sim.state_is_finite():
+    def _check_fall(self, q: np.ndarray, v: np.ndarray) -> bool:
+        """Fall detection on the state read from DART this tick (so within one tick of
+        the event): non-finite state, pelvis too low or tilted, a non-foot body at the
+        ground. Declares the fall and returns True."""
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             self._declare_fall("non-finite simulation state")
-            return
-        T = sim.body_transform(M.PELVIS_FRAME)
-        height = T[2, 3]
-        tilt = math.acos(max(-1.0, min(1.0, T[2, 2])))
+            return True
+        kin = self.kin
+        T = kin.placement(self.robot.pelvis_frame_id)
+        height = T.translation[2]
+        tilt = math.acos(max(-1.0, min(1.0, T.rotation[2, 2])))
         if height < FALL_PELVIS_HEIGHT_M:
             self._declare_fall(f"pelvis height {height:.3f} m < {FALL_PELVIS_HEIGHT_M} m")
         elif tilt > FALL_TILT_RAD:
             self._declare_fall(f"pelvis tilt {tilt:.2f} rad > {FALL_TILT_RAD} rad")
-        elif (low := sim.lowest_non_foot_height_m()) < NON_FOOT_CONTACT_M:
-            self._declare_fall(f"a non-foot body touched the ground (height {low:.3f} m)")
+        else:
+            low = min(kin.position(fid)[2] for fid in self._non_foot_frames)
+            if low < NON_FOOT_CONTACT_M:
+                self._declare_fall(f"a non-foot body touched the ground (height {low:.3f} m)")
+        return self.fell
 
     # ------------------------------------------------------------------ running
     def run(self, max_sim_time_s: float | None = None) -> None:
@@ -377,8 +370,6 @@ class Walker:
         self.sim.push(np.asarray(impulse_world_ns, float) / TIME_STEP_S)
 
 
-FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finished
-NON_FOOT_CONTACT_M = 0.05
 LIVE_FIELDS = tuple(
     f.name for f in __import__("dataclasses").fields(WalkParams) if f.metadata.get("live"))
 

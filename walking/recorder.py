@@ -1,0 +1,77 @@
+"""Per-tick log of a walk in preallocated columns (no per-tick Python objects)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from walking.fsm import Phase
+
+PHASES = tuple(Phase)
+PHASE_CODE = {p: i for i, p in enumerate(PHASES)}
+QP_STATUSES = ("SOLVED", "HELD", "MAX_ITER_REACHED", "PRIMAL_INFEASIBLE", "DUAL_INFEASIBLE",
+               "SOLVED_CLOSEST_PRIMAL_FEASIBLE", "NOT_RUN", "NON_FINITE")
+STATUS_CODE = {s: i for i, s in enumerate(QP_STATUSES)}
+
+# Column layout of one row (world frame, SI).
+COLUMNS = {
+    "t": 1, "phase": 1, "com_des": 3, "com": 3, "left_des": 3, "left": 3, "right_des": 3,
+    "right": 3, "f_left_z": 1, "f_right_z": 1, "qp_solve_us": 1, "qp_status": 1,
+    "qp_iterations": 1,
+}
+_SLICES = {}
+_start = 0
+for _name, _width in COLUMNS.items():
+    _SLICES[_name] = slice(_start, _start + _width)
+    _start += _width
+ROW_WIDTH = _start
+INITIAL_ROWS = 4096
+
+
+class Recorder:
+    """Rows appended by `append`, read back by `arrays` (views trimmed to the rows)."""
+
+    def __init__(self, n_joints: int) -> None:
+        self._rows = np.zeros((INITIAL_ROWS, ROW_WIDTH))
+        self._tau = np.zeros((INITIAL_ROWS, n_joints))
+        self.n = 0
+
+    def __len__(self) -> int:
+        return self.n
+
+    def append(self, t: float, phase: Phase, com_des: np.ndarray, com: np.ndarray,
+               foot_des: dict[str, np.ndarray], foot: dict[str, np.ndarray],
+               force_z: dict[str, float], qp_solve_us: float, qp_status: str,
+               qp_iterations: int, tau: np.ndarray) -> None:
+        if self.n == len(self._rows):
+            self._rows = np.concatenate([self._rows, np.zeros_like(self._rows)])
+            self._tau = np.concatenate([self._tau, np.zeros_like(self._tau)])
+        row = self._rows[self.n]
+        row[0] = t
+        row[1] = PHASE_CODE[phase]
+        row[2:5] = com_des
+        row[5:8] = com
+        row[8:11] = foot_des["left"]
+        row[11:14] = foot["left"]
+        row[14:17] = foot_des["right"]
+        row[17:20] = foot["right"]
+        row[20] = force_z["left"]
+        row[21] = force_z["right"]
+        row[22] = qp_solve_us
+        row[23] = STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"])
+        row[24] = qp_iterations
+        self._tau[self.n] = tau
+        self.n += 1
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        rows = self._rows[: self.n]
+        out = {name: rows[:, sl] if sl.stop - sl.start > 1 else rows[:, sl.start]
+               for name, sl in _SLICES.items()}
+        out["phase"] = np.array([PHASES[int(c)].value for c in out["phase"]])
+        out["qp_status"] = np.array([QP_STATUSES[int(c)] for c in out["qp_status"]])
+        out["tau"] = self._tau[: self.n]
+        return out
+
+    def last(self, name: str) -> np.ndarray | float:
+        sl = _SLICES[name]
+        row = self._rows[self.n - 1]
+        return row[sl] if sl.stop - sl.start > 1 else float(row[sl.start])
