@@ -26,6 +26,9 @@ class Kinematics:
         self.q = pin.neutral(robot.model)
         self.v = np.zeros(robot.nv)
         self._upper = np.triu_indices(robot.nv, 1)
+        self._jacobians: dict[int, np.ndarray] = {}
+        self._velocities: dict[int, np.ndarray] = {}
+        self._drifts: dict[int, np.ndarray] = {}
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         model, data = self.model, self.data
@@ -42,8 +45,11 @@ class Kinematics:
         self.com_velocity = data.vcom[0].copy()
         self.com_drift = data.acom[0].copy()
         pin.updateFramePlacements(model, data)
+        self._jacobians.clear()
+        self._velocities.clear()
+        self._drifts.clear()
 
-    # --- frames ---
+    # --- frames (each quantity computed once per update) ---
     def placement(self, frame_id: int) -> pin.SE3:
         return self.data.oMf[frame_id]
 
@@ -55,15 +61,27 @@ class Kinematics:
 
     def jacobian(self, frame_id: int) -> np.ndarray:
         """6 x nv, rows (linear, angular), LOCAL_WORLD_ALIGNED."""
-        return pin.getFrameJacobian(self.model, self.data, frame_id, LWA)
+        J = self._jacobians.get(frame_id)
+        if J is None:
+            J = self._jacobians[frame_id] = pin.getFrameJacobian(self.model, self.data,
+                                                                 frame_id, LWA)
+        return J
 
     def velocity(self, frame_id: int) -> np.ndarray:
         """(linear, angular) velocity, 6, LOCAL_WORLD_ALIGNED."""
-        return pin.getFrameVelocity(self.model, self.data, frame_id, LWA).vector
+        v = self._velocities.get(frame_id)
+        if v is None:
+            v = self._velocities[frame_id] = pin.getFrameVelocity(
+                self.model, self.data, frame_id, LWA).vector
+        return v
 
     def drift(self, frame_id: int) -> np.ndarray:
         """Classical acceleration at dv = 0: (linear, angular), 6, LOCAL_WORLD_ALIGNED."""
-        return pin.getFrameClassicalAcceleration(self.model, self.data, frame_id, LWA).vector
+        a = self._drifts.get(frame_id)
+        if a is None:
+            a = self._drifts[frame_id] = pin.getFrameClassicalAcceleration(
+                self.model, self.data, frame_id, LWA).vector
+        return a
 
     def point_jacobians(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
         """Linear Jacobians of points fixed in a frame, stacked: (3k) x nv.

@@ -54,12 +54,20 @@ class WholeBodyQP:
     """The QP for one contact set (a tuple of sides in contact)."""
 
     def __init__(self, robot: RobotModel, contact_sides: tuple[str, ...],
-                 eliminate_torques: bool = True) -> None:
+                 eliminate_torques: bool = True,
+                 points_local_m: np.ndarray | None = None) -> None:
+        """Args:
+            contact_sides: the feet in contact.
+            eliminate_torques: solve the equivalent reduced QP (see the module docstring).
+            points_local_m: contact points in each foot's centre frame, (k, 3); the
+                method's 4 sole corners by default.
+        """
         self.robot = robot
         self.contact_sides = contact_sides
         self.eliminate_torques = eliminate_torques
         self.nv, self.na = robot.nv, robot.na
-        self.points_local = contact_points_local()
+        self.points_local = (contact_points_local() if points_local_m is None
+                             else np.asarray(points_local_m, dtype=float))
         self.n_points = len(contact_sides) * len(self.points_local)
         self.nf = 3 * self.n_points
         nv, na, nf = self.nv, self.na, self.nf

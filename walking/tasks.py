@@ -9,6 +9,7 @@ pair (W = [J 0], t = a_des - J_dot v).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -80,20 +81,26 @@ def orientation_task(kin: Kinematics, frame_id: int, rotation_desired: np.ndarra
 
 def pose_task(kin: Kinematics, frame_id: int, ref: Reference, rotation_desired: np.ndarray,
               kp: float, weight: float, name: str) -> TaskTerm:
-    """Translation and orientation of a frame (a foot), stacked."""
-    lin = translation_task(kin, frame_id, ref, kp, weight, name)
-    ang = orientation_task(kin, frame_id, rotation_desired, kp, weight, name)
-    return TaskTerm(name, np.vstack([lin.jacobian, ang.jacobian]),
-                    np.concatenate([lin.target, ang.target]), weight,
-                    np.concatenate([lin.error, ang.error]))
+    """Translation and orientation of a frame (a foot): 6 rows (linear, angular)."""
+    error = np.concatenate([ref.position - kin.position(frame_id),
+                            orientation_error(rotation_desired, kin.rotation(frame_id))])
+    ref_velocity = np.concatenate([ref.velocity, np.zeros(3)])
+    feedforward = np.concatenate([ref.acceleration, np.zeros(3)])
+    a_des = desired_acceleration(error, kin.velocity(frame_id), ref_velocity, feedforward, kp)
+    return TaskTerm(name, kin.jacobian(frame_id), a_des - kin.drift(frame_id), weight, error)
 
 
 def posture_task(kin: Kinematics, q_reference: np.ndarray, kp: float, weight: float) -> TaskTerm:
     """Actuated joints toward a reference posture: ddq_a = Kp (q_ref - q) - Kd dq_a."""
-    na = kin.robot.na
     error = q_reference[NQ_BASE:] - kin.q[NQ_BASE:]
-    zero = np.zeros(na)
-    a_des = desired_acceleration(error, kin.v[NV_BASE:], zero, zero, kp)
-    J = np.zeros((na, kin.robot.nv))
+    a_des = kp * error - critically_damped_kd(kp) * kin.v[NV_BASE:]
+    return TaskTerm("posture", _joint_selection(kin.robot.na, kin.robot.nv), a_des, weight, error)
+
+
+@functools.lru_cache(maxsize=4)
+def _joint_selection(na: int, nv: int) -> np.ndarray:
+    """[0 I]: the actuated joints' rows of dv (read-only, shared)."""
+    J = np.zeros((na, nv))
     J[:, NV_BASE:] = np.eye(na)
-    return TaskTerm("posture", J, a_des, weight, error)
+    J.flags.writeable = False
+    return J

@@ -73,6 +73,10 @@ class WalkStats:
     steps_completed: int = 0
     peak_tau_nm: np.ndarray | None = None
     tick_us: list[float] = field(default_factory=list)
+    # Per-stage wall time of each tick [us]; "sim_step" is world.step() alone.
+    stage_us: dict[str, list[float]] = field(default_factory=lambda: {
+        k: [] for k in ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",
+                        "torques_and_log", "sim_step")})
 
 
 class Walker:
@@ -273,9 +277,11 @@ class Walker:
         """One control tick and one 1 ms physics step."""
         if self.finished:
             return
-        start = time.perf_counter()
+        clock = time.perf_counter
+        t0 = clock()
         q, v = self.sim.state()
         self.kin.update(q, v)
+        t1 = clock()
         contacts = self.sim.foot_contacts(  # of the last physics step
             {s: self.kin.position(self.robot.foot_frame_id[s]) for s in M.SIDES})
         self._contacts = contacts
@@ -291,7 +297,9 @@ class Walker:
                 self._advance_phase()
         com_ref, foot_refs = self._references()
         terms = self.task_terms(com_ref, foot_refs)
+        t2 = clock()
         sol = self._solve(terms)
+        t3 = clock()
         if sol is None:
             self._hold_ticks += 1
             if self._last_solution is None or self._hold_ticks > QP_HOLD_MAX_TICKS:
@@ -319,9 +327,17 @@ class Walker:
                 {s: kin.position(robot.foot_frame_id[s]) for s in M.SIDES},
                 {s: contacts[s].force_world_n[2] for s in M.SIDES},
                 solve_us, status, iters, tau)
+        t4 = clock()
         self.sim.step(tau)
+        t5 = clock()
         self.phase_time += TIME_STEP_S
-        self.stats.tick_us.append((time.perf_counter() - start) * 1e6)
+        stage = self.stats.stage_us
+        stage["state_and_kinematics"].append((t1 - t0) * 1e6)
+        stage["contacts_fsm_tasks"].append((t2 - t1) * 1e6)
+        stage["qp_build_and_solve"].append((t3 - t2) * 1e6)
+        stage["torques_and_log"].append((t4 - t3) * 1e6)
+        stage["sim_step"].append((t5 - t4) * 1e6)
+        self.stats.tick_us.append((t5 - t0) * 1e6)
 
     # ------------------------------------------------------------------ faults
     def _declare_fall(self, reason: str) -> None:

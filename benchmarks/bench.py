@@ -1,0 +1,162 @@
+"""Speed benchmark of the walking loop: prints figures and writes benchmarks/results.json.
+
+    python benchmarks/bench.py            # full: every walking preset, whole walks
+    python benchmarks/bench.py --quick    # CI smoke check: shorter runs
+
+Figures are medians (and p99) of per-tick wall times on this machine, measured inside one
+process at 1 kHz control and 1 kHz simulation. No figure is asserted: this is a
+measurement, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from walking import model as M  # noqa: E402
+from walking.contacts import pyramid_mu  # noqa: E402
+from walking.presets import PRESETS  # noqa: E402
+from walking.qp import WholeBodyQP  # noqa: E402
+from walking.walker import Walker  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results.json"
+WALK_PRESETS = ("seed-feasible", "classroom")
+
+
+def pct(values, q):
+    return float(np.percentile(values, q)) if len(values) else float("nan")
+
+
+def machine() -> dict:
+    return {
+        "cpu": platform.processor() or platform.machine(),
+        "cpu_model": _cpu_model(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+    }
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown"
+
+
+def bench_walk(name: str, max_time_s: float | None) -> dict:
+    w = Walker(PRESETS[name])
+    start = time.perf_counter()
+    w.run(max_time_s)
+    wall = time.perf_counter() - start
+    st = w.stats
+    stages = {k: {"median_us": pct(v, 50), "p99_us": pct(v, 99)} for k, v in st.stage_us.items()}
+    step = np.array(st.stage_us["sim_step"])
+    tick = np.array(st.tick_us)
+    not_step = tick - step
+    return {
+        "preset": name,
+        "fell": w.fell,
+        "sim_time_s": w.time_s,
+        "wall_time_s": wall,
+        "real_time_factor": w.time_s / wall,
+        "tick_median_us": pct(tick, 50),
+        "tick_p99_us": pct(tick, 99),
+        "all_but_step_median_us": pct(not_step, 50),
+        "all_but_step_p99_us": pct(not_step, 99),
+        "sim_step_median_us": pct(step, 50),
+        "loop_over_step_ratio": float(np.median(tick) / np.median(step)),
+        "sim_step_alone_rtf": 1000.0 / pct(step, 50),
+        "qp_solve_median_us": pct(st.qp_solve_us, 50),
+        "qp_solve_p99_us": pct(st.qp_solve_us, 99),
+        "qp_iterations_median": pct(st.qp_iterations, 50),
+        "qp_iterations_max": int(max(st.qp_iterations)) if st.qp_iterations else 0,
+        "qp_unsolved_ticks": st.qp_failures,
+        "qp_cold_restarts": st.qp_cold_restarts,
+        "stages": stages,
+    }
+
+
+def contact_point_sets() -> dict[str, np.ndarray]:
+    corners = M.foot_corners_in_centre_frame()
+    mids = (corners + np.roll(corners, -1, axis=0)) / 2
+    return {"1 (centre)": np.zeros((1, 3)), "4 (corners, the method)": corners,
+            "8 (corners + edge midpoints)": np.vstack([corners, mids])}
+
+
+def bench_contact_points(ticks: int) -> dict:
+    """QP cost against the number of contact points per foot, on the states of a standing
+    robot (same state sequence for every point set)."""
+    w = Walker(PRESETS["classroom"].replace(distance=0.0), log=False)
+    states = []
+    for _ in range(ticks):
+        w.tick()
+        states.append(w.sim.state())
+    com_ref, foot_refs = w._references()
+    out = {}
+    mu = pyramid_mu(w.params.mu, w.params.cone)
+    for label, pts in contact_point_sets().items():
+        for sides in (("left", "right"), ("left",)):
+            qp = WholeBodyQP(w.robot, sides, points_local_m=pts)
+            times, iters = [], []
+            for q, v in states:
+                w.kin.update(q, v)
+                terms = w.task_terms(com_ref, foot_refs)
+                t0 = time.perf_counter()
+                sol = qp.solve(w.kin, terms, mu, w.params.regularization, True)
+                times.append((time.perf_counter() - t0) * 1e6)
+                iters.append(sol.iterations)
+            key = f"{label}, {'both feet' if len(sides) == 2 else 'one foot'}"
+            out[key] = {"variables": qp.n, "inequalities": qp.n_in,
+                        "build_and_solve_median_us": pct(times, 50),
+                        "build_and_solve_p99_us": pct(times, 99),
+                        "iterations_median": pct(iters, 50)}
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="short runs (CI smoke check)")
+    args = parser.parse_args()
+    max_time = 3.0 if args.quick else None
+    results = {"machine": machine(), "quick": args.quick, "walks": [], "contact_points": {}}
+    print(f"machine: {results['machine']['cpu_model']}, {results['machine']['cores']} cores")
+    for name in WALK_PRESETS:
+        r = bench_walk(name, max_time)
+        results["walks"].append(r)
+        print(f"\n{name}: {'FELL' if r['fell'] else 'walked'} {r['sim_time_s']:.2f} s sim in "
+              f"{r['wall_time_s']:.2f} s wall -> real-time factor {r['real_time_factor']:.2f}")
+        print(f"  tick median {r['tick_median_us']:.0f} us (p99 {r['tick_p99_us']:.0f}); "
+              f"all but world.step {r['all_but_step_median_us']:.0f} us "
+              f"(p99 {r['all_but_step_p99_us']:.0f})")
+        print(f"  world.step alone {r['sim_step_median_us']:.0f} us (= {r['sim_step_alone_rtf']:.1f}x"
+              f" real time); full loop / step = {r['loop_over_step_ratio']:.2f}")
+        print(f"  QP solve median {r['qp_solve_median_us']:.0f} us (p99 {r['qp_solve_p99_us']:.0f}),"
+              f" iterations median {r['qp_iterations_median']:.0f} max {r['qp_iterations_max']}, "
+              f"unsolved ticks {r['qp_unsolved_ticks']}, cold restarts {r['qp_cold_restarts']}")
+        for k, v in r["stages"].items():
+            print(f"    {k:22s} {v['median_us']:7.1f} us median {v['p99_us']:8.1f} us p99")
+    results["contact_points"] = bench_contact_points(200 if args.quick else 1000)
+    print("\nQP build + solve vs contact points per foot (standing states):")
+    for k, v in results["contact_points"].items():
+        print(f"  {k:45s} n={v['variables']:3d} ineq={v['inequalities']:3d} "
+              f"{v['build_and_solve_median_us']:6.0f} us median "
+              f"{v['build_and_solve_p99_us']:6.0f} us p99")
+    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"\nwritten {RESULTS}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
