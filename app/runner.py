@@ -36,7 +36,7 @@ from walking.walker import Snapshot, Walker
 CHUNK_WALL_S = 0.010  # longest run of ticks before the sim thread yields
 YIELD_S = 0.001  # sleep after each chunk: viser's event loop and the renderer run then
 IDLE_POLL_S = 0.02  # how long a paused sim thread waits for a command
-PUBLISH_PERIOD_S = 1.0 / 60.0  # snapshots published at most this often while running
+PUBLISH_PERIOD_S = 1.0 / 30.0  # snapshots published at most this often while running
 MAX_LAG_S = 0.1  # further behind real time than this, the sim stops trying to catch up
 RATE_WINDOW_S = 1.0  # window of the measured real-time factor
 # --- notices ---
@@ -351,7 +351,7 @@ class SimRunner:
     def _reanchor(self) -> None:
         self._anchor_wall_s = time.perf_counter()
         self._anchor_sim_s = self._walker.time_s
-        self._rate_samples.clear()
+        self._rate_samples.clear()  # a new speed or a restart: measure afresh
 
     def _tick(self) -> None:
         w = self._walker
@@ -375,7 +375,7 @@ class SimRunner:
             due_sim_s = self._anchor_sim_s + factor * (start - self._anchor_wall_s)
             lag_s = due_sim_s - w.time_s
             if lag_s > MAX_LAG_S:  # too slow for this speed: stop trying to catch up
-                self._reanchor()
+                self._anchor_wall_s, self._anchor_sim_s = start, w.time_s
                 lag_s = 0.0
             ticks_due = int(lag_s / TIME_STEP_S)
             if ticks_due <= 0:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from app.robot_meshes import RobotMeshes
+from app.robot_meshes import MeshPoses, RobotMeshes
 from walking import model as M
 from walking.contacts import cone_edges_world
 from walking.footsteps import Footstep
@@ -34,14 +34,18 @@ CONE_RGB = (0, 150, 200)
 FORCE_RGB = (200, 0, 120)
 GROUND_RGB = (246, 246, 242)
 # --- sizes [m] ---
-FOOTPRINT_THICKNESS_M = 0.002
-FOOTPRINT_LIFT_M = 0.001  # above the ground so it does not z-fight the grid
-SUPPORT_LIFT_M = 0.003  # above the footprints
+FOOTPRINT_THICKNESS_M = 0.001
+# Footprints overlap (a step is shorter than a foot), so they are stacked: done lowest,
+# then planned, the next landing on top; all above the ground so none z-fights the grid.
+FOOTPRINT_LIFT_M = {"done": 0.001, "planned": 0.002, "next": 0.003}
+FOOTPRINT_OUTLINE_M = 0.002
+OUTLINE_DARKEN = 0.6  # outline colour = this times the fill colour
+SUPPORT_LIFT_M = 0.005  # above the footprints
 SUPPORT_LINE_M = 0.006
 CURVE_LINE_M = 0.005
 CONE_LINE_M = 0.0025
 CONE_HEIGHT_M = 0.06
-COM_RADIUS_M = 0.02
+COM_RADIUS_M = 0.025
 COM_DESIRED_RADIUS_M = 0.012
 COM_GROUND_RADIUS_M = 0.015
 COM_GROUND_FLATTENING = (1.0, 1.0, 0.1)  # the ground projection is a flat disc
@@ -52,14 +56,16 @@ FORCE_HEAD_RADIUS_M = 0.01
 FORCE_HEAD_LENGTH_M = 0.02
 ACTIVE_CONTACT_FORCE_N = 1.0  # a contact point with less normal force is not drawn
 SUPPORT_FILL_OPACITY = 0.35
-FOOTPRINT_OPACITY = 0.9
 # --- ground and camera ---
 GRID_CELL_M = 0.1
 GRID_SECTION_M = 0.5
 GRID_SIZE_M = (6.0, 3.0)
 GRID_CENTRE_M = (1.5, 0.0, 0.0)
-CAMERA_POSITION_M = (1.05, -1.45, 0.85)
-CAMERA_LOOK_AT_M = (0.2, 0.0, 0.35)
+CAMERA_POSITION_M = (0.95, -1.0, 0.7)
+CAMERA_LOOK_AT_M = (0.22, 0.0, 0.3)
+# A link pose is re-sent when it moved more than this (well below a pixel).
+POSE_TOLERANCE_M = 1e-4
+POSE_TOLERANCE_QUAT = 1e-4  # quaternion component, about 0.01 deg
 # Every polygon drawn has at most this many vertices (two feet, four corners each).
 MAX_SUPPORT_VERTICES = 2 * 4
 
@@ -133,14 +139,22 @@ def _side_rgb(side: str) -> tuple[int, int, int]:
     return LEFT_RGB if side == "left" else RIGHT_RGB
 
 
+def footstep_status(index: int, next_index: int) -> str:
+    """"done", "next" (the next or current landing) or "planned"."""
+    if index < next_index:
+        return "done"
+    return "next" if index == next_index else "planned"
+
+
 def footstep_colors(footsteps: Sequence[Footstep], next_index: int) -> np.ndarray:
     """RGB per footstep: side colour for planned ones, dimmed once done, NEXT_STEP_RGB for
     the next (or current) landing. (n, 3) uint8."""
     colors = []
     for i, step in enumerate(footsteps):
-        if i < next_index:
+        status = footstep_status(i, next_index)
+        if status == "done":
             colors.append(_dim(_side_rgb(step.side)))
-        elif i == next_index:
+        elif status == "next":
             colors.append(NEXT_STEP_RGB)
         else:
             colors.append(_side_rgb(step.side))
@@ -166,7 +180,9 @@ class SceneRenderer:
                                   color=mesh.color_rgb, cast_shadow=True)
             for mesh in meshes.meshes
         ]
+        self._sent_poses: MeshPoses | None = None
         self._footprints: viser.BatchedMeshHandle | None = None
+        self._footprint_outlines: viser.LineSegmentsHandle | None = None
         self._footprint_key: _FootprintKey | None = None
         box = _box_mesh(M.FOOT_X_MAX_M - M.FOOT_X_MIN_M, M.FOOT_Y_MAX_M - M.FOOT_Y_MIN_M,
                         FOOTPRINT_THICKNESS_M)
@@ -201,6 +217,11 @@ class SceneRenderer:
             head_radius=FORCE_HEAD_RADIUS_M, head_length=FORCE_HEAD_LENGTH_M,
             visible=False)
 
+    def set_robot_opacity(self, opacity: float) -> None:
+        """1 opaque; lower values show the CoM and forces through the robot."""
+        for handle in self._robot:
+            handle.opacity = None if opacity >= 1.0 else opacity
+
     def draw(self, snap: Snapshot) -> None:
         """Update every scene node from `snap` (one batch of messages)."""
         with self._server.atomic():
@@ -213,10 +234,23 @@ class SceneRenderer:
 
     # ------------------------------------------------------------------ parts
     def _draw_robot(self, q: np.ndarray) -> None:
+        """Send only the link poses that moved visibly since they were last sent (each
+        pose update costs about 50 us of viser's time, under the GIL)."""
         poses = self._meshes.poses(q)
-        for handle, position, wxyz in zip(self._robot, poses.positions_world_m, poses.wxyz):
-            handle.position = position
-            handle.wxyz = wxyz
+        moved = np.ones(len(self._robot), dtype=bool)
+        if self._sent_poses is not None:
+            last = self._sent_poses
+            moved = ((np.abs(poses.positions_world_m - last.positions_world_m).max(axis=1)
+                      > POSE_TOLERANCE_M)
+                     | (np.abs(poses.wxyz - last.wxyz).max(axis=1) > POSE_TOLERANCE_QUAT))
+        for i in np.flatnonzero(moved):
+            self._robot[i].position = poses.positions_world_m[i]
+            self._robot[i].wxyz = poses.wxyz[i]
+        if self._sent_poses is None:
+            self._sent_poses = poses
+        else:
+            self._sent_poses.positions_world_m[moved] = poses.positions_world_m[moved]
+            self._sent_poses.wxyz[moved] = poses.wxyz[moved]
 
     def _draw_footprints(self, footsteps: tuple[Footstep, ...], next_index: int) -> None:
         key = _FootprintKey(tuple((s.side, round(float(s.position_world_m[0]), 6),
@@ -225,23 +259,30 @@ class SceneRenderer:
         if key == self._footprint_key:
             return
         self._footprint_key = key
-        if self._footprints is not None:
-            self._footprints.remove()
-            self._footprints = None
+        for handle in (self._footprints, self._footprint_outlines):
+            if handle is not None:
+                handle.remove()
+        self._footprints = self._footprint_outlines = None
         if not footsteps:
             return
         n = len(footsteps)
-        positions = np.array([[s.position_world_m[0], s.position_world_m[1],
-                               FOOTPRINT_LIFT_M + FOOTPRINT_THICKNESS_M / 2]
-                              for s in footsteps])
+        lifts = np.array([FOOTPRINT_LIFT_M[footstep_status(i, next_index)] for i in range(n)])
+        positions = np.array([[s.position_world_m[0], s.position_world_m[1], lift]
+                              for s, lift in zip(footsteps, lifts)])
+        colors = footstep_colors(footsteps, next_index)
         vertices, faces = self._footprint_mesh
         self._footprints = self._server.scene.add_batched_meshes_simple(
-            "/footsteps", vertices, faces,
+            "/footsteps/fill", vertices, faces,
             batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
-            batched_positions=positions,
-            batched_colors=footstep_colors(footsteps, next_index),
-            opacity=FOOTPRINT_OPACITY, side="double", cast_shadow=False,
-            receive_shadow=False)
+            batched_positions=positions, batched_colors=colors, side="double",
+            cast_shadow=False, receive_shadow=False)
+        outlines = [polyline_segments(footprint_outline_world(p) + [0.0, 0.0, p[2] + FOOTPRINT_THICKNESS_M],
+                                      closed=True) for p in positions]
+        outline_colors = np.repeat((colors * OUTLINE_DARKEN).astype(np.uint8), 4 * 2,
+                                   axis=0).reshape(-1, 2, 3)
+        self._footprint_outlines = self._server.scene.add_line_segments(
+            "/footsteps/outline", np.concatenate(outlines), outline_colors,
+            thickness=FOOTPRINT_OUTLINE_M)
 
     def _draw_support(self, snap: Snapshot) -> None:
         corners = [snap.foot_corners[s] for s in snap.feet_in_contact]

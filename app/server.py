@@ -13,6 +13,7 @@ Threads:
 from __future__ import annotations
 
 import dataclasses
+import math
 import socket
 import threading
 import time
@@ -50,6 +51,10 @@ PUSH_DIRECTIONS = {
     "left (+y)": (0.0, 1.0, 0.0),
     "right (-y)": (0.0, -1.0, 0.0),
 }
+# --- display ---
+ROBOT_OPACITY_DEFAULT = 0.4
+ROBOT_OPACITY_MIN = 0.1
+ROBOT_OPACITY_STEP = 0.05
 # --- parameter controls ---
 GROUP_ORDER = ("gait", "contact", "weights", "gains", "sim")
 GROUP_TITLES = {"gait": "Gait", "contact": "Contact and friction", "weights": "Task weights",
@@ -170,6 +175,8 @@ class TeachingApp:
         self._speed = Speed.REAL_TIME
         self._push_impulse_ns = PUSH_DEFAULT_NS
         self._push_direction = next(iter(PUSH_DIRECTIONS))
+        self._robot_opacity = ROBOT_OPACITY_DEFAULT
+        self._robot_opacity_shown = 1.0  # what the scene shows (renderer thread only)
         self._lock = threading.Lock()  # guards the GUI-side values above and _controls
         self._controls: dict[str, _Control] = {}
         self._last_notice_id = 0
@@ -241,6 +248,12 @@ class TeachingApp:
                                   lambda _s: self._push_direction)
             push = gui.add_button("Push", icon=viser.Icon.HAND_STOP)
             push.on_click(lambda _e: self._on_push())
+        with gui.add_folder("Display", expand_by_default=False):
+            opacity = gui.add_slider("robot opacity", ROBOT_OPACITY_MIN, 1.0,
+                                     ROBOT_OPACITY_STEP, self._robot_opacity,
+                                     hint="lower it to see the CoM through the robot")
+            opacity.on_update(lambda _e: self._on_robot_opacity(opacity))
+            self._add_gui_control("__robot_opacity", opacity, lambda _s: self._robot_opacity)
         gui.add_markdown(APPLY_NOTE)
         self._notice_box = gui.add_markdown("**Notices:** none")
         fields = param_fields()
@@ -329,17 +342,24 @@ class TeachingApp:
 
     def _on_push_impulse(self, handle: Any) -> None:
         raw = handle.value
-        if isinstance(raw, bool) or not isinstance(raw, (int, float)) or raw != raw \
-                or raw in (float("inf"), float("-inf")):
+        value = _finite_clamped(raw, 0.0, PUSH_MAX_NS)
+        if value is None:
             self.notices.post("warning", f"rejected push impulse {raw!r}: expected a finite "
                               "number of N s")
             return
-        value = min(max(float(raw), 0.0), PUSH_MAX_NS)
         if value != raw:
             self.notices.post("warning", f"push impulse {raw:g} clamped to {value:g} N s "
                               f"(range [0, {PUSH_MAX_NS:g}])")
         with self._lock:
             self._push_impulse_ns = value
+
+    def _on_robot_opacity(self, handle: Any) -> None:
+        value = _finite_clamped(handle.value, ROBOT_OPACITY_MIN, 1.0)
+        if value is None:
+            self.notices.post("warning", f"rejected robot opacity {handle.value!r}")
+            return
+        with self._lock:
+            self._robot_opacity = value
 
     def _on_push_direction(self, handle: Any) -> None:
         if handle.value not in PUSH_DIRECTIONS:
@@ -362,6 +382,11 @@ class TeachingApp:
         while not self._stop.is_set():
             state = self.runner.state()
             try:
+                with self._lock:
+                    opacity = self._robot_opacity
+                if opacity != self._robot_opacity_shown:
+                    self.scene.set_robot_opacity(opacity)
+                    self._robot_opacity_shown = opacity
                 if state is not None and state.snapshot is not last_snapshot:
                     start = time.perf_counter()
                     self.scene.draw(state.snapshot)
@@ -413,6 +438,13 @@ class TeachingApp:
                 client.add_notification(
                     notice.level.capitalize(), notice.text, auto_close_seconds=NOTICE_TOAST_S,
                     color="red" if notice.level == "error" else "yellow")
+
+
+def _finite_clamped(raw: Any, lo: float, hi: float) -> float | None:
+    """`raw` clamped to [lo, hi], or None if it is not a finite number."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
+        return None
+    return min(max(float(raw), lo), hi)
 
 
 def _notice_line(notice: Notice) -> str:
