@@ -123,6 +123,7 @@ class Walker:
         self.phase_index = 0
         self.phase_time = 0.0
         self.fell = False
+        self.fault = ""  # set when the controller stopped the walk (QP unusable)
         self.fall_reason = ""
         self.fall_time_s: float | None = None
         self.message = ""
@@ -149,9 +150,10 @@ class Walker:
 
     @property
     def finished(self) -> bool:
-        """Standing at the end of the walk (or fallen)."""
-        return self.fell or (self.phase_index == len(self.schedule) - 1
-                             and self.phase_time >= FINAL_SETTLE_S)
+        """Standing at the end of the walk, fallen, or stopped by a fault."""
+        at_end = (self.phase_index == len(self.schedule) - 1
+                  and self.phase_time >= FINAL_SETTLE_S)
+        return self.fell or bool(self.fault) or at_end
 
     # ------------------------------------------------------------------ params
     def set_params(self, params: WalkParams) -> None:
@@ -274,8 +276,9 @@ class Walker:
                 return None
 
     def tick(self) -> None:
-        """One control tick and one 1 ms physics step."""
-        if self.finished:
+        """One control tick and one 1 ms physics step. After the walk the robot keeps
+        standing under control; after a fall or a fault nothing happens."""
+        if self.fell or self.fault:
             return
         clock = time.perf_counter
         t0 = clock()
@@ -303,7 +306,8 @@ class Walker:
         if sol is None:
             self._hold_ticks += 1
             if self._last_solution is None or self._hold_ticks > QP_HOLD_MAX_TICKS:
-                self._declare_fall(f"QP failed for {self._hold_ticks} ticks: {self.message}")
+                self._declare_fault(f"QP failed for {self._hold_ticks} ticks in a row "
+                                    f"({self.message}); walk stopped")
                 return
             tau = self._last_solution.tau_nm
             status, solve_us, iters = "HELD", float("nan"), 0
@@ -340,6 +344,10 @@ class Walker:
         self.stats.tick_us.append((t5 - t0) * 1e6)
 
     # ------------------------------------------------------------------ faults
+    def _declare_fault(self, reason: str) -> None:
+        self.fault = reason
+        self.message = f"stopped at t = {self.sim.time_s:.3f} s: {reason}"
+
     def _declare_fall(self, reason: str) -> None:
         self.fell = True
         self.fall_reason = reason

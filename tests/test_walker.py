@@ -1,0 +1,102 @@
+"""The walker's fault handling, reset, pushes and live parameter changes."""
+
+import numpy as np
+import pytest
+
+from walking.errors import QPError
+from walking.presets import PRESETS
+from walking.walker import QP_HOLD_MAX_TICKS, Walker
+
+
+@pytest.fixture(scope="module")
+def walker():
+    return Walker(PRESETS["classroom"])
+
+
+def test_reset_restores_exactly_the_initial_state(walker):
+    walker.reset()
+    q0 = walker.sim.skel.getPositions().copy()
+    v0 = walker.sim.skel.getVelocities().copy()
+    for _ in range(300):
+        walker.tick()
+    assert not np.allclose(walker.sim.skel.getPositions(), q0)
+    walker.reset()
+    assert np.array_equal(walker.sim.skel.getPositions(), q0)
+    assert np.array_equal(walker.sim.skel.getVelocities(), v0)
+    assert walker.time_s == 0.0 and walker.phase_index == 0 and len(walker.log) == 0
+
+
+def test_qp_failure_holds_last_command_then_stops(walker, monkeypatch):
+    walker.reset()
+    for _ in range(50):
+        walker.tick()
+    good_tau = walker._last_solution.tau_nm.copy()
+    applied = []
+    original_step = walker.sim.step
+
+    def record_step(tau):
+        applied.append(np.array(tau))
+        original_step(tau)
+
+    def broken(*args, **kwargs):
+        raise QPError("MAX_ITER_REACHED", "injected")
+
+    monkeypatch.setattr(walker.sim, "step", record_step)
+    for qp in walker.controllers.values():
+        monkeypatch.setattr(qp, "solve", broken)
+    for _ in range(QP_HOLD_MAX_TICKS + 5):
+        walker.tick()
+    assert len(applied) == QP_HOLD_MAX_TICKS
+    assert all(np.array_equal(t, np.clip(good_tau, -walker.robot.effort_limit_nm,
+                                          walker.robot.effort_limit_nm)) for t in applied)
+    assert walker.fault and "QP failed" in walker.message
+    assert walker.finished and not walker.fell
+    assert walker.stats.qp_failures == QP_HOLD_MAX_TICKS + 1
+
+
+def test_nan_state_is_detected_as_a_fall(walker):
+    walker.reset()
+    walker.tick()
+    q = walker.sim.skel.getPositions()
+    q[10] = np.nan
+    walker.sim.skel.setPositions(q)
+    walker.tick()
+    assert walker.fell and "non-finite" in walker.fall_reason
+
+
+@pytest.mark.slow
+def test_push_small_survived_large_detected(walker):
+    walker.reset(PRESETS["classroom"].replace(distance=0.0))
+    for _ in range(300):
+        walker.tick()
+    walker.push(np.array([0.0, 2.0, 0.0]))  # 2 N s sideways
+    for _ in range(1500):
+        walker.tick()
+    assert walker.time_s == pytest.approx(1.8)
+    assert not walker.fell
+    walker.reset()
+    for _ in range(300):
+        walker.tick()
+    t_push = walker.time_s
+    walker.push(np.array([40.0, 0.0, 0.0]))  # 40 N s: 1.4 m/s for a 28 kg robot
+    for _ in range(3000):
+        walker.tick()
+        if walker.fell:
+            break
+    assert walker.fell and walker.fall_time_s - t_push < 2.0
+    walker.reset(PRESETS["classroom"])
+
+
+def test_live_weight_change_applies_next_tick_gait_change_from_next_step(walker):
+    walker.reset()
+    for _ in range(100):
+        walker.tick()
+    p = walker.params
+    walker.set_params(p.replace(w_com_dsp=42.0, step_length=0.06))
+    assert walker.params.w_com_dsp == 42.0
+    assert walker.params.step_length == p.step_length  # not yet: from the next step
+    while walker.spec.phase.value != "dsp":
+        walker.tick()
+    assert walker.params.step_length == 0.06
+    xs = sorted({round(s.x, 6) for s in walker.footsteps})
+    assert np.allclose(np.diff(xs)[:-1], 0.06)
