@@ -37,6 +37,7 @@ from walking.tasks import TaskTerm
 QP_MAX_ITER = 200
 QP_EPS_ABS = 1e-6
 QP_BIG = 1e20  # proxsuite's "no bound"
+_SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,6 @@ class QPSolution:
     dv: np.ndarray  # (nv,)
     tau_nm: np.ndarray  # (na,) actuated joint torques
     forces_n: np.ndarray  # (k, 3) contact forces at the contact points, world axes
-    contact_points_world_m: np.ndarray  # (k, 3)
     status: str
     iterations: int
     solve_time_us: float
@@ -163,10 +163,10 @@ class WholeBodyQP:
         self._qp.solve()
         solve_us = (time.perf_counter() - start) * 1e6
         res = self._qp.results
-        status = res.info.status.name.replace("PROXQP_", "")
         x = res.x
-        if status != "SOLVED":
-            raise QPError(status, f"after {res.info.iter} iterations")
+        if res.info.status != _SOLVED:
+            raise QPError(res.info.status.name.replace("PROXQP_", ""),
+                          f"after {res.info.iter} iterations")
         if not np.isfinite(x).all():
             raise QPError("NON_FINITE", "solution has NaN or inf")
         dv = x[:nv].copy()
@@ -175,10 +175,7 @@ class WholeBodyQP:
             tau = M[NV_BASE:] @ dv + h[NV_BASE:] - Jc[:, NV_BASE:].T @ f
         else:
             tau = x[nv:nv + na].copy()
-        points = (np.vstack([kin.points_world(self.robot.foot_frame_id[s], self.points_local)
-                             for s in self.contact_sides])
-                  if self.contact_sides else np.zeros((0, 3)))
-        return QPSolution(dv, tau, f.reshape(-1, 3), points, status, int(res.info.iter),
+        return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(res.info.iter),
                           solve_us)
 
     def reset_warm_start(self) -> None:
