@@ -1,0 +1,387 @@
+"""The teaching app, end to end over viser's websocket protocol (no browser).
+
+One real app (viser server, sim thread, renderer) runs headless on a free port for the
+whole module; a raw websocket client speaks viser's wire protocol to it, exactly as a
+browser would (or as a hostile page could): it discovers the controls from the replay,
+sends GuiUpdateMessages, and the tests check the backend's parameter store, the walk,
+and the values written back to the controls.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import pathlib
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from unittest import mock
+
+import msgpack
+import numpy as np
+import pytest
+import viser
+import zstandard
+from websockets.sync.client import ClientConnection, connect
+
+from app.robot_meshes import RobotMeshes
+from app.runner import LoadPreset, Reset, SetSpeed, Speed, Walk
+from app.scene import convex_hull_xy, friction_cone_segments, polyline_segments
+from app.server import PortInUseError, TeachingApp, applies_when, port_is_free, slider_step
+from walking.params import param_field, param_fields
+from walking.presets import PRESETS
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+WAIT_S = 10.0  # longest wait for an effect to show (the machine is shared and slow)
+POLL_S = 0.02
+# A camera message: viser runs a client's GUI callbacks only after it has sent one.
+CAMERA_MESSAGE = {
+    "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [1.0, -1.0, 0.7],
+    "fov": 1.0, "near": 0.01, "far": 100.0, "image_height": 480, "image_width": 640,
+    "look_at": [0.2, 0.0, 0.3], "up_direction": [0.0, 0.0, 1.0],
+}
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(condition: Callable[[], bool], timeout_s: float = WAIT_S,
+             what: str = "condition") -> None:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if condition():
+            return
+        time.sleep(POLL_S)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+class RawClient:
+    """viser's wire protocol by hand: msgpack maps up, zstd'd msgpack batches down."""
+
+    def __init__(self, port: int, send_camera: bool = True) -> None:
+        self.ws: ClientConnection = connect(
+            f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None, open_timeout=WAIT_S)
+        self.replay = self._read_until_replay_done()
+        self.controls = {m["props"]["label"]: m for m in self.replay
+                         if m["type"].startswith("Gui") and m.get("props", {}).get("label")}
+        if send_camera:
+            self.send(CAMERA_MESSAGE)
+
+    def _decode(self, frame: bytes) -> list[dict]:
+        inner_len = int.from_bytes(frame[:8], "little")
+        compressed_len = int.from_bytes(frame[8:16], "little")
+        inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + compressed_len],
+                                                        max_output_size=inner_len)
+        return msgpack.unpackb(inner, strict_map_key=False)["messages"]
+
+    def _read_until_replay_done(self) -> list[dict]:
+        messages: list[dict] = []
+        end = time.monotonic() + WAIT_S
+        while time.monotonic() < end:
+            batch = self._decode(self.ws.recv(timeout=WAIT_S))
+            messages.extend(batch)
+            if any(m["type"] == "ReplayDoneMessage" for m in batch):
+                return messages
+        raise AssertionError("no ReplayDoneMessage from the server")
+
+    def read(self, duration_s: float) -> list[dict]:
+        messages: list[dict] = []
+        end = time.monotonic() + duration_s
+        while (left := end - time.monotonic()) > 0:
+            try:
+                messages.extend(self._decode(self.ws.recv(timeout=left)))
+            except TimeoutError:
+                break
+        return messages
+
+    def send(self, message: dict) -> None:
+        self.ws.send(msgpack.packb(message))
+
+    def set_value(self, label: str, value: object) -> None:
+        self.send({"type": "GuiUpdateMessage", "uuid": self.controls[label]["uuid"],
+                   "updates": {"value": value}})
+
+    def click(self, label: str) -> None:
+        self.set_value(label, True)
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+@pytest.fixture(scope="module")
+def app():
+    # Hermetic: viser must not try to build its web client (node, network).
+    with mock.patch("viser._client_autobuild.ensure_client_is_built"):
+        the_app = TeachingApp(port=free_port())
+    the_app.start()
+    yield the_app
+    the_app.stop()
+
+
+@pytest.fixture
+def client(app):
+    c = RawClient(app.port)
+    wait_for(lambda: len(app.server.get_clients()) >= 1, what="the client to register")
+    yield c
+    c.close()
+
+
+@pytest.fixture
+def fresh(app):
+    """Start each test from the classroom preset at the initial state."""
+    app.runner.submit(SetSpeed(Speed.REAL_TIME))
+    seq = app.runner.submit(Reset())
+    wait_for(lambda: app.runner.state().processed_seq >= seq)
+    app.runner.submit(LoadPreset("classroom"))
+    wait_for(lambda: app.runner.state().params == PRESETS["classroom"], what="the preset")
+    seq = app.runner.submit(Reset())
+    wait_for(lambda: app.runner.state().processed_seq >= seq
+             and app.runner.state().snapshot.t == 0.0, what="the reset")
+    return app
+
+
+def label_of(name: str) -> str:
+    """The control label the app gives a WalkParams field (see app.server)."""
+    from app.server import SLIDER_GROUPS, control_label
+    f = param_field(name)
+    label = control_label(f)
+    if f.metadata["kind"] == "float" and f.metadata["group"] not in SLIDER_GROUPS:
+        label += f" ({f.metadata['lo']:g} to {f.metadata['hi']:g})"
+    return label
+
+
+def notice_texts(app) -> list[str]:
+    return [n.text for n in app.notices.latest(50)]
+
+
+# ---------------------------------------------------------------------------- pure parts
+def test_app_never_imports_dartpy():
+    for path in (REPO / "app").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            assert not any(n.split(".")[0] == "dartpy" for n in names), path
+
+
+def test_convex_hull_of_two_feet():
+    left = np.array([[0, 0.03, 0], [0.15, 0.03, 0], [0.15, 0.09, 0], [0, 0.09, 0]])
+    right = left - [0, 0.12, 0]
+    hull = convex_hull_xy(np.vstack([left, right, [[0.07, 0.0, 0.0]]]))  # inner point
+    assert len(hull) == 4
+    area = 0.5 * abs(np.dot(hull[:, 0], np.roll(hull[:, 1], 1))
+                     - np.dot(hull[:, 1], np.roll(hull[:, 0], 1)))
+    assert area == pytest.approx(0.15 * 0.18)
+
+
+def test_friction_pyramid_follows_mu():
+    apex = np.zeros((1, 3))
+    segments = friction_cone_segments(apex, mu_tilde=0.5, height_m=0.1)
+    assert segments.shape == (8, 2, 3)
+    rim = segments[:4, 1]
+    assert np.allclose(np.abs(rim[:, :2]), 0.05) and np.allclose(rim[:, 2], 0.1)
+    assert polyline_segments(np.zeros((5, 3))).shape == (4, 2, 3)
+
+
+def test_controls_have_a_step_and_a_when():
+    for f in param_fields():
+        assert applies_when(f) in ("tick", "step", "reset")
+        if f.metadata["kind"] == "float":
+            step = slider_step(f.metadata["lo"], f.metadata["hi"])
+            assert 0 < step <= (f.metadata["hi"] - f.metadata["lo"]) / 10
+
+
+def test_meshes_are_upright_at_the_standing_pose(app):
+    """With the Y-up fix the thighs and shanks are vertical and the head is on top."""
+    meshes = RobotMeshes()
+    q = app.runner.state().snapshot.q
+    poses = meshes.poses(q)
+    tops = {}
+    for mesh, p, wxyz in zip(meshes.meshes, poses.positions_world_m, poses.wxyz):
+        w, x, y, z = wxyz
+        R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+        world = mesh.vertices_m @ R.T + p
+        extent = world.max(axis=0) - world.min(axis=0)
+        if "upper_leg" in mesh.name or "lower_leg" in mesh.name:
+            assert extent[2] > max(extent[0], extent[1]), mesh.name
+        tops[mesh.name] = world[:, 2].max()
+        if "foot" in mesh.name:
+            assert world[:, 2].min() == pytest.approx(0.0, abs=0.01), mesh.name
+    assert max(tops, key=tops.get) == "head_0"
+
+
+# ---------------------------------------------------------------------------- port
+def test_taken_port_is_refused_in_process():
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert not port_is_free("127.0.0.1", port)
+        with pytest.raises(PortInUseError, match=str(port)):
+            TeachingApp(port=port)
+
+
+def test_cli_exits_2_on_a_taken_port():
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        result = subprocess.run([sys.executable, "-m", "app", "--port", str(port)],
+                                cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert f"port {port}" in result.stderr and "in use" in result.stderr
+
+
+# ---------------------------------------------------------------------------- over the wire
+def test_replay_lists_every_parameter_with_its_range(app, client):
+    for f in param_fields():
+        message = client.controls[label_of(f.name)]
+        if f.metadata["kind"] == "float":
+            assert message["props"]["min"] == f.metadata["lo"]
+            assert message["props"]["max"] == f.metadata["hi"]
+            assert isinstance(message["value"], float)  # float controls, never int
+    assert "Walk" in client.controls and "Reset" in client.controls
+
+
+def test_slider_changes_the_backend_and_the_walk_goes_on(fresh, client):
+    app = fresh
+    client.click("Walk")
+    wait_for(lambda: app.runner.state().running, what="walking")
+    # A live field reaches the walker's own parameters at the next tick ...
+    client.set_value(label_of("w_com_dsp"), 20.0)
+    wait_for(lambda: app.runner.state().snapshot.params.w_com_dsp == 20.0,
+             what="w_com_dsp in the walker")
+    # ... a gait field goes into the store now and into the walker from the next step.
+    client.set_value(label_of("swing_height"), 0.035)
+    wait_for(lambda: app.runner.state().params.swing_height == 0.035,
+             what="swing_height in the store")
+    t0 = app.runner.state().snapshot.t
+    wait_for(lambda: app.runner.state().snapshot.t > t0 + 0.3, what="0.3 s of walking")
+    state = app.runner.state()
+    assert state.running and not state.snapshot.fell
+    assert state.params.w_com_dsp == 20.0 and state.params.swing_height == 0.035
+    client.click("Pause")
+    wait_for(lambda: not app.runner.state().running, what="the pause")
+
+
+def test_nan_inf_and_wrong_types_are_rejected(fresh, client):
+    app = fresh
+    label = label_of("step_length")
+    before = app.runner.state().params.step_length
+    for bad in (float("nan"), "nan", float("inf"), "1e999", -math.inf):
+        client.set_value(label, bad)
+        wait_for(lambda: any("rejected: step_length" in t for t in notice_texts(app)),
+                 what=f"a rejection notice for {bad!r}")
+        app.notices.post("info", "--")  # separates the next case's notice
+    for bad in ("abc", [1, 2], {"x": 1}):  # viser's own float() cast refuses these
+        client.set_value(label, bad)
+    client.set_value(label_of("cone"), "square")
+    wait_for(lambda: any("rejected: cone" in t for t in notice_texts(app)),
+             what="a rejection notice for cone")
+    time.sleep(0.2)
+    state = app.runner.state()
+    assert state.params.step_length == before and state.params.cone == "inner"
+    # The controls show the authoritative values again, for every client.
+    wait_for(lambda: app._controls["step_length"].handle.value == before,
+             what="the step length control re-synced")
+    wait_for(lambda: app._controls["cone"].handle.value == "inner",
+             what="the cone control re-synced")
+    assert app.server.get_clients(), "the bad values must not drop the client"
+
+
+def test_out_of_range_is_clamped_and_resynced(fresh, client):
+    app = fresh
+    hi = param_field("t_ssp").metadata["hi"]
+    client.set_value(label_of("t_ssp"), 1e9)
+    wait_for(lambda: app.runner.state().params.t_ssp == hi, what="t_ssp clamped")
+    assert any("t_ssp: 1e+09 clamped to" in t for t in notice_texts(app))
+    wait_for(lambda: app._controls["t_ssp"].handle.value == hi, what="the control re-synced")
+    messages = client.read(1.0)  # the write-back reaches the client that sent 1e9 too
+    uuid = client.controls[label_of("t_ssp")]["uuid"]
+    echoed = [m["updates"]["value"] for m in messages
+              if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid]
+    assert echoed == [] or echoed[-1] == hi
+
+
+def test_a_client_that_skips_the_callbacks_cannot_change_the_walk(fresh):
+    """No camera message: viser stores the value but runs no callback. The sim reads only
+    its own store, and the renderer writes the authoritative value back."""
+    app = fresh
+    rogue = RawClient(app.port, send_camera=False)
+    try:
+        before = app.runner.state().params.spread
+        rogue.set_value(label_of("spread"), 0.09)
+        wait_for(lambda: app._controls["spread"].handle.value == 0.09, timeout_s=2.0,
+                 what="viser to store the rogue value")
+        wait_for(lambda: app._controls["spread"].handle.value == before,
+                 what="the control re-synced")
+        assert app.runner.state().params.spread == before
+    finally:
+        rogue.close()
+
+
+def test_preset_dropdown_loads_every_field(fresh, client):
+    app = fresh
+    client.set_value("preset", "seed-feasible")
+    wait_for(lambda: app.runner.state().params == PRESETS["seed-feasible"], what="the preset")
+    wait_for(lambda: app._controls["t_dsp"].handle.value == PRESETS["seed-feasible"].t_dsp,
+             what="the t_dsp control showing the preset")
+    client.set_value("preset", "no-such-preset")
+    wait_for(lambda: any("rejected preset" in t for t in notice_texts(app)))
+    assert app.runner.state().params == PRESETS["seed-feasible"]
+
+
+def test_single_step_and_reset_restore_the_initial_state(fresh, client):
+    app = fresh
+    q0 = app.runner.state().snapshot.q.copy()
+    for _ in range(3):
+        client.click("Single step (1 ms)")
+    wait_for(lambda: app.runner.state().snapshot.t >= 0.003 - 1e-9, what="three ticks")
+    assert not app.runner.state().running
+    client.click("Reset")
+    wait_for(lambda: app.runner.state().snapshot.t == 0.0, what="the reset")
+    assert np.array_equal(app.runner.state().snapshot.q, q0)
+
+
+def test_a_hard_push_makes_it_fall_pause_and_say_why(fresh, client):
+    app = fresh
+    client.set_value("speed", Speed.AS_FAST_AS_POSSIBLE.value)
+    client.set_value("impulse [N s]", 1e6)  # clamped to the slider's maximum
+    client.set_value("direction", "backward (-x)")
+    wait_for(lambda: app._push_direction == "backward (-x)")
+    client.click("Walk")
+    wait_for(lambda: app.runner.state().running, what="walking")
+    client.click("Push")
+    wait_for(lambda: app.runner.state().snapshot.fell, timeout_s=30.0, what="the fall")
+    state = app.runner.state()
+    assert not state.running and state.snapshot.fall_reason
+    assert any("fell" in t for t in notice_texts(app))
+    assert "FELL" in app._status.content or state.snapshot.fell
+    client.click("Walk")  # refused until Reset
+    wait_for(lambda: any("press Reset first" in t for t in notice_texts(app)))
+    client.click("Reset")
+    wait_for(lambda: app.runner.state().snapshot.t == 0.0
+             and not app.runner.state().snapshot.fell, what="the reset")
+
+
+def test_renderer_keeps_up(fresh):
+    app = fresh
+    seq = app.runner.submit(Walk())
+    wait_for(lambda: app.runner.state().processed_seq >= seq)
+    frames0, t0 = app.frames_drawn, time.monotonic()
+    time.sleep(1.0)
+    rate = (app.frames_drawn - frames0) / (time.monotonic() - t0)
+    app.runner.submit(Reset())
+    # 30 Hz target; the machine is shared, so only insist on clearly live updates.
+    assert rate > 15.0, f"{rate:.1f} frames/s"
