@@ -29,7 +29,7 @@ ROTATION_Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 
 # vertices is one of the small joint cylinders or the box-shaped hands.
 SMALL_PART_MAX_VERTICES = 100
 SHELL_COLOR_RGB = (222, 224, 228)
-JOINT_COLOR_RGB = (70, 72, 78)
+JOINT_COLOR_RGB = (125, 128, 135)
 
 
 @dataclass(frozen=True)

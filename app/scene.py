@@ -24,7 +24,7 @@ from walking.walker import Snapshot
 LEFT_RGB = (40, 110, 230)
 RIGHT_RGB = (225, 60, 45)
 NEXT_STEP_RGB = (250, 200, 0)
-DONE_DIM = 0.35  # completed footprints: this much of their colour over light grey
+DONE_DIM = 0.55  # completed footprints: this much of their colour over light grey
 DIM_BASE_RGB = (205, 205, 205)
 SUPPORT_RGB = (30, 160, 70)
 COM_RGB = (25, 25, 25)
@@ -50,6 +50,9 @@ COM_DESIRED_RADIUS_M = 0.012
 COM_GROUND_RADIUS_M = 0.015
 COM_GROUND_FLATTENING = (1.0, 1.0, 0.1)  # the ground projection is a flat disc
 PLUMB_LINE_M = 0.002
+# A cross through the CoM, so it shows even inside the pelvis.
+COM_CROSS_HALF_M = 0.09
+COM_CROSS_LINE_M = 0.004
 FORCE_SCALE_M_PER_N = 0.0012  # arrow length per newton (about 0.08 m per 70 N)
 FORCE_SHAFT_M = 0.004
 FORCE_HEAD_RADIUS_M = 0.01
@@ -61,8 +64,8 @@ GRID_CELL_M = 0.1
 GRID_SECTION_M = 0.5
 GRID_SIZE_M = (6.0, 3.0)
 GRID_CENTRE_M = (1.5, 0.0, 0.0)
-CAMERA_POSITION_M = (0.95, -1.0, 0.7)
-CAMERA_LOOK_AT_M = (0.22, 0.0, 0.3)
+CAMERA_POSITION_M = (0.9, -0.85, 0.62)
+CAMERA_LOOK_AT_M = (0.2, 0.0, 0.32)
 # A link pose is re-sent when it moved more than this (well below a pixel).
 POSE_TOLERANCE_M = 1e-4
 POSE_TOLERANCE_QUAT = 1e-4  # quaternion component, about 0.01 deg
@@ -203,6 +206,10 @@ class SceneRenderer:
             cast_shadow=False)
         self._plumb = scene.add_line_segments("/com/plumb", unit_square, COM_RGB,
                                               thickness=PLUMB_LINE_M)
+        cross = COM_CROSS_HALF_M * np.array([[[-1, 0, 0], [1, 0, 0]], [[0, -1, 0], [0, 1, 0]],
+                                             [[0, 0, -1], [0, 0, 1]]], dtype=float)
+        self._com_cross = scene.add_line_segments("/com/actual/cross", cross, COM_RGB,
+                                                  thickness=COM_CROSS_LINE_M)
         self._com_desired = scene.add_icosphere("/com/desired", COM_DESIRED_RADIUS_M,
                                                 COM_DESIRED_RGB, cast_shadow=False)
         self._com_plan = scene.add_line_segments("/plan/com", unit_square, COM_DESIRED_RGB,

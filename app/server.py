@@ -13,6 +13,7 @@ Threads:
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import socket
 import threading
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import viser
+from viser._messages import GuiUpdateMessage
 
 from app.robot_meshes import RobotMeshes
 from app.runner import (LoadPreset, Notice, NoticeBoard, Pause, Push, Reset, RunnerState,
@@ -52,13 +54,13 @@ PUSH_DIRECTIONS = {
     "right (-y)": (0.0, -1.0, 0.0),
 }
 # --- display ---
-ROBOT_OPACITY_DEFAULT = 0.4
+ROBOT_OPACITY_DEFAULT = 0.5
 ROBOT_OPACITY_MIN = 0.1
 ROBOT_OPACITY_STEP = 0.05
 # --- parameter controls ---
 GROUP_ORDER = ("gait", "contact", "weights", "gains", "sim")
 GROUP_TITLES = {"gait": "Gait", "contact": "Contact and friction", "weights": "Task weights",
-                "gains": "Task gains", "sim": "Simulation"}
+                "gains": "Task gains", "sim": "Simulation model"}
 SLIDER_GROUPS = ("gait", "contact", "sim")  # other float groups get number boxes
 SLIDER_DIVISIONS = 100  # a slider's step is about (hi - lo) / this, rounded down to 10^k
 NUMBER_STEP = 0.001
@@ -97,6 +99,34 @@ def port_is_free(host: str, port: int) -> bool:
     return True
 
 
+def accept_only_value_updates(server: viser.ViserServer) -> bool:
+    """Drop every GuiUpdateMessage whose updates name anything but "value".
+
+    viser 1.1.1 applies each named field of an update to the handle's state before any
+    check, so a crafted update such as ``{"update_cb": []}`` would silently remove this
+    app's callbacks for every client. viser's own web client only ever sends
+    ``{"value": ...}``. This wraps viser's handler (private attributes of the pinned
+    version); returns False, leaving viser unchanged, if they are not there.
+    """
+    interface = getattr(server, "_websock_server", None)
+    handlers = getattr(interface, "_incoming_handlers", None)
+    if not isinstance(handlers, dict) or not handlers.get(GuiUpdateMessage):
+        return False
+    originals = list(handlers[GuiUpdateMessage])
+    interface.unregister_handler(GuiUpdateMessage)
+
+    async def value_only(client_id: int, message: GuiUpdateMessage) -> None:
+        if not isinstance(message.updates, dict) or set(message.updates) != {"value"}:
+            return
+        for handler in originals:
+            result = handler(client_id, message)
+            if inspect.isawaitable(result):
+                await result
+
+    interface.register_handler(GuiUpdateMessage, value_only)
+    return True
+
+
 def applies_when(f: dataclasses.Field) -> str:
     """"tick", "step" or "reset": when a change of field `f` reaches the walk."""
     meta = f.metadata
@@ -114,10 +144,20 @@ def slider_step(lo: float, hi: float) -> float:
     return step
 
 
+def uses_slider(f: dataclasses.Field) -> bool:
+    """Floats of the slider groups get sliders (their range is drawn under them); the
+    others get number boxes (weights and gains span decades)."""
+    return f.metadata["kind"] == "float" and f.metadata["group"] in SLIDER_GROUPS
+
+
 def control_label(f: dataclasses.Field) -> str:
-    unit = f.metadata.get("unit", "")
-    name = f.name.replace("_", " ")
-    return f"{name} [{unit}]" if unit else name
+    """The field's name with its unit, and its range for number boxes."""
+    meta = f.metadata
+    unit = meta.get("unit", "")
+    label = f.name.replace("_", " ") + (f" [{unit}]" if unit else "")
+    if meta["kind"] == "float" and not uses_slider(f):
+        label += f" ({meta['lo']:g}-{meta['hi']:g})"
+    return label
 
 
 def control_hint(f: dataclasses.Field) -> str:
@@ -167,6 +207,7 @@ class TeachingApp:
             self.server.stop()
             raise PortInUseError(f"port {port} on {host} is already in use")
         self.host, self.port = host, port
+        self.update_filter_installed = accept_only_value_updates(self.server)
         self.server.gui.configure_theme(show_share_button=False, control_width="large",
                                         brand_color=(40, 110, 230))
         self.notices = NoticeBoard()
@@ -268,8 +309,8 @@ class TeachingApp:
                     self._add_param_control(f, getattr(params, f.name))
         gui.add_markdown(
             "**Legend.** Footprints: blue left, red right, yellow the next landing, faded "
-            "once done. Green: support polygon of the feet in contact. Black ball: CoM, "
-            "with its ground projection; purple: desired CoM and its planned path; "
+            "once done. Green: support polygon of the feet in contact. Black ball and cross: "
+            "CoM, with its ground projection; purple: desired CoM and its planned path; "
             "orange: planned swing-foot path. Cyan: friction pyramids at the loaded "
             "contact points; magenta arrows: contact forces "
             f"({FORCE_SCALE_M_PER_N * 100:g} m per 100 N).")
@@ -284,13 +325,13 @@ class TeachingApp:
         label, hint = control_label(f), control_hint(f)
         if meta["kind"] == "float":
             lo, hi = float(meta["lo"]), float(meta["hi"])
-            if meta["group"] in SLIDER_GROUPS:
+            if uses_slider(f):
                 handle = gui.add_slider(label, lo, hi, slider_step(lo, hi), float(value),
                                         hint=hint)
             else:
                 step = lo if lo > 0 else NUMBER_STEP
-                handle = gui.add_number(f"{label} ({lo:g} to {hi:g})", float(value), min=lo,
-                                        max=hi, step=step, hint=hint)
+                handle = gui.add_number(label, float(value), min=lo, max=hi, step=step,
+                                        hint=hint)
         elif meta["kind"] == "choice":
             handle = gui.add_dropdown(label, list(meta["choices"]), initial_value=value,
                                       hint=hint)

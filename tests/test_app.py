@@ -29,7 +29,8 @@ from websockets.sync.client import ClientConnection, connect
 from app.robot_meshes import RobotMeshes
 from app.runner import LoadPreset, Reset, SetSpeed, Speed, Walk
 from app.scene import convex_hull_xy, friction_cone_segments, polyline_segments
-from app.server import PortInUseError, TeachingApp, applies_when, port_is_free, slider_step
+from app.server import (PortInUseError, TeachingApp, applies_when, control_label,
+                        port_is_free, slider_step)
 from walking.params import param_field, param_fields
 from walking.presets import PRESETS
 
@@ -147,13 +148,8 @@ def fresh(app):
 
 
 def label_of(name: str) -> str:
-    """The control label the app gives a WalkParams field (see app.server)."""
-    from app.server import SLIDER_GROUPS, control_label
-    f = param_field(name)
-    label = control_label(f)
-    if f.metadata["kind"] == "float" and f.metadata["group"] not in SLIDER_GROUPS:
-        label += f" ({f.metadata['lo']:g} to {f.metadata['hi']:g})"
-    return label
+    """The label of a WalkParams field's control."""
+    return control_label(param_field(name))
 
 
 def notice_texts(app) -> list[str]:
@@ -329,6 +325,20 @@ def test_a_client_that_skips_the_callbacks_cannot_change_the_walk(fresh):
         assert app.runner.state().params.spread == before
     finally:
         rogue.close()
+
+
+def test_updates_naming_internal_fields_are_dropped(fresh, client):
+    """viser would assign any named field of a handle's state (its callback list too)."""
+    app = fresh
+    assert app.update_filter_installed
+    uuid = client.controls[label_of("w_chest")]["uuid"]
+    client.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"update_cb": []}})
+    client.send({"type": "GuiUpdateMessage", "uuid": uuid,
+                 "updates": {"value": 500.0, "extra": 1}})
+    time.sleep(0.3)
+    assert app._controls["w_chest"].handle.value == PRESETS["classroom"].w_chest
+    client.set_value(label_of("w_chest"), 2.5)  # the callbacks are still there
+    wait_for(lambda: app.runner.state().params.w_chest == 2.5, what="w_chest via callback")
 
 
 def test_preset_dropdown_loads_every_field(fresh, client):
