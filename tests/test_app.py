@@ -29,8 +29,14 @@ from websockets.sync.client import ClientConnection, connect
 from app.robot_meshes import RobotMeshes
 from app.runner import LoadPreset, Reset, SetSpeed, Speed, Walk
 from app.scene import convex_hull_xy, friction_cone_segments, polyline_segments
-from app.server import (PortInUseError, TeachingApp, applies_when, control_label,
-                        port_is_free, slider_step)
+from app.server import (
+    PortInUseError,
+    TeachingApp,
+    applies_when,
+    control_label,
+    port_is_free,
+    slider_step,
+)
 from walking.params import param_field, param_fields
 from walking.presets import PRESETS
 
@@ -234,7 +240,8 @@ def test_cli_exits_2_on_a_taken_port():
         taken.listen()
         port = taken.getsockname()[1]
         result = subprocess.run([sys.executable, "-m", "app", "--port", str(port)],
-                                cwd=REPO, capture_output=True, text=True, timeout=60)
+                                cwd=REPO, capture_output=True, text=True, timeout=60,
+                                check=False)
     assert result.returncode == 2
     assert f"port {port}" in result.stderr and "in use" in result.stderr
 

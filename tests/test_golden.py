@@ -8,6 +8,7 @@ After an intended change of behaviour, regenerate with
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -18,11 +19,13 @@ from walking.presets import PRESETS
 from walking.walker import Walker
 
 GOLDEN_DIR = Path(__file__).parent / "golden"
-CASES = {"classroom": 2.5, "seed-feasible": 1.5}  # preset -> simulated seconds
+# preset -> (simulated seconds, tolerance [m]). DART's results depend at the last bit on
+# heap layout (contact order: the same run launched with stdout to a file or to a pipe
+# differs by 1 ulp). The calm gait stays identical; seed-feasible, saturating its ankles,
+# amplifies that to about 2e-5 m within 2 s (measured). A real behaviour change moves
+# these trajectories by millimetres.
+CASES = {"classroom": (3.0, 1e-6), "seed-feasible": (2.0, 1e-4)}
 SAMPLE_EVERY_TICKS = 50
-# Same code, same libraries: agreement to round-off amplified over a few seconds of
-# closed loop. A behaviour change moves these by millimetres.
-TOLERANCE_M = 1e-5
 
 
 def record(preset: str, seconds: float) -> dict:
@@ -42,21 +45,36 @@ def record(preset: str, seconds: float) -> dict:
     }
 
 
+def record_in_fresh_process(preset: str) -> dict:
+    """`record` in a new interpreter: a second identical walk in the same process differs
+    from the first by 1 ulp after about 600 ticks (DART keeps process-wide state), then
+    diverges, so a reproducible run is the first of its process."""
+    out = subprocess.run([sys.executable, "-m", "tests.test_golden", "--print", preset],
+                         capture_output=True, text=True, timeout=120, check=True,
+                         cwd=Path(__file__).parent.parent)
+    return json.loads(out.stdout)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", sorted(CASES))
 def test_golden_trajectory(preset):
     golden = json.loads((GOLDEN_DIR / f"{preset}.json").read_text())
-    now = record(preset, CASES[preset])
+    now = record_in_fresh_process(preset)
     assert now["phase"] == golden["phase"]
+    tolerance = CASES[preset][1]
     for key in ("com", "left", "right"):
         err = np.abs(np.array(now[key]) - np.array(golden[key])).max()
-        assert err < TOLERANCE_M, f"{key} differs from the golden run by {err:.2e} m"
+        assert err < tolerance, f"{key} differs from the golden run by {err:.2e} m"
 
 
 if __name__ == "__main__":
-    if "--update" not in sys.argv:
-        sys.exit("usage: python -m tests.test_golden --update")
-    GOLDEN_DIR.mkdir(exist_ok=True)
-    for name, secs in CASES.items():
-        (GOLDEN_DIR / f"{name}.json").write_text(json.dumps(record(name, secs)) + "\n")
-        print(f"wrote {GOLDEN_DIR / name}.json")
+    if len(sys.argv) == 3 and sys.argv[1] == "--print":
+        print(json.dumps(record(sys.argv[2], CASES[sys.argv[2]][0])))
+    elif sys.argv[1:] == ["--update"]:
+        GOLDEN_DIR.mkdir(exist_ok=True)
+        for name in CASES:
+            (GOLDEN_DIR / f"{name}.json").write_text(
+                json.dumps(record_in_fresh_process(name)) + "\n")
+            print(f"wrote {GOLDEN_DIR / name}.json")
+    else:
+        sys.exit("usage: python -m tests.test_golden --update | --print PRESET")

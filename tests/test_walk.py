@@ -16,7 +16,13 @@ def walk(params):
     return w, compute_metrics(w, 1.0, None), log_arrays(w)
 
 
-def assert_walked(w, m, arr, params):
+# How far the CoM may leave its planned height: calm gaits hold it within a few mm; the
+# method's geometry at T = 0.25 s lifts it up to 17.5 mm during its 0.1 m, 0.25 s swings.
+COM_Z_BAND_CALM_M = 0.01
+COM_Z_BAND_FAST_M = 0.025
+
+
+def assert_walked(w, m, arr, params, com_z_band_m=COM_Z_BAND_CALM_M):
     assert not w.fell, w.fall_reason
     assert m["finished_standing"]
     assert m["steps_completed"] == m["steps_planned"] > 0
@@ -25,7 +31,7 @@ def assert_walked(w, m, arr, params):
         assert final[0] == pytest.approx(params.distance, abs=0.015)
         assert abs(final[1]) == pytest.approx(params.spread, abs=0.01)
         assert final[2] == pytest.approx(0.0, abs=0.003)
-    assert np.all(np.abs(arr["com"][:, 2] - params.com_height) < 0.015)
+    assert np.all(np.abs(arr["com"][:, 2] - params.com_height) < com_z_band_m)
     assert m["qp_failures"] <= 2
 
 
@@ -60,3 +66,31 @@ def test_seed_falls_and_the_fall_is_reported():
     assert m["fall_reason"]
     assert m["fall_time_s"] < w.planned_duration_s()
     assert w.finished  # the run ended cleanly
+def test_seed_feasible_walks():
+    p = PRESETS["seed-feasible"]
+    w, m, arr = walk(p)
+    assert_walked(w, m, arr, p, COM_Z_BAND_FAST_M)
+    assert m["lfoot_swing_rms_error_m"] < 0.01 and m["rfoot_swing_rms_error_m"] < 0.01
+
+
+# Parameter sets across the ranges, each a short walk (not one hand-tuned point): calm
+# gaits around the classroom preset, and the method's geometry at neighbouring speeds.
+GRID = {
+    "short steps, narrow": dict(preset="classroom", step_length=0.03, spread=0.05),
+    "long steps, wide": dict(preset="classroom", step_length=0.07, spread=0.07,
+                             swing_height=0.04),
+    "finite-difference swing, outer cone": dict(preset="classroom",
+                                                swing_rule="finite-difference", cone="outer"),
+    "method geometry, T 0.3 s": dict(preset="seed-feasible", t_dsp=0.3, t_ssp=0.3),
+    "method geometry, step 0.07 m": dict(preset="seed-feasible", step_length=0.07),
+}
+
+
+@pytest.mark.parametrize("name", sorted(GRID))
+def test_grid_walks(name):
+    changes = dict(GRID[name])
+    base = PRESETS[changes.pop("preset")]
+    p = base.replace(distance=0.3, **changes)
+    w, m, arr = walk(p)
+    fast = p.t_ssp < 0.4
+    assert_walked(w, m, arr, p, COM_Z_BAND_FAST_M if fast else COM_Z_BAND_CALM_M)

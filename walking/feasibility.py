@@ -70,8 +70,9 @@ class FeasibilityReport:
 
     def summary(self) -> str:
         if self.feasible:
-            return "feasibility: all requirements met by the planned motion"
-        lines = ["feasibility: the planned motion breaks:"]
+            return "feasibility: tracking the plan exactly meets every requirement"
+        lines = ["feasibility: tracking the plan exactly would break (the controller must "
+                 "deviate from it):"]
         for v in self.violations:
             lines.append(f"  - {v.requirement}: {v.detail} (at t = {v.time_s:.3f} s, {v.phase})")
         return "\n".join(lines)

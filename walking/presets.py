@@ -22,7 +22,11 @@ _TRACKING_WEIGHTS = dict(
 
 PRESETS: dict[str, WalkParams] = {
     "seed": WalkParams(),
-    "seed-feasible": WalkParams(t_dsp=0.3, t_ssp=0.3, **_TRACKING_WEIGHTS),
+    # The shortest T_DSP = T_SSP that walks with margin: T = 0.2 and 0.3 s and steps of
+    # 0.07 and 0.09 m also walk (measured); 0.15 s does not. In double support the CoM
+    # must win over the feet (w_com_dsp 100) so it is stopped after each landing.
+    "seed-feasible": WalkParams(t_dsp=0.25, t_ssp=0.25,
+                                **{**_TRACKING_WEIGHTS, "w_com_dsp": 100.0}, w_pelvis=10.0),
     "classroom": WalkParams(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
                             offset=0.02, **_TRACKING_WEIGHTS),
 }

@@ -111,7 +111,7 @@ class WholeBodyQP:
     def solve(self, kin: Kinematics, tasks: list[TaskTerm], mu_tilde: float,
               regularization: float, torque_limits: bool) -> QPSolution:
         """Solve at the state in `kin`. Raises QPError when there is no usable solution."""
-        nv, na, n, f0 = self.nv, self.na, self.n, self._f0
+        nv, na, _n, f0 = self.nv, self.na, self.n, self._f0
         M, h = kin.M, kin.h
         Jc = self.contact_jacobian(kin)
         # Q = sum_i w_i W_i^T W_i + r I and q = -sum_i w_i W_i^T t_i, with W_i = [J_i 0]:

@@ -11,12 +11,12 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from walking import model as M
 from walking.contacts import pyramid_mu
 from walking.errors import QPError
-from walking.footsteps import Footstep, generate_footsteps, initial_feet, lateral_sign
+from walking.footsteps import (FIRST_SWING_SIDE, Footstep, generate_footsteps, initial_feet,
+                               plan_footsteps)
 from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
 from walking.params import WalkParams
@@ -37,6 +37,12 @@ QP_HOLD_MAX_TICKS = 20  # hold the last good torques this many ticks, then stop
 # --- touchdown ---
 TOUCHDOWN_FORCE_N = 5.0  # vertical force on the swing foot that counts as touchdown
 TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing end
+# While waiting for touchdown after the planned swing end, the swing-foot reference keeps
+# descending at this speed. Without it the reference stops exactly at z = 0 with zero
+# velocity, the foot can hover a fraction of a millimetre above the ground without
+# contact, the one-foot phase drags on for the whole wait and the stance ankle saturates
+# (measured: the method's geometry fell at every T <= 0.4 s without it).
+TOUCHDOWN_DESCENT_M_S = 0.2
 
 
 @dataclass(frozen=True)
@@ -117,6 +123,9 @@ class Walker:
         self.R_foot_des = {s: self.kin.rotation(self.robot.foot_frame_id[s]).copy()
                            for s in M.SIDES}
         feet = initial_feet(p.spread)
+        self._walk_start_x = 0.0
+        self._direction = 1.0
+        self._goal_x = p.distance
         self.footsteps = generate_footsteps(p.distance, p.step_length, p.spread)
         self.schedule: list[PhaseSpec] = build_schedule(self.footsteps, p.t_dsp, p.t_ssp)
         self._feet_landed = {s: feet[s].position_world_m.copy() for s in M.SIDES}
@@ -177,27 +186,35 @@ class Walker:
         p = self._pending_params
         self._pending_params = None
         self.params = p
-        done = [s for s in self.schedule[: self.phase_index]]
-        # Steps already completed stay; plan the rest from the current feet.
-        feet_x = min(self._feet_landed[s][0] for s in M.SIDES)
-        lead_x = max(self._feet_landed[s][0] for s in M.SIDES)
-        lead_side = max(M.SIDES, key=lambda s: self._feet_landed[s][0])
-        remaining = max(p.distance - (lead_x - 0.0), 0.0)
-        steps = []
-        if remaining > 1e-3 or abs(lead_x - feet_x) > 1e-3 or any(
-                abs(abs(self._feet_landed[s][1]) - p.spread) > 1e-3 for s in M.SIDES):
-            first = "left" if lead_side == "right" else "right"
-            if abs(lead_x - feet_x) < 1e-3:
-                first = self.schedule[self.phase_index].footstep.side \
-                    if self.schedule[self.phase_index].footstep else "right"
-            steps = generate_footsteps(max(p.distance - feet_x, 0.0), p.step_length, p.spread,
-                                       x0=feet_x, first_side=first)
-            # Footprints behind the leading foot would be backward steps: skip them.
-            steps = [s for s in steps if s.x >= lead_x - 1e-9 or s.side == lead_side]
+        self._goal_x = self._walk_start_x + self._direction * p.distance
+        next_step = self.spec.footstep
+        self._replan(next_step.side if next_step is not None else FIRST_SWING_SIDE)
+
+    def _replan(self, first_side: str) -> None:
+        """Replace the schedule from the current phase on with a walk from the landed feet
+        to the goal. The current phase must be a DSP or the final STAND."""
+        p = self.params
+        steps = plan_footsteps(self._feet_landed, self._goal_x, p.step_length, p.spread,
+                               first_side)
+        done = self.schedule[: self.phase_index]
         completed = [s.footstep for s in done if s.phase.swing_side and s.footstep]
         self.footsteps = completed + steps
         self.schedule = done + build_schedule(steps, p.t_dsp, p.t_ssp, initial_stand_s=0.0)[1:]
-        # The phase now at phase_index is the new schedule's first DSP.
+
+    def walk_again(self, direction: float = 1.0) -> bool:
+        """After a walk ends standing: walk `distance` again, forward (+1) or back (-1).
+
+        Returns False (and does nothing) unless the robot is standing at the end of a walk.
+        """
+        if self.fell or self.fault or self.phase_index != len(self.schedule) - 1:
+            return False
+        self._direction = 1.0 if direction >= 0 else -1.0
+        self._walk_start_x = float(np.mean([self._feet_landed[s][0] for s in M.SIDES]))
+        self._goal_x = self._walk_start_x + self._direction * self.params.distance
+        self._replan(FIRST_SWING_SIDE)
+        self.phase_time = 0.0
+        self._start_phase()
+        return True
 
     # ------------------------------------------------------------------ phases
     def _start_phase(self) -> None:
@@ -232,6 +249,10 @@ class Walker:
         if self._swing is not None:
             side = self.spec.phase.swing_side
             feet[side] = self._swing.evaluate(min(t, self._swing.duration_s))
+            overdue = t - self._swing.duration_s
+            if overdue > 0:
+                down = np.array([0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
+                feet[side] = Reference(feet[side].position + overdue * down, down, zero)
         return com_ref, feet
 
     def _weights(self) -> tuple[float, dict[str, float]]:
