@@ -33,10 +33,12 @@ from walking.sim import TIME_STEP_S
 from walking.walker import Snapshot, Walker
 
 # --- pacing ---
-CHUNK_WALL_S = 0.010  # longest run of ticks before the sim thread yields
-YIELD_S = 0.001  # sleep after each chunk: viser's event loop and the renderer run then
+CHUNK_WALL_S = 0.005  # longest run of ticks before the sim thread yields
+YIELD_S = 0.0005  # sleep after each chunk: viser's event loop and the renderer run then
 IDLE_POLL_S = 0.02  # how long a paused sim thread waits for a command
-PUBLISH_PERIOD_S = 1.0 / 30.0  # snapshots published at most this often while running
+# Snapshots are published at most this often while running: faster than the renderer's
+# 30 Hz, so that nearly every frame it draws is a new one.
+PUBLISH_PERIOD_S = 1.0 / 50.0
 MAX_LAG_S = 0.1  # further behind real time than this, the sim stops trying to catch up
 RATE_WINDOW_S = 1.0  # window of the measured real-time factor
 # --- notices ---
@@ -236,7 +238,7 @@ class SimRunner:
         try:
             self._walker = self._factory(self._store)
             self._publish(force=True)
-        except BaseException as err:  # reported by wait_ready
+        except BaseException as err:  # noqa: BLE001 -- handed to wait_ready's caller
             self._startup_error = err
             return
         finally:
@@ -244,10 +246,11 @@ class SimRunner:
         while not self._stop.is_set():
             try:
                 self._drain(block_s=None if self._running else IDLE_POLL_S)
+                self._publish()  # at once if a command was applied
                 if self._running:
                     self._advance()
-                self._publish()
-            except Exception as err:  # a backend bug must not kill the app silently
+                    self._publish()
+            except Exception as err:  # noqa: BLE001 -- a backend bug must not kill the app
                 self._running = False
                 self.notices.post("error", f"simulation error, paused: {err!r}")
                 traceback.print_exc()

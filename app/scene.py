@@ -134,7 +134,7 @@ def footprint_outline_world(centre_world_m: np.ndarray) -> np.ndarray:
 
 
 def _dim(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
-    return tuple(int(round(DONE_DIM * c + (1 - DONE_DIM) * b))  # type: ignore[return-value]
+    return tuple(round(DONE_DIM * c + (1 - DONE_DIM) * b)  # type: ignore[return-value]
                  for c, b in zip(rgb, DIM_BASE_RGB))
 
 

@@ -26,8 +26,21 @@ import viser
 from viser._messages import GuiUpdateMessage
 
 from app.robot_meshes import RobotMeshes
-from app.runner import (LoadPreset, Notice, NoticeBoard, Pause, Push, Reset, RunnerState,
-                        SetParam, SetSpeed, SimRunner, SingleStep, Speed, Walk)
+from app.runner import (
+    LoadPreset,
+    Notice,
+    NoticeBoard,
+    Pause,
+    Push,
+    Reset,
+    RunnerState,
+    SetParam,
+    SetSpeed,
+    SimRunner,
+    SingleStep,
+    Speed,
+    Walk,
+)
 from app.scene import FORCE_SCALE_M_PER_N, SceneRenderer
 from walking.errors import ParameterError
 from walking.params import WalkParams, clamp_value, param_fields
@@ -441,7 +454,7 @@ class TeachingApp:
                     last_status = now
                     self._resync_controls(state)
                 self._show_notices()
-            except Exception as err:  # keep drawing; report once per failure
+            except Exception as err:  # noqa: BLE001 -- keep drawing, and say so
                 self.notices.post("error", f"renderer error: {err!r}")
                 time.sleep(period)
             next_frame += period
