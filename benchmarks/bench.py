@@ -61,9 +61,12 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
     w.run(max_time_s)
     wall = time.perf_counter() - start
     st = w.stats
-    stages = {k: {"median_us": pct(v, 50), "p99_us": pct(v, 99)} for k, v in st.stage_us.items()}
-    step = np.array(st.stage_us["sim_step"])
-    tick = np.array(st.tick_us)
+    stages = {k: {"median_us": pct(v.values(), 50), "p99_us": pct(v.values(), 99)}
+              for k, v in st.stage_us.items()}
+    step = st.stage_us["sim_step"].values()
+    tick = st.tick_us.values()
+    solve = st.qp_solve_us.values()
+    iterations = st.qp_iterations.values()
     not_step = tick - step
     return {
         "preset": name,
@@ -78,10 +81,10 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
         "sim_step_median_us": pct(step, 50),
         "loop_over_step_ratio": float(np.median(tick) / np.median(step)),
         "sim_step_alone_rtf": 1000.0 / pct(step, 50),
-        "qp_solve_median_us": pct(st.qp_solve_us, 50),
-        "qp_solve_p99_us": pct(st.qp_solve_us, 99),
-        "qp_iterations_median": pct(st.qp_iterations, 50),
-        "qp_iterations_max": int(max(st.qp_iterations)) if st.qp_iterations else 0,
+        "qp_solve_median_us": pct(solve, 50),
+        "qp_solve_p99_us": pct(solve, 99),
+        "qp_iterations_median": pct(iterations, 50),
+        "qp_iterations_max": int(iterations.max()) if len(iterations) else 0,
         "qp_unsolved_ticks": st.qp_failures,
         "qp_cold_restarts": st.qp_cold_restarts,
         "stages": stages,

@@ -75,3 +75,32 @@ class Recorder:
         sl = _SLICES[name]
         row = self._rows[self.n - 1]
         return row[sl] if sl.stop - sl.start > 1 else float(row[sl.start])
+
+
+class Series:
+    """Float samples appended once per tick: all of them, or a ring of the last `capacity`
+    (for long runs, where an unbounded history would grow without limit)."""
+
+    def __init__(self, capacity: int | None = None) -> None:
+        self._capacity = capacity
+        self._data = np.zeros(capacity if capacity is not None else INITIAL_ROWS)
+        self._n = 0  # samples appended in all
+
+    def append(self, value: float) -> None:
+        if self._capacity is None:
+            if self._n == len(self._data):
+                self._data = np.concatenate([self._data, np.zeros_like(self._data)])
+            self._data[self._n] = value
+        else:
+            self._data[self._n % self._capacity] = value
+        self._n += 1
+
+    def __len__(self) -> int:
+        return self._n if self._capacity is None else min(self._n, self._capacity)
+
+    def values(self) -> np.ndarray:
+        """The kept samples, oldest first (a copy)."""
+        if self._capacity is None or self._n <= self._capacity:
+            return self._data[: len(self)].copy()
+        start = self._n % self._capacity
+        return np.concatenate([self._data[start:], self._data[:start]])

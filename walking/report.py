@@ -38,8 +38,9 @@ def compute_metrics(walker: Walker, wall_time_s: float,
                     feasibility: FeasibilityReport | None) -> dict[str, Any]:
     arr = log_arrays(walker)
     stats = walker.stats
-    solve = np.array(stats.qp_solve_us) if stats.qp_solve_us else np.array([np.nan])
-    tick = np.array(stats.tick_us) if stats.tick_us else np.array([np.nan])
+    solve = stats.qp_solve_us.values() if len(stats.qp_solve_us) else np.array([np.nan])
+    tick = stats.tick_us.values() if len(stats.tick_us) else np.array([np.nan])
+    iterations = stats.qp_iterations.values()
     names = [walker.robot.model.names[i] for i in range(2, walker.robot.model.njoints)]
     swing_err = {}
     for s in M.SIDES:
@@ -70,7 +71,7 @@ def compute_metrics(walker: Walker, wall_time_s: float,
         "tick_us_p99": float(np.percentile(tick, 99)),
         "qp_solve_us_median": float(np.median(solve)),
         "qp_solve_us_p99": float(np.percentile(solve, 99)),
-        "qp_iterations_median": float(np.median(stats.qp_iterations)) if stats.qp_iterations
+        "qp_iterations_median": float(np.median(iterations)) if len(iterations)
         else float("nan"),
         "qp_failures": stats.qp_failures,
         "qp_cold_restarts": stats.qp_cold_restarts,

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
 from walking.params import WalkParams
 from walking.qp import QPSolution, WholeBodyQP
-from walking.recorder import Recorder
+from walking.recorder import Recorder, Series
 from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim
 from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
 from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
@@ -70,26 +70,39 @@ class Snapshot:
     params: WalkParams
 
 
-@dataclass
+STAGES = ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",
+          "torques_and_log", "sim_step")
+
+
 class WalkStats:
-    qp_solve_us: list[float] = field(default_factory=list)
-    qp_iterations: list[int] = field(default_factory=list)
-    qp_failures: int = 0
-    qp_cold_restarts: int = 0
-    steps_completed: int = 0
-    peak_tau_nm: np.ndarray | None = None
-    tick_us: list[float] = field(default_factory=list)
-    # Per-stage wall time of each tick [us]; "sim_step" is world.step() alone.
-    stage_us: dict[str, list[float]] = field(default_factory=lambda: {
-        k: [] for k in ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",
-                        "torques_and_log", "sim_step")})
+    """Counters and per-tick timings of a walk. With `history_ticks` set, the per-tick
+    series keep only the last that many ticks (long runs stay bounded in memory)."""
+
+    def __init__(self, n_joints: int, history_ticks: int | None = None) -> None:
+        self.qp_solve_us = Series(history_ticks)
+        self.qp_iterations = Series(history_ticks)
+        self.tick_us = Series(history_ticks)
+        # Per-stage wall time of each tick [us]; "sim_step" is world.step() alone.
+        self.stage_us = {k: Series(history_ticks) for k in STAGES}
+        self.qp_failures = 0
+        self.qp_cold_restarts = 0
+        self.steps_completed = 0
+        self.peak_tau_nm = np.zeros(n_joints)
 
 
 class Walker:
     """iCub walking in DART under the whole-body QP."""
 
     def __init__(self, params: WalkParams | None = None, log: bool = True,
-                 eliminate_torques: bool = True) -> None:
+                 eliminate_torques: bool = True, history_ticks: int | None = None) -> None:
+        """Args:
+            params: the walk's parameters (defaults: the method's, i.e. the seed preset).
+            log: record every tick (walking.recorder) for metrics, CSV and plots.
+            eliminate_torques: solve the reduced QP (same solution, faster; walking.qp).
+            history_ticks: keep only this many ticks of timing history (long runs, the
+                app); None keeps all.
+        """
+        self._history_ticks = history_ticks
         self.robot = M.load_robot_model()
         self.params = params or WalkParams()
         self._log_enabled = log
@@ -136,7 +149,7 @@ class Walker:
         self.fall_reason = ""
         self.fall_time_s: float | None = None
         self.message = ""
-        self.stats = WalkStats(peak_tau_nm=np.zeros(self.robot.na))
+        self.stats = WalkStats(self.robot.na, self._history_ticks)
         self.log = Recorder(self.robot.na)
         self._last_solution: QPSolution | None = None
         self._hold_ticks = 0
