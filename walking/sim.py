@@ -95,6 +95,7 @@ class DartSim:
         self._pelvis = skel.getBodyNode(M.PELVIS_FRAME)
         self._zeros6 = np.zeros(6)
         self._pending_force: np.ndarray | None = None
+        self._push_steps_left = 0
 
     # --- construction ---
     def _setup_collision(self, friction: float) -> None:
@@ -151,6 +152,7 @@ class DartSim:
         self.skel.resetGeneralizedForces()
         self.world.setTime(0.0)
         self._pending_force = None
+        self._push_steps_left = 0
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in Pinocchio's conventions, read from DART."""
@@ -163,19 +165,21 @@ class DartSim:
                     and np.isfinite(self.skel.getVelocities()).all())
 
     # --- stepping ---
-    def push(self, force_world_n: np.ndarray) -> None:
-        """Apply `force_world_n` at the pelvis origin during the next step (an impulse of
-        force * TIME_STEP_S)."""
+    def push(self, force_world_n: np.ndarray, duration_s: float = TIME_STEP_S) -> None:
+        """Apply `force_world_n` at the pelvis origin for the next `duration_s` (an impulse
+        of force x duration)."""
         self._pending_force = np.asarray(force_world_n, dtype=float)
+        self._push_steps_left = max(1, int(round(duration_s / TIME_STEP_S)))
 
     def step(self, tau_actuated_nm: np.ndarray) -> None:
         self.skel.setForces(np.concatenate([self._zeros6, tau_actuated_nm]))
-        if self._pending_force is not None:
+        pushing = self._push_steps_left > 0
+        if pushing:
             self._pelvis.addExtForce(self._pending_force, np.zeros(3), False, True)
         self.world.step()
-        if self._pending_force is not None:
+        if pushing:
             self._pelvis.clearExternalForces()
-            self._pending_force = None
+            self._push_steps_left -= 1
 
     # --- measurements ---
     def foot_contacts(self, foot_centres_world_m: dict[str, np.ndarray] | None = None

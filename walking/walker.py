@@ -14,7 +14,7 @@ import numpy as np
 
 from walking import model as M
 from walking.contacts import pyramid_mu
-from walking.errors import QPError
+from walking.errors import ParameterError, QPError
 from walking.footsteps import (FIRST_SWING_SIDE, Footstep, generate_footsteps, initial_feet,
                                plan_footsteps)
 from walking.fsm import Phase, PhaseSpec, build_schedule
@@ -30,6 +30,8 @@ from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
 FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
 FALL_TILT_RAD = 0.7  # pelvis z axis this far from vertical
 NON_FOOT_CONTACT_M = 0.05  # a NON_FOOT_BODIES origin this close to the ground
+# --- pushes ---
+PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long
 # --- end of a walk ---
 FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finished
 # --- faults ---
@@ -423,9 +425,13 @@ class Walker:
     def snapshot(self) -> Snapshot:
         return make_snapshot(self)
 
-    def push(self, impulse_world_ns: np.ndarray) -> None:
-        """A push on the pelvis: `impulse_world_ns` [N s] delivered over one 1 ms step."""
-        self.sim.push(np.asarray(impulse_world_ns, float) / TIME_STEP_S)
+    def push(self, impulse_world_ns: np.ndarray, duration_s: float = PUSH_DURATION_S) -> None:
+        """A push on the pelvis: `impulse_world_ns` [N s] spread over `duration_s` (a shove;
+        a 1 ms blow of tens of N s makes the light pelvis link explode numerically)."""
+        if not (np.isfinite(impulse_world_ns).all() and TIME_STEP_S <= duration_s <= 1.0):
+            raise ParameterError(f"push impulse {impulse_world_ns!r} over {duration_s!r} s: "
+                                 "need finite values and a duration in [0.001, 1] s")
+        self.sim.push(np.asarray(impulse_world_ns, float) / duration_s, duration_s)
 
 
 LIVE_FIELDS = tuple(

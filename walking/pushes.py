@@ -1,0 +1,67 @@
+"""Push recovery: how hard a push on the pelvis can the controller take?
+
+A push is an impulse [N s] on the pelvis spread over walker.PUSH_DURATION_S. The
+largest survived impulse is found by bisection; a push counts as survived when the walk
+(or, standing, a hold of SETTLE_AFTER_PUSH_S) finishes without a fall.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from walking.params import WalkParams
+from walking.walker import Walker
+
+SETTLE_AFTER_PUSH_S = 2.0
+BISECTION_STEPS = 7
+MAX_IMPULSE_NS = 30.0  # 1.1 m/s for the 28 kg robot: far beyond recovery
+DIRECTIONS = {"forward": (1.0, 0.0), "backward": (-1.0, 0.0), "left": (0.0, 1.0),
+              "right": (0.0, -1.0)}
+
+
+@dataclass(frozen=True)
+class PushOutcome:
+    impulse_ns: float
+    direction: str
+    fell: bool
+    fall_time_after_push_s: float | None
+    reason: str
+
+
+def try_push(params: WalkParams, impulse_ns: float, direction: str, push_time_s: float,
+             walker: Walker | None = None) -> PushOutcome:
+    """Run `params` from the start, push at `push_time_s`, and see whether it falls."""
+    w = walker or Walker(params, log=False)
+    w.reset(params)
+    dx, dy = DIRECTIONS[direction]
+    while w.time_s < push_time_s - 1e-9 and not w.finished:
+        w.tick()
+    w.push(np.array([dx, dy, 0.0]) * impulse_ns)
+    end = max(w.time_s + SETTLE_AFTER_PUSH_S, w.planned_duration_s() + 1.0)
+    while w.time_s < end and not (w.fell or w.fault):
+        w.tick()
+        if w.finished and w.time_s >= push_time_s + SETTLE_AFTER_PUSH_S:
+            break
+    after = (w.fall_time_s - push_time_s) if w.fell else None
+    return PushOutcome(impulse_ns, direction, w.fell or bool(w.fault), after,
+                       w.fall_reason or w.fault)
+
+
+def largest_survived(params: WalkParams, direction: str, push_time_s: float,
+                     walker: Walker | None = None) -> tuple[float, PushOutcome]:
+    """Bisection on the impulse: (largest survived [N s], the first failing outcome)."""
+    w = walker or Walker(params, log=False)
+    lo, hi = 0.0, MAX_IMPULSE_NS
+    failing = try_push(params, hi, direction, push_time_s, w)
+    if not failing.fell:
+        return hi, failing
+    for _ in range(BISECTION_STEPS):
+        mid = (lo + hi) / 2
+        outcome = try_push(params, mid, direction, push_time_s, w)
+        if outcome.fell:
+            hi, failing = mid, outcome
+        else:
+            lo = mid
+    return lo, failing
