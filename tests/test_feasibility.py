@@ -15,8 +15,14 @@ def test_seed_is_reported_infeasible_with_reasons(seed_report):
     r = seed_report
     assert not r.feasible
     kinds = {v.requirement for v in r.violations}
-    assert {"joint torque", "friction", "centre of pressure"} <= kinds
+    assert {"joint torque", "friction", "centre of pressure",
+            "unilateral contact (swing alone)"} <= kinds
     assert r.max_torque_ratio > 5
+    # The swing alone, pelvis still: the ground would have to pull (measured about
+    # -490 N .. +1180 N), and the swing hip needs several times its 84 N m limit.
+    swing = r.swing_pelvis_still
+    assert swing.min_vertical_force_n < -300 and swing.max_vertical_force_n > 900
+    assert swing.torque_by_joint_nm["r_hip_pitch"] > 3 * 84
     assert r.peak_com_horizontal_acc_m_s2 > 20
     assert "N m" in r.summary()
 
@@ -26,6 +32,7 @@ def test_calm_gait_needs_no_impossible_torque():
     assert r.max_torque_ratio < 1.0
     assert r.min_vertical_force_n > 0
     assert r.max_friction_ratio < 0.2
+    assert r.swing_pelvis_still.min_vertical_force_n > 0
 
 
 def test_zmp_distance_helper():

@@ -9,6 +9,8 @@ the ground and the motors can do:
 - friction: |F_xy| <= mu F_z (mu from the parameters, the pyramid's mu~);
 - centre of pressure: the ZMP, from the CoM motion and the centroidal angular momentum
   rate, must stay inside the support polygon (one foot in SSP, both in DSP);
+- the swing alone: one swing with the pelvis and the stance foot held still (the
+  simplest possible body motion), its vertical ground force and joint torques;
 - joint torques in single support: tau = rnea(q, v, a) - J_c^T w, with the stance-foot
   wrench w from the floating-base rows (unique on one foot), within the URDF limits. On two
   feet the split of the wrench is not unique, so no torque verdict is given there.
@@ -28,15 +30,18 @@ import pinocchio as pin
 
 from walking import model as M
 from walking.contacts import pyramid_mu
+from walking.errors import ModelError
 from walking.footsteps import generate_footsteps, initial_feet
 from walking.fsm import INITIAL_STAND_S, Phase, build_schedule
 from walking.params import WalkParams
 from walking.sim import GRAVITY_M_S2
-from walking.trajectories import phase_trajectories
+from walking.trajectories import phase_trajectories, swing_trajectory
 
 SAMPLE_DT_S = 0.002
 IK_ITERATIONS = 30
 IK_TOLERANCE = 1e-12
+IK_DAMPING = 1e-10
+IK_REACH_TOLERANCE = 1e-8
 FINAL_STAND_S = 0.2
 
 
@@ -51,6 +56,21 @@ class Violation:
 
 
 @dataclass(frozen=True)
+class SwingAloneReport:
+    """One full swing with the pelvis and the stance foot held still: the swing foot goes
+    from step_length behind the pelvis to step_length ahead of it (2 x step_length, as in
+    mid-walk), apex swing_height, in T_SSP. What the stance foot's ground contact and the
+    joints must supply for the swing leg's motion alone."""
+
+    min_vertical_force_n: float
+    max_vertical_force_n: float
+    worst_joint: str
+    worst_joint_torque_nm: float
+    worst_joint_limit_nm: float
+    torque_by_joint_nm: dict[str, float]
+
+
+@dataclass(frozen=True)
 class FeasibilityReport:
     feasible: bool
     violations: tuple[Violation, ...]
@@ -62,6 +82,7 @@ class FeasibilityReport:
     max_torque_joint: str
     max_torque_nm: float
     peak_com_horizontal_acc_m_s2: float
+    swing_pelvis_still: SwingAloneReport
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -258,12 +279,77 @@ def check_feasibility(params: WalkParams) -> FeasibilityReport:
         violations.append(Violation(
             "joint torque", tr, "<= 1 x URDF limit", *at(k),
             f"{names[j]} needs {abs(tj):.0f} N m, limit {effort[j]:.0f} N m ({tr:.1f}x)"))
+    swing = swing_alone(params)
+    if swing.min_vertical_force_n < 0:
+        violations.append(Violation(
+            "unilateral contact (swing alone)", swing.min_vertical_force_n, ">= 0 N",
+            float("nan"), "ssp",
+            f"with the pelvis held still the swing alone needs a vertical ground force of "
+            f"{swing.min_vertical_force_n:.0f} .. {swing.max_vertical_force_n:.0f} N; "
+            f"{swing.worst_joint} {swing.worst_joint_torque_nm:.0f} N m "
+            f"(limit {swing.worst_joint_limit_nm:.0f})"))
     return FeasibilityReport(
+        swing_pelvis_still=swing,
         feasible=not violations, violations=tuple(violations),
         min_vertical_force_n=worst["fz_min"][0], max_vertical_force_n=worst["fz_max"][0],
         max_friction_ratio=worst["friction"][0], max_zmp_outside_m=worst["zmp"][0],
         max_torque_ratio=tr, max_torque_joint=names[j] if tr > 0 else "",
         max_torque_nm=abs(tj), peak_com_horizontal_acc_m_s2=worst["acc"][0])
+
+
+def swing_alone(params: WalkParams) -> SwingAloneReport:
+    """Inverse dynamics of one swing with the floating base (pelvis) and the stance foot
+    still; see SwingAloneReport."""
+    robot = M.load_robot_model()
+    model = robot.model
+    data = model.createData()
+    q = M.standing_configuration(robot, params.spread, params.com_height)
+    swing_side, stance_side = "right", "left"
+    prefix = "r_"
+    leg = np.array([M.NV_BASE + M.joint_index(robot, prefix + name)
+                    for name in ("hip_pitch", "hip_roll", "hip_yaw", "knee", "ankle_pitch",
+                                 "ankle_roll")])
+    p0 = np.array([-params.step_length, -params.spread, 0.0])
+    p1 = np.array([params.step_length, -params.spread, 0.0])
+    traj = swing_trajectory(p0, p1, params.swing_height, params.t_ssp, params.swing_rule)
+    fid = robot.foot_frame_id[swing_side]
+    ts = np.arange(0.0, params.t_ssp + 1e-12, SAMPLE_DT_S)
+    qs = []
+    for t in ts:
+        target = pin.SE3(np.eye(3), traj.evaluate(t).position)
+        for _ in range(IK_ITERATIONS):
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            e = pin.log6(data.oMf[fid].actInv(target)).vector
+            if e @ e < IK_TOLERANCE:
+                break
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, leg]
+            dq = np.zeros(model.nv)
+            dq[leg] = np.linalg.solve(J.T @ J + IK_DAMPING * np.eye(len(leg)), J.T @ e)
+            q = pin.integrate(model, q, dq)
+        if e @ e > IK_REACH_TOLERANCE:
+            raise ModelError(f"swing foot out of reach with the pelvis still at t = {t:.3f} s "
+                             f"(step_length {params.step_length} m)")
+        qs.append(q.copy())
+    fz, peak = [], np.zeros(robot.na)
+    effort = robot.effort_limit_nm
+    stance = robot.foot_frame_id[stance_side]
+    for k in range(1, len(qs) - 1):
+        d01 = pin.difference(model, qs[k - 1], qs[k])
+        d12 = pin.difference(model, qs[k], qs[k + 1])
+        v = (d01 + d12) / (2 * SAMPLE_DT_S)
+        a = (d12 - d01) / SAMPLE_DT_S**2
+        tau = pin.rnea(model, data, qs[k], v, a)
+        pin.computeJointJacobians(model, data, qs[k])
+        pin.updateFramePlacements(model, data)
+        Jc = pin.getFrameJacobian(model, data, stance, pin.LOCAL_WORLD_ALIGNED)
+        w = np.linalg.solve(Jc[:, :M.NV_BASE].T, tau[:M.NV_BASE])
+        fz.append(w[2])
+        np.maximum(peak, np.abs(tau[M.NV_BASE:] - Jc[:, M.NV_BASE:].T @ w), out=peak)
+    names = [model.names[i] for i in range(2, model.njoints)]
+    j = int(np.argmax(peak / effort))
+    return SwingAloneReport(float(min(fz)), float(max(fz)), names[j], float(peak[j]),
+                            float(effort[j]), dict(zip(names, map(float, peak))))
 
 
 def _distance_outside_box(point: np.ndarray, corners: np.ndarray) -> float:
