@@ -10,6 +10,7 @@ from app.server import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_PRESET, PortInUseErro
 from walking.presets import PRESETS
 
 EXIT_PORT_IN_USE = 2
+EXIT_CANNOT_LISTEN = 2
 LAN_HOSTS = ("0.0.0.0", "::", "")
 
 
@@ -38,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}. Stop the program using it or pick another with --port.",
               file=sys.stderr)
         return EXIT_PORT_IN_USE
+    except OSError as err:  # an unknown host name, an address not on this machine
+        print(f"error: cannot listen on {args.host}:{args.port}: {err}", file=sys.stderr)
+        return EXIT_CANNOT_LISTEN
     print("loading the robot and the simulation...", flush=True)
     app.start()
     print(f"iCub walking app ready: open {app.url} (Ctrl+C to stop)", flush=True)

@@ -75,7 +75,12 @@ class LoadPreset:
 
 @dataclass(frozen=True)
 class Walk:
-    pass
+    """Run (or resume). At the end of a walk, walk the distance again, forward."""
+
+
+@dataclass(frozen=True)
+class WalkBack:
+    """At the end of a walk: walk the distance back (backwards) to where it started."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +110,8 @@ class Push:
     impulse_world_ns: tuple[float, float, float]
 
 
-Command = SetParam | LoadPreset | Walk | Pause | Reset | SingleStep | SetSpeed | Push
+Command = (SetParam | LoadPreset | Walk | WalkBack | Pause | Reset | SingleStep | SetSpeed
+           | Push)
 
 
 # --------------------------------------------------------------------------- notices
@@ -155,6 +161,7 @@ class RunnerState:
     processed_seq: int  # every command with seq <= this has been applied
     real_time_factor: float  # measured sim s per wall s over the last RATE_WINDOW_S
     ticks: int  # control ticks since the app started
+    fault: str  # why the controller stopped the walk ("" if it did not)
 
 
 class SimThreadError(RuntimeError):
@@ -292,11 +299,9 @@ class SimRunner:
                 self.notices.post("info", f"preset {name!r} loaded")
                 return changed
             case Walk():
-                if w.fell or w.finished:
-                    self.notices.post("warning", "the walk is over: press Reset first")
-                else:
-                    self._running = True
-                    self._reanchor()
+                self._start_walk(direction=1.0)
+            case WalkBack():
+                self._start_walk(direction=-1.0)
             case Pause():
                 self._running = False
             case Reset():
@@ -305,7 +310,7 @@ class SimRunner:
                 self.notices.post("info", "reset to the initial standing state")
             case SingleStep():
                 self._running = False
-                if w.fell or w.finished:
+                if w.fell or _fault(w):
                     self.notices.post("warning", "the walk is over: press Reset first")
                 else:
                     self._tick()
@@ -325,6 +330,19 @@ class SimRunner:
             case _:
                 self.notices.post("warning", f"unknown command {command!r} ignored")
         return False
+
+    def _start_walk(self, direction: float) -> None:
+        w = self._walker
+        if w.fell or _fault(w):
+            self.notices.post("warning", "the walk is over: press Reset first")
+            return
+        # Standing at the end (or asked to walk back): walk the distance again.
+        if (w.finished or direction < 0) and not w.walk_again(direction):
+            self.notices.post("warning", "Walk back works once a walk has ended standing"
+                              if direction < 0 else "cannot walk again now")
+            return
+        self._running = True
+        self._reanchor()
 
     def _set_param(self, name: str, value: Any) -> bool:
         try:
@@ -365,9 +383,14 @@ class SimRunner:
             self._running = False
             self.notices.post("error", f"the robot fell: {w.fall_reason or w.message}. "
                               "Paused; press Reset to start again")
+        elif _fault(w):
+            self._running = False
+            self.notices.post("error", f"the controller stopped the walk: {_fault(w)}. "
+                              "Paused; press Reset to start again")
         elif w.finished:
             self._running = False
-            self.notices.post("info", f"walk finished at t = {w.time_s:.2f} s")
+            self.notices.post("info", f"walk finished at t = {w.time_s:.2f} s: Walk goes on "
+                              "forward, Walk back returns, Reset starts over")
 
     def _advance(self) -> None:
         """Run ticks for at most CHUNK_WALL_S, paced to the speed, then yield."""
@@ -412,4 +435,10 @@ class SimRunner:
         self._state = RunnerState(
             snapshot=self._walker.snapshot(), params=self._store, running=self._running,
             speed=self._speed, processed_seq=self._processed_seq,
-            real_time_factor=self._real_time_factor(), ticks=self._ticks)
+            real_time_factor=self._real_time_factor(), ticks=self._ticks,
+            fault=_fault(self._walker))
+
+
+def _fault(walker: Walker) -> str:
+    """Why the controller stopped the walk, or ""."""
+    return str(getattr(walker, "fault", "") or "")

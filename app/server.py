@@ -40,6 +40,7 @@ from app.runner import (
     SingleStep,
     Speed,
     Walk,
+    WalkBack,
 )
 from app.scene import FORCE_SCALE_M_PER_N, SceneRenderer
 from walking.errors import ParameterError
@@ -102,11 +103,18 @@ class PortInUseError(OSError):
 
 
 def port_is_free(host: str, port: int) -> bool:
-    """True if a listening socket could bind (host, port) now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+    """True if a listening socket could bind (host, port) now.
+
+    Raises:
+        socket.gaierror: `host` is not an address or a name that resolves.
+    """
+    family, kind, proto, _name, address = socket.getaddrinfo(
+        host or None, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)[0]
+    with socket.socket(family, kind, proto) as probe:
+        # Like the server's own socket: a port left in TIME_WAIT counts as free.
         probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
-            probe.bind((host, port))
+            probe.bind(address)
         except OSError:
             return False
     return True
@@ -270,12 +278,15 @@ class TeachingApp:
                          "footsteps and the contact forces are live from the simulation.")
         with gui.add_folder("Simulation control"):
             self._status = gui.add_markdown("starting...")
-            walk = gui.add_button("Walk", icon=viser.Icon.PLAYER_PLAY, color="green")
+            walk = gui.add_button("Walk", icon=viser.Icon.PLAYER_PLAY, color="green",
+                                  hint="run; at the end of a walk, walk the distance again")
+            walk_back = gui.add_button("Walk back", icon=viser.Icon.PLAYER_TRACK_PREV,
+                                       hint="at the end of a walk: walk the distance back")
             pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
             step = gui.add_button("Single step (1 ms)", icon=viser.Icon.PLAYER_SKIP_FORWARD)
             reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, color="red")
-            for button, command in ((walk, Walk()), (pause, Pause()), (step, SingleStep()),
-                                    (reset, Reset())):
+            for button, command in ((walk, Walk()), (walk_back, WalkBack()), (pause, Pause()),
+                                    (step, SingleStep()), (reset, Reset())):
                 button.on_click(lambda _event, c=command: self.runner.submit(c))
             speed = gui.add_dropdown("speed", [s.value for s in Speed],
                                      initial_value=self._speed.value,
@@ -519,8 +530,11 @@ def _status_text(state: RunnerState) -> str:
     phase = PHASE_TEXT.get(snap.phase, snap.phase)
     if snap.fell:
         mode = f"**FELL:** {snap.fall_reason or snap.message}. Press Reset."
+    elif state.fault:
+        mode = f"**STOPPED by the controller:** {state.fault}. Press Reset."
     elif snap.finished:
-        mode = "**finished** (standing at the end). Press Reset to walk again."
+        mode = ("**finished** (standing at the end). Walk goes on, Walk back returns, "
+                "Reset starts over.")
     elif state.running:
         mode = (f"**walking** at {state.speed.value}, measured "
                 f"{state.real_time_factor:.2f}x real time")

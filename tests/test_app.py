@@ -43,6 +43,10 @@ from walking.presets import PRESETS
 REPO = pathlib.Path(__file__).resolve().parents[1]
 WAIT_S = 10.0  # longest wait for an effect to show (the machine is shared and slow)
 POLL_S = 0.02
+# The server keeps streaming poses; a client that stopped reading should not wait for the
+# whole close handshake.
+CLOSE_TIMEOUT_S = 0.5
+SETTLE_TICKS = 10  # single steps after which both feet rest on their 4 corners
 # A camera message: viser runs a client's GUI callbacks only after it has sent one.
 CAMERA_MESSAGE = {
     "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [1.0, -1.0, 0.7],
@@ -73,7 +77,7 @@ class RawClient:
     def __init__(self, port: int, send_camera: bool = True) -> None:
         self.ws: ClientConnection = connect(
             f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None, open_timeout=WAIT_S)
+            max_size=None, open_timeout=WAIT_S, close_timeout=CLOSE_TIMEOUT_S)
         self.replay = self._read_until_replay_done()
         self.controls = {m["props"]["label"]: m for m in self.replay
                          if m["type"].startswith("Gui") and m.get("props", {}).get("label")}
@@ -255,6 +259,8 @@ def test_replay_lists_every_parameter_with_its_range(app, client):
             assert message["props"]["max"] == f.metadata["hi"]
             assert isinstance(message["value"], float)  # float controls, never int
     assert "Walk" in client.controls and "Reset" in client.controls
+    themes = [m for m in client.replay if m["type"] == "ThemeConfigurationMessage"]
+    assert themes and themes[-1]["show_share_button"] is False  # no public tunnel button
 
 
 def test_slider_changes_the_backend_and_the_walk_goes_on(fresh, client):
@@ -390,6 +396,46 @@ def test_a_hard_push_makes_it_fall_pause_and_say_why(fresh, client):
     client.click("Reset")
     wait_for(lambda: app.runner.state().snapshot.t == 0.0
              and not app.runner.state().snapshot.fell, what="the reset")
+
+
+def test_friction_pyramids_open_with_mu(fresh, client):
+    app = fresh
+    client.set_value(label_of("mu"), 1.0)
+    wait_for(lambda: app.runner.state().snapshot.mu_tilde == pytest.approx(1 / math.sqrt(2)),
+             what="mu_tilde from the new mu")
+    for _ in range(SETTLE_TICKS):  # DART reports all 8 corner contacts after a few steps
+        client.click("Single step (1 ms)")
+    wait_for(lambda: app.runner.state().snapshot.t >= SETTLE_TICKS * 0.001 - 1e-9,
+             what="the single steps")
+    wait_for(lambda: app.scene._cones.visible and len(app.scene._cones.points) == 8 * 8,
+             what="a friction pyramid at each of the 8 loaded corners")
+    segments = np.asarray(app.scene._cones.points)
+    edges = segments[0::8, 1] - segments[0::8, 0]  # first edge of each pyramid
+    assert len(edges) == 8  # 4 corners on each foot
+    assert np.allclose(np.abs(edges[:, 0]) / edges[:, 2], 1 / math.sqrt(2), atol=1e-3)
+
+
+def test_a_short_walk_ends_standing_then_walks_back(fresh, client):
+    app = fresh
+    client.click("Walk back")  # not at the end of a walk yet
+    wait_for(lambda: any("Walk back works once" in t for t in notice_texts(app)))
+    client.set_value(label_of("distance"), 0.05)  # at t = 0: the plan changes at once
+    wait_for(lambda: len(app.runner.state().snapshot.footsteps) == 2, what="a 2-step plan")
+    client.set_value("speed", Speed.AS_FAST_AS_POSSIBLE.value)
+    client.click("Walk")
+    wait_for(lambda: app.runner.state().snapshot.finished, timeout_s=30.0,
+             what="the end of the walk")
+    state = app.runner.state()
+    assert not state.running and not state.snapshot.fell
+    x_end = np.mean([s.position_world_m[0] for s in state.snapshot.footsteps[-2:]])
+    assert x_end == pytest.approx(0.05)
+    client.click("Walk back")
+    wait_for(lambda: app.runner.state().running, what="walking back")
+    wait_for(lambda: app.runner.state().snapshot.finished, timeout_s=30.0,
+             what="the end of the walk back")
+    snap = app.runner.state().snapshot
+    assert not snap.fell
+    assert np.mean([s.position_world_m[0] for s in snap.footsteps[-2:]]) == pytest.approx(0.0)
 
 
 def test_renderer_keeps_up(fresh):

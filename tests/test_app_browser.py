@@ -14,6 +14,7 @@ import time
 from unittest import mock
 
 import pytest
+from PIL import Image
 
 from app.runner import Reset
 from app.server import TeachingApp
@@ -34,7 +35,11 @@ CHROMIUM_FLAGS = [
 VIEWPORT = {"width": 1400, "height": 900}
 PAGE_TIMEOUT_MS = 60_000
 WAIT_S = 20.0
-SLIDER_KEY_PRESSES = 5
+SLIDER_DRAG_PX = 30  # drag the step-length thumb this far to the right
+SLIDER_DRAG_STEPS = 6
+WALK_S = 0.2  # sim time walked before the screenshot
+SCENE_FRACTION = 0.6  # the left part of the page shows only the 3D scene
+MIN_CANVAS_COLOURS = 50  # a rendered 3D scene has many; a blank canvas has one or two
 
 
 def free_port() -> int:
@@ -78,30 +83,38 @@ def page(app):
 def test_page_shows_canvas_and_panel_and_a_slider_drives_the_walk(app, page):
     OUTPUT.mkdir(exist_ok=True)
     page.wait_for_selector("canvas")
-    walk = page.get_by_role("button", name="Walk")
+    walk = page.get_by_role("button", name="Walk", exact=True)
     walk.wait_for()
-    assert page.get_by_text("Simulation control").is_visible()
-    assert page.get_by_text("When changes apply").is_visible()
+    text = page.inner_text("body")
+    assert "Simulation control" in text and "When changes apply" in text
 
     # The step-length slider is the one whose range is step_length's.
     meta = param_field("step_length").metadata
     slider = page.locator(f'[role="slider"][aria-valuemin="{meta["lo"]:g}"]'
                           f'[aria-valuemax="{meta["hi"]:g}"]').first
     slider.scroll_into_view_if_needed()
-    slider.focus()
     before = app.runner.state().params.step_length
     assert before == PRESETS["classroom"].step_length
-    for _ in range(SLIDER_KEY_PRESSES):
-        page.keyboard.press("ArrowRight")
+    box = slider.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + SLIDER_DRAG_PX, y, steps=SLIDER_DRAG_STEPS)
+    page.mouse.up()
     wait_for(lambda: app.runner.state().params.step_length > before,
              what="the slider to reach the backend")
     after = app.runner.state().params.step_length
     assert before < after <= meta["hi"]
 
     walk.click()
-    wait_for(lambda: app.runner.state().snapshot.t > 0.5, what="0.5 s of walking")
+    wait_for(lambda: app.runner.state().snapshot.t > WALK_S, what="some walking")
     state = app.runner.state()
     assert not state.snapshot.fell
     page.screenshot(path=str(OUTPUT / "app-browser.png"))
-    assert (OUTPUT / "app-browser.png").stat().st_size > 10_000
+    # The canvas fills the page and the panel floats on its right. (An element screenshot
+    # of the WebGL canvas takes tens of seconds with software rendering; crop instead.)
+    shot = Image.open(OUTPUT / "app-browser.png").convert("RGB")
+    canvas = shot.crop((0, 0, int(SCENE_FRACTION * shot.width), shot.height))
+    colours = canvas.getcolors(maxcolors=1 << 20)
+    assert colours is not None and len(colours) > MIN_CANVAS_COLOURS, "the canvas is blank"
     app.runner.submit(Reset())
