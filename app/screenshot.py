@@ -1,0 +1,85 @@
+"""`python -m app.screenshot OUT.png`: the README picture, reproducibly.
+
+Starts the app in this process, walks until the middle of a chosen swing, pauses, and
+photographs the page with Debian's chromium (headless, software WebGL) through
+Playwright (a test dependency). Example: ``python -m app.screenshot assets/app-screenshot.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+
+from app.runner import Pause, Walk
+from app.server import TeachingApp
+
+CHROMIUM_FLAGS = [
+    "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--no-first-run",
+]
+VIEWPORT = {"width": 1400, "height": 900}
+PAGE_TIMEOUT_MS = 60_000
+PAGE_SETTLE_S = 2.0  # after the page shows its panel, before the walk starts
+DRAW_SETTLE_S = 2.5  # after the pause, so the browser shows the paused frame
+POLL_S = 0.002
+DEFAULT_PORT = 8766
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m app.screenshot", description=__doc__)
+    parser.add_argument("out", help="PNG file to write")
+    parser.add_argument("--phase", default="ssp_right", help="phase to stop in")
+    parser.add_argument("--after-steps", type=int, default=2,
+                        help="footsteps completed before that phase")
+    parser.add_argument("--fraction", type=float, default=0.5,
+                        help="how far into the single support to stop (0 to 1)")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT)
+    args = parser.parse_args(argv)
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        print("error: chromium is not installed", file=sys.stderr)
+        return 1
+    from playwright.sync_api import sync_playwright
+
+    app = TeachingApp(port=args.port)
+    app.start()
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+            page = browser.new_page(viewport=VIEWPORT)
+            page.set_default_timeout(PAGE_TIMEOUT_MS)
+            page.goto(app.url)
+            page.wait_for_selector("canvas")
+            page.get_by_role("button", name="Walk", exact=True).wait_for()
+            time.sleep(PAGE_SETTLE_S)
+            app.runner.submit(Walk())
+            t_ssp_s = app.runner.state().params.t_ssp
+            phase_start_s = None
+            while True:
+                snap = app.runner.state().snapshot
+                if snap.fell or snap.finished:
+                    print(f"error: the walk ended before {args.phase}", file=sys.stderr)
+                    return 1
+                if snap.phase == args.phase and snap.next_footstep_index >= args.after_steps:
+                    phase_start_s = phase_start_s if phase_start_s is not None else snap.t
+                    if snap.t - phase_start_s >= args.fraction * t_ssp_s:
+                        break
+                time.sleep(POLL_S)
+            app.runner.submit(Pause())
+            time.sleep(DRAW_SETTLE_S)
+            for close in page.locator(".mantine-Notification-closeButton").all():
+                close.dispatch_event("click")  # the "software WebGL" notice
+            time.sleep(DRAW_SETTLE_S)
+            page.screenshot(path=args.out)
+            browser.close()
+    finally:
+        app.stop()
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
