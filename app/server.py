@@ -160,9 +160,7 @@ def applies_when(f: dataclasses.Field) -> str:
 
 def slider_step(lo: float, hi: float) -> float:
     """10^k just below (hi - lo) / SLIDER_DIVISIONS."""
-    span = (hi - lo) / SLIDER_DIVISIONS
-    step = 10.0 ** int(f"{span:e}".split("e")[1])
-    return step
+    return 10.0 ** math.floor(math.log10((hi - lo) / SLIDER_DIVISIONS))
 
 
 def uses_slider(f: dataclasses.Field) -> bool:
@@ -177,7 +175,7 @@ def control_label(f: dataclasses.Field) -> str:
     unit = meta.get("unit", "")
     label = f.name.replace("_", " ") + (f" [{unit}]" if unit else "")
     if meta["kind"] == "float" and not uses_slider(f):
-        label += f" ({meta['lo']:g}-{meta['hi']:g})"
+        label += f" ({meta['lo']:g} to {meta['hi']:g})"
     return label
 
 
