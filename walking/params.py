@@ -126,6 +126,21 @@ class WalkParams:
         return dataclasses.asdict(self)
 
 
+def live_fields() -> tuple[str, ...]:
+    """Fields that apply at the next control tick (weights, gains, mu)."""
+    return tuple(f.name for f in fields(WalkParams) if f.metadata["live"])
+
+
+# Fields that change the simulated world itself: they apply when the walk is reset.
+RESET_FIELDS = ("ground_friction", "joint_damping", "torque_limits")
+
+
+def step_fields() -> tuple[str, ...]:
+    """Fields that apply from the next step (the footsteps ahead are re-planned)."""
+    return tuple(f.name for f in fields(WalkParams)
+                 if not f.metadata["live"] and f.name not in RESET_FIELDS)
+
+
 def param_fields() -> tuple[dataclasses.Field, ...]:
     return fields(WalkParams)
 

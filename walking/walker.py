@@ -19,7 +19,7 @@ from walking.footsteps import (FIRST_SWING_SIDE, Footstep, generate_footsteps, i
                                plan_footsteps)
 from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
-from walking.params import WalkParams
+from walking.params import WalkParams, live_fields, step_fields
 from walking.qp import QPSolution, WholeBodyQP
 from walking.recorder import Recorder, Series
 from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim
@@ -182,13 +182,12 @@ class Walker:
     # ------------------------------------------------------------------ params
     def set_params(self, params: WalkParams) -> None:
         """Live fields (weights, gains, mu) apply at the next tick; gait fields from the next
-        step: the remaining footsteps are re-planned at the next DSP start."""
-        gait_changed = any(
-            getattr(params, f) != getattr(self.params, f)
-            for f in ("distance", "step_length", "spread", "offset", "com_height",
-                      "swing_height", "t_dsp", "t_ssp", "swing_rule", "cone"))
+        step: the remaining footsteps are re-planned at the next DSP start. RESET_FIELDS
+        (the simulated world itself) apply at the next reset."""
+        gait_changed = any(getattr(params, f) != getattr(self.params, f) for f in STEP_FIELDS)
         if gait_changed:
-            self._pending_params = params
+            base = self._pending_params or self.params
+            self._pending_params = base.replace(**{f: getattr(params, f) for f in STEP_FIELDS})
         live = {f: getattr(params, f) for f in LIVE_FIELDS}
         self.params = self.params.replace(**live)
         if self._pending_params is not None:
@@ -434,8 +433,8 @@ class Walker:
         self.sim.push(np.asarray(impulse_world_ns, float) / duration_s, duration_s)
 
 
-LIVE_FIELDS = tuple(
-    f.name for f in __import__("dataclasses").fields(WalkParams) if f.metadata.get("live"))
+LIVE_FIELDS = live_fields()
+STEP_FIELDS = step_fields()
 
 
 def _sample(traj, n: int = 30) -> np.ndarray:
