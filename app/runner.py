@@ -105,7 +105,8 @@ class SetSpeed:
 
 @dataclass(frozen=True)
 class Push:
-    """An impulse on the pelvis [N s], world frame, delivered during the next tick."""
+    """An impulse on the pelvis [N s], world frame, from the next tick on (the walker
+    spreads it over a few tens of ms)."""
 
     impulse_world_ns: tuple[float, float, float]
 

@@ -46,6 +46,7 @@ from app.scene import FORCE_SCALE_M_PER_N, SceneRenderer
 from walking.errors import ParameterError
 from walking.params import WalkParams, clamp_value, param_fields
 from walking.presets import PRESETS
+from walking.walker import PUSH_DURATION_S
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
@@ -299,8 +300,8 @@ class TeachingApp:
         with gui.add_folder("Push the robot"):
             impulse = gui.add_slider("impulse [N s]", 0.0, PUSH_MAX_NS, PUSH_STEP_NS,
                                      PUSH_DEFAULT_NS,
-                                     hint=f"range 0 to {PUSH_MAX_NS:g} N s, on the pelvis "
-                                     "during one 1 ms tick")
+                                     hint=f"range 0 to {PUSH_MAX_NS:g} N s, on the pelvis, "
+                                     f"spread over {PUSH_DURATION_S * 1000:g} ms")
             impulse.on_update(lambda _e: self._on_push_impulse(impulse))
             self._add_gui_control("__push_impulse", impulse,
                                   lambda _s: self._push_impulse_ns)
