@@ -19,22 +19,31 @@ SWING_RULES = ("finite-difference", "continuous-acceleration")
 CONE_CHOICES = ("inner", "outer")
 
 
+# When a change applies: at the next control tick, from the next step (the footsteps ahead
+# are re-planned), or at the next reset (it changes the simulated world itself).
+APPLIES = ("tick", "step", "reset")
+
+
+def _meta(kind: str, help: str, group: str, applies: str, **extra: Any) -> dict[str, Any]:
+    return dict(kind=kind, help=help, group=group, applies=applies, live=applies == "tick",
+                **extra)
+
+
 def _num(default: float, lo: float, hi: float, unit: str, help: str, group: str,
-         live: bool = False) -> Any:
-    """A float parameter with its range. `live` means it applies at the next control tick;
-    otherwise it applies from the next step (gait re-planning)."""
-    return field(default=default, metadata=dict(kind="float", lo=lo, hi=hi, unit=unit,
-                                                help=help, group=group, live=live))
+         live: bool = False, applies: str | None = None) -> Any:
+    """A float parameter with its range; `live` is short for applies="tick"."""
+    when = applies or ("tick" if live else "step")
+    return field(default=default, metadata=_meta("float", help, group, when, lo=lo, hi=hi,
+                                                 unit=unit))
 
 
 def _choice(default: str, choices: tuple[str, ...], help: str, group: str) -> Any:
-    return field(default=default, metadata=dict(kind="choice", choices=choices, unit="",
-                                                help=help, group=group, live=False))
+    return field(default=default, metadata=_meta("choice", help, group, "step",
+                                                 choices=choices, unit=""))
 
 
-def _flag(default: bool, help: str, group: str) -> Any:
-    return field(default=default, metadata=dict(kind="bool", unit="", help=help, group=group,
-                                                live=False))
+def _flag(default: bool, help: str, group: str, applies: str = "step") -> Any:
+    return field(default=default, metadata=_meta("bool", help, group, applies, unit=""))
 
 
 @dataclass(frozen=True)
@@ -62,7 +71,7 @@ class WalkParams:
     cone: str = _choice("inner", CONE_CHOICES,
                         "linearized cone: inner (mu/sqrt2) or outer (mu) pyramid", "contact")
     ground_friction: float = _num(1.0, 0.1, 2.0, "", "DART ground/foot Coulomb friction",
-                                  "contact")
+                                  "contact", applies="reset")
 
     # --- task weights (apply at the next tick) ---
     # Reading of the method's "2, 5, 1, 1 for the CoM, 3, 5, 3, 1 for the right leg and
@@ -101,10 +110,11 @@ class WalkParams:
                              live=True)
 
     # --- simulation ---
-    torque_limits: bool = _flag(True, "respect the URDF joint torque limits (QP bounds)", "sim")
+    torque_limits: bool = _flag(True, "respect the URDF joint torque limits (QP bounds)", "sim",
+                                applies="reset")
     joint_damping: float = _num(0.0, 0.0, 2.0, "N m s/rad",
                                 "viscous joint friction applied by DART (not modelled by the "
-                                "QP)", "sim")
+                                "QP)", "sim", applies="reset")
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -126,19 +136,25 @@ class WalkParams:
         return dataclasses.asdict(self)
 
 
+def fields_applying(when: str) -> tuple[str, ...]:
+    """Names of the fields whose changes apply at `when` ("tick", "step" or "reset")."""
+    if when not in APPLIES:
+        raise ParameterError(f"when = {when!r}: expected one of {list(APPLIES)}")
+    return tuple(f.name for f in fields(WalkParams) if f.metadata["applies"] == when)
+
+
 def live_fields() -> tuple[str, ...]:
     """Fields that apply at the next control tick (weights, gains, mu)."""
-    return tuple(f.name for f in fields(WalkParams) if f.metadata["live"])
-
-
-# Fields that change the simulated world itself: they apply when the walk is reset.
-RESET_FIELDS = ("ground_friction", "joint_damping", "torque_limits")
+    return fields_applying("tick")
 
 
 def step_fields() -> tuple[str, ...]:
     """Fields that apply from the next step (the footsteps ahead are re-planned)."""
-    return tuple(f.name for f in fields(WalkParams)
-                 if not f.metadata["live"] and f.name not in RESET_FIELDS)
+    return fields_applying("step")
+
+
+# Fields that change the simulated world itself: they apply when the walk is reset.
+RESET_FIELDS = fields_applying("reset")
 
 
 def param_fields() -> tuple[dataclasses.Field, ...]:

@@ -15,11 +15,18 @@ import numpy as np
 
 def hermite_basis(s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(h, dh/ds, d2h/ds2), each ordered (h00, h10, h01, h11)."""
+    b = hermite_basis_matrix(s)
+    return b[0], b[1], b[2]
+
+
+def hermite_basis_matrix(s: float) -> np.ndarray:
+    """Rows h, dh/ds, d2h/ds2 of the basis (h00, h10, h01, h11) at s, 3 x 4."""
     s2, s3 = s * s, s * s * s
-    h = np.array([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2])
-    dh = np.array([6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s])
-    ddh = np.array([12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2])
-    return h, dh, ddh
+    return np.array([
+        [2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2],
+        [6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s],
+        [12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2],
+    ])
 
 
 @dataclass(frozen=True)
@@ -39,17 +46,19 @@ class CubicHermite:
     def __post_init__(self) -> None:
         if not self.duration_s > 0:
             raise ValueError(f"duration_s = {self.duration_s!r} must be > 0")
+        T = self.duration_s
+        # Rows p0, m0 = v0 T, p1, m1 = v1 T: the Hermite form's control values.
+        object.__setattr__(self, "_control", np.vstack([self.p0, self.v0 * T, self.p1,
+                                                        self.v1 * T]))
+        object.__setattr__(self, "_scale", np.array([[1.0], [1.0 / T], [1.0 / (T * T)]]))
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(position, velocity, acceleration) at time t in [0, duration_s]."""
+        """(position, velocity, acceleration) at time t in [0, duration_s]:
+        p = H(s), p' = H'(s) / T, p'' = H''(s) / T^2 with s = t / T."""
         T = self.duration_s
         if t < 0.0:
             return self.p0.copy(), np.zeros_like(self.p0), np.zeros_like(self.p0)
         if t > T:
             return self.p1.copy(), np.zeros_like(self.p1), np.zeros_like(self.p1)
-        h, dh, ddh = hermite_basis(t / T)
-        m0, m1 = self.v0 * T, self.v1 * T
-        pos = h[0] * self.p0 + h[1] * m0 + h[2] * self.p1 + h[3] * m1
-        vel = (dh[0] * self.p0 + dh[1] * m0 + dh[2] * self.p1 + dh[3] * m1) / T
-        acc = (ddh[0] * self.p0 + ddh[1] * m0 + ddh[2] * self.p1 + ddh[3] * m1) / (T * T)
+        pos, vel, acc = (hermite_basis_matrix(t / T) @ self._control) * self._scale
         return pos, vel, acc

@@ -30,6 +30,7 @@ from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
 FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
 FALL_TILT_RAD = 0.7  # pelvis z axis this far from vertical
 NON_FOOT_CONTACT_M = 0.05  # a NON_FOOT_BODIES origin this close to the ground
+GROUND_CONTACT_TOLERANCE_M = 1e-3  # a foot this close to the ground at t = 0 stands on it
 # --- pushes ---
 PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long
 # --- end of a walk ---
@@ -67,6 +68,7 @@ class Snapshot:
     swing_plan: np.ndarray  # (n, 3) samples of the current swing trajectory (or empty)
     fell: bool
     fall_reason: str
+    fault: str  # non-empty when the controller stopped the walk (QP unusable)
     finished: bool
     message: str
     params: WalkParams
@@ -449,7 +451,12 @@ def make_snapshot(w: Walker) -> Snapshot:
     sim = w.sim
     q, _ = sim.state()
     contacts = sim.foot_contacts()
-    in_contact = tuple(s for s in M.SIDES if contacts[s].in_contact)
+    # Before the first physics step DART has reported no contact yet (the feet start
+    # exactly on the ground): a foot flat on the ground then counts as in contact.
+    kin = w.kin
+    on_ground = {s: sim.time_s == 0.0 and abs(kin.position(w.robot.foot_frame_id[s])[2])
+                 < GROUND_CONTACT_TOLERANCE_M for s in M.SIDES}
+    in_contact = tuple(s for s in M.SIDES if contacts[s].in_contact or on_ground[s])
     corners = {}
     for s in M.SIDES:
         T = sim.body_transform(M.SOLE_FRAME[s])
@@ -467,5 +474,6 @@ def make_snapshot(w: Walker) -> Snapshot:
         mu_tilde=pyramid_mu(w.params.mu, w.params.cone),
         com_plan=_sample(w._com_traj),
         swing_plan=_sample(w._swing) if w._swing is not None else np.zeros((0, 3)),
-        fell=w.fell, fall_reason=w.fall_reason, finished=w.finished, message=w.message,
+        fell=w.fell, fall_reason=w.fall_reason, fault=w.fault, finished=w.finished,
+        message=w.message,
         params=w.params)
