@@ -30,6 +30,9 @@ from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
 FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
 FALL_TILT_RAD = 0.7  # pelvis z axis this far from vertical
 NON_FOOT_CONTACT_M = 0.05  # a NON_FOOT_BODIES origin this close to the ground
+# Non-foot bodies are checked every this many ticks (10 ms: falls are to be caught within
+# 20 ms); height, tilt and finiteness every tick.
+NON_FOOT_CHECK_EVERY_TICKS = 10
 GROUND_CONTACT_TOLERANCE_M = 1e-3  # a foot this close to the ground at t = 0 stands on it
 # --- pushes ---
 PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long
@@ -157,6 +160,7 @@ class Walker:
         self.log = Recorder(self.robot.na)
         self._last_solution: QPSolution | None = None
         self._hold_ticks = 0
+        self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
         self._pending_params: WalkParams | None = None
         self._anchor: dict[str, np.ndarray] = {}
         self._com_traj = None
@@ -406,10 +410,12 @@ class Walker:
             self._declare_fall(f"pelvis height {height:.3f} m < {FALL_PELVIS_HEIGHT_M} m")
         elif tilt > FALL_TILT_RAD:
             self._declare_fall(f"pelvis tilt {tilt:.2f} rad > {FALL_TILT_RAD} rad")
-        else:
+        elif self._ticks_since_body_check >= NON_FOOT_CHECK_EVERY_TICKS:
+            self._ticks_since_body_check = 0
             low = min(kin.position(fid)[2] for fid in self._non_foot_frames)
             if low < NON_FOOT_CONTACT_M:
                 self._declare_fall(f"a non-foot body touched the ground (height {low:.3f} m)")
+        self._ticks_since_body_check += 1
         return self.fell
 
     # ------------------------------------------------------------------ running
