@@ -90,8 +90,6 @@ class DartSim:
         self.world.addSkeleton(skel)
         self._ground = self._make_ground(ground_friction)
         self.world.addSkeleton(self._ground)
-        self._foot_bodies = {side: skel.getBodyNode(M.SOLE_FRAME[side].replace("sole", "foot"))
-                             for side in M.SIDES}
         self._pelvis = skel.getBodyNode(M.PELVIS_FRAME)
         self._zeros6 = np.zeros(6)
         self._pending_force: np.ndarray | None = None
@@ -159,10 +157,6 @@ class DartSim:
         q = M.q_dart_to_pin(self.skel.getPositions())
         R = M.base_rotation_from_q_pin(q)
         return q, M.v_dart_to_pin(self.skel.getVelocities(), R)
-
-    def state_is_finite(self) -> bool:
-        return bool(np.isfinite(self.skel.getPositions()).all()
-                    and np.isfinite(self.skel.getVelocities()).all())
 
     # --- stepping ---
     def push(self, force_world_n: np.ndarray, duration_s: float = TIME_STEP_S) -> None:

@@ -13,12 +13,6 @@ from dataclasses import dataclass
 import numpy as np
 
 
-def hermite_basis(s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(h, dh/ds, d2h/ds2), each ordered (h00, h10, h01, h11)."""
-    b = hermite_basis_matrix(s)
-    return b[0], b[1], b[2]
-
-
 def hermite_basis_matrix(s: float) -> np.ndarray:
     """Rows h, dh/ds, d2h/ds2 of the basis (h00, h10, h01, h11) at s, 3 x 4."""
     s2, s3 = s * s, s * s * s
