@@ -143,10 +143,12 @@ def main() -> int:
         print(f"  tick median {r['tick_median_us']:.0f} us (p99 {r['tick_p99_us']:.0f}); "
               f"all but world.step {r['all_but_step_median_us']:.0f} us "
               f"(p99 {r['all_but_step_p99_us']:.0f})")
-        print(f"  world.step alone {r['sim_step_median_us']:.0f} us (= {r['sim_step_alone_rtf']:.1f}x"
-              f" real time); full loop / step = {r['loop_over_step_ratio']:.2f}")
-        print(f"  QP solve median {r['qp_solve_median_us']:.0f} us (p99 {r['qp_solve_p99_us']:.0f}),"
-              f" iterations median {r['qp_iterations_median']:.0f} max {r['qp_iterations_max']}, "
+        print(f"  world.step alone {r['sim_step_median_us']:.0f} us "
+              f"(= {r['sim_step_alone_rtf']:.1f}x real time); "
+              f"full loop / step = {r['loop_over_step_ratio']:.2f}")
+        print(f"  QP solve median {r['qp_solve_median_us']:.0f} us "
+              f"(p99 {r['qp_solve_p99_us']:.0f}), iterations median "
+              f"{r['qp_iterations_median']:.0f} max {r['qp_iterations_max']}, "
               f"unsolved ticks {r['qp_unsolved_ticks']}, cold restarts {r['qp_cold_restarts']}")
         for k, v in r["stages"].items():
             print(f"    {k:22s} {v['median_us']:7.1f} us median {v['p99_us']:8.1f} us p99")

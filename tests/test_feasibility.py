@@ -1,9 +1,8 @@
+import numpy as np
 import pytest
 
-from walking.feasibility import check_feasibility, convex_hull, _distance_outside_box
+from walking.feasibility import _distance_outside_box, check_feasibility, convex_hull
 from walking.presets import PRESETS
-
-import numpy as np
 
 
 @pytest.fixture(scope="module")

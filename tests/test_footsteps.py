@@ -1,3 +1,5 @@
+import itertools
+
 import numpy as np
 import pytest
 
@@ -8,7 +10,7 @@ from walking.footsteps import generate_footsteps
 def test_alternating_and_ending_side_by_side():
     steps = generate_footsteps(0.5, 0.08, 0.06)
     sides = [s.side for s in steps]
-    assert all(a != b for a, b in zip(sides, sides[1:]))
+    assert all(a != b for a, b in itertools.pairwise(sides))
     xs = [s.x for s in steps]
     assert np.all(np.diff(xs) >= -1e-12)
     assert np.allclose(np.diff(xs)[:-2], 0.08)

@@ -10,7 +10,7 @@ def test_schedule_structure():
     assert phases[-2] is Phase.DSP and sched[-2].support_side is None
     body = sched[1:-2]
     assert len(body) == 2 * len(steps)
-    for dsp, ssp, step in zip(body[::2], body[1::2], steps):
+    for dsp, ssp, step in zip(body[::2], body[1::2], steps, strict=True):
         assert dsp.phase is Phase.DSP and dsp.duration_s == 0.2
         assert ssp.phase.swing_side == step.side and ssp.duration_s == 0.3
         # the DSP shifts the CoM over the foot that will carry the robot

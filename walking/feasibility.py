@@ -349,7 +349,7 @@ def swing_alone(params: WalkParams) -> SwingAloneReport:
     names = [model.names[i] for i in range(2, model.njoints)]
     j = int(np.argmax(peak / effort))
     return SwingAloneReport(float(min(fz)), float(max(fz)), names[j], float(peak[j]),
-                            float(effort[j]), dict(zip(names, map(float, peak))))
+                            float(effort[j]), dict(zip(names, peak.tolist(), strict=True)))
 
 
 def _distance_outside_box(point: np.ndarray, corners: np.ndarray) -> float:

@@ -217,7 +217,8 @@ def standing_configuration(robot: RobotModel, spread_m: float, com_height_m: flo
     data = model.createData()
     q = pin.neutral(model)
     q[3:7] = pin.Quaternion(pin.utils.rpyToMatrix(0, 0, INITIAL_BASE_YAW_RAD)).coeffs()
-    for side, prefix in (("left", "l_"), ("right", "r_")):
+    # iCub's left and right joints are mirrored: the same values give a symmetric pose.
+    for prefix in ("l_", "r_"):
         for name, value in {**IK_SEED_RAD, **ARM_POSE_RAD}.items():
             q[7 + joint_index(robot, prefix + name)] = value
     q[2] = com_height_m + 0.12

@@ -165,7 +165,8 @@ def param_field(name: str) -> dataclasses.Field:
     for f in fields(WalkParams):
         if f.name == name:
             return f
-    raise ParameterError(f"unknown parameter {name!r}; known: {[f.name for f in fields(WalkParams)]}")
+    known = [f.name for f in fields(WalkParams)]
+    raise ParameterError(f"unknown parameter {name!r}; known: {known}")
 
 
 def validate_value(f: dataclasses.Field, value: Any) -> None:
@@ -203,7 +204,8 @@ def clamp_value(name: str, value: Any) -> tuple[Any, str | None]:
             raise ParameterError(f"{name}: {value!r} is not finite")
         clamped = min(max(value, meta["lo"]), meta["hi"])
         if clamped != value:
-            return clamped, f"{name}: {value:g} clamped to {clamped:g} (range [{meta['lo']:g}, {meta['hi']:g}])"
+            return clamped, (f"{name}: {value:g} clamped to {clamped:g} "
+                             f"(range [{meta['lo']:g}, {meta['hi']:g}])")
         return value, None
     validate_value(f, value)
     return value, None

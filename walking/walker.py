@@ -15,8 +15,13 @@ import numpy as np
 from walking import model as M
 from walking.contacts import pyramid_mu
 from walking.errors import ParameterError, QPError
-from walking.footsteps import (FIRST_SWING_SIDE, Footstep, generate_footsteps, initial_feet,
-                               plan_footsteps)
+from walking.footsteps import (
+    FIRST_SWING_SIDE,
+    Footstep,
+    generate_footsteps,
+    initial_feet,
+    plan_footsteps,
+)
 from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
 from walking.params import WalkParams, live_fields, step_fields
