@@ -58,3 +58,38 @@ def test_params_validation_and_clamping():
             clamp_value("step_length", bad)
     with pytest.raises(ParameterError):
         clamp_value("no_such_field", 1.0)
+
+
+ISSUE_CSV_COLUMNS = (
+    "t,phase,com_des_x,com_des_y,com_des_z,com_x,com_y,com_z,lfoot_des_x,lfoot_des_y,"
+    "lfoot_des_z,lfoot_x,lfoot_y,lfoot_z,rfoot_des_x,rfoot_des_y,rfoot_des_z,rfoot_x,rfoot_y,"
+    "rfoot_z,f_left_z,f_right_z,qp_solve_us,qp_status")
+METRIC_KEYS = ("fell", "distance_walked_m", "steps_completed", "com_rms_error_m",
+               "lfoot_rms_error_m", "rfoot_rms_error_m", "sim_time_s", "wall_time_s",
+               "real_time_factor", "qp_solve_us_median", "qp_solve_us_p99", "qp_failures",
+               "parameters")
+
+
+@pytest.mark.slow
+def test_seed_run_writes_everything_and_reports_the_fall(tmp_path):
+    import json
+
+    out = tmp_path / "seed"
+    res = run_cli("--preset", "seed", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "FELL at t =" in res.stdout and "feasibility" in res.stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in METRIC_KEYS:
+        assert key in metrics, key
+    assert metrics["fell"] is True and metrics["fall_time_s"] > 0 and metrics["fall_reason"]
+    assert metrics["feasibility"]["feasible"] is False
+    params = metrics["parameters"]
+    assert params["step_length"] == 0.08 and params["swing_height"] == 0.1
+    assert params["com_height"] == 0.47 and params["t_dsp"] == 0.1
+    lines = (out / "trajectory.csv").read_text().splitlines()
+    assert lines[0] == ISSUE_CSV_COLUMNS
+    n_ticks = round(metrics["sim_time_s"] / 0.001)
+    assert abs(len(lines) - 1 - n_ticks) <= 1
+    for name in ("swing_finite-difference", "swing_continuous-acceleration", "com",
+                 "left_foot", "right_foot"):
+        assert (out / f"{name}.png").stat().st_size > 10_000
