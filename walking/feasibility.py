@@ -64,10 +64,10 @@ class SwingAloneReport:
 
     min_vertical_force_n: float
     max_vertical_force_n: float
-    worst_joint: str
+    worst_joint: str  # of the swing leg, relative to its limit
     worst_joint_torque_nm: float
     worst_joint_limit_nm: float
-    torque_by_joint_nm: dict[str, float]
+    torque_by_joint_nm: dict[str, float]  # peak |torque| of every joint
 
 
 @dataclass(frozen=True)
@@ -95,7 +95,8 @@ class FeasibilityReport:
         lines = ["feasibility: tracking the plan exactly would break (the controller must "
                  "deviate from it):"]
         for v in self.violations:
-            lines.append(f"  - {v.requirement}: {v.detail} (at t = {v.time_s:.3f} s, {v.phase})")
+            when = f"at t = {v.time_s:.3f} s, " if np.isfinite(v.time_s) else ""
+            lines.append(f"  - {v.requirement}: {v.detail} ({when}{v.phase})")
         return "\n".join(lines)
 
 
@@ -286,7 +287,7 @@ def check_feasibility(params: WalkParams) -> FeasibilityReport:
             float("nan"), "ssp",
             f"with the pelvis held still the swing alone needs a vertical ground force of "
             f"{swing.min_vertical_force_n:.0f} .. {swing.max_vertical_force_n:.0f} N; "
-            f"{swing.worst_joint} {swing.worst_joint_torque_nm:.0f} N m "
+            f"swing-leg {swing.worst_joint} {swing.worst_joint_torque_nm:.0f} N m "
             f"(limit {swing.worst_joint_limit_nm:.0f})"))
     return FeasibilityReport(
         swing_pelvis_still=swing,
@@ -347,7 +348,10 @@ def swing_alone(params: WalkParams) -> SwingAloneReport:
         fz.append(w[2])
         np.maximum(peak, np.abs(tau[M.NV_BASE:] - Jc[:, M.NV_BASE:].T @ w), out=peak)
     names = [model.names[i] for i in range(2, model.njoints)]
-    j = int(np.argmax(peak / effort))
+    # The worst joint of the swing leg (the stance leg also carries the static load of a
+    # CoM held between the feet, which is not the swing's doing).
+    swing_joints = leg - M.NV_BASE
+    j = int(swing_joints[np.argmax(peak[swing_joints] / effort[swing_joints])])
     return SwingAloneReport(float(min(fz)), float(max(fz)), names[j], float(peak[j]),
                             float(effort[j]), dict(zip(names, peak.tolist(), strict=True)))
 
