@@ -1,8 +1,16 @@
-"""`python -m app [--host H] [--port N] [--preset NAME]`: serve the teaching app."""
+"""`python -m app [--host H] [--lan] [--port N] [--preset NAME] [--teacher]`: serve the
+teaching app.
+
+By default the app listens on 127.0.0.1 only. Opening it to the network takes an
+explicit `--lan` (and prints a warning): viser has no authentication, so anyone who can
+reach the port can control the simulation. `--teacher` limits control to the teacher
+(see `app.guard`): the console prints a teacher link carrying a secret token.
+"""
 
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import sys
 import time
 
@@ -11,43 +19,69 @@ from walking.presets import PRESETS
 
 EXIT_PORT_IN_USE = 2
 EXIT_CANNOT_LISTEN = 2
-LAN_HOSTS = ("0.0.0.0", "::", "")
+EXIT_BAD_HOST = 2
+LAN_HOST = "0.0.0.0"  # --lan without --host: every interface
+LOOPBACK_NAMES = ("localhost",)
+MAIN_LOOP_SLEEP_S = 1.0
+
+
+def is_loopback(host: str) -> bool:
+    """True for loopback addresses (127.0.0.0/8, ::1) and "localhost"."""
+    if host in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a host name: it may resolve to anything
+        return False
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="python -m app", description=__doc__)
-    parser.add_argument("--host", default=DEFAULT_HOST,
-                        help=f"address to listen on (default {DEFAULT_HOST}; 0.0.0.0 opens "
-                        "the app to your network)")
+    parser = argparse.ArgumentParser(prog="python -m app", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--host", default=None,
+                        help=f"address to listen on (default {DEFAULT_HOST}; with --lan "
+                        f"{LAN_HOST}); any non-loopback address needs --lan")
+    parser.add_argument("--lan", action="store_true",
+                        help="open the app to your network (prints a warning)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT,
                         help=f"TCP port (default {DEFAULT_PORT}); the app exits if it is taken")
     parser.add_argument("--preset", default=DEFAULT_PRESET, choices=sorted(PRESETS),
                         help=f"parameter set to start with (default {DEFAULT_PRESET})")
+    parser.add_argument("--teacher", action="store_true",
+                        help="teacher mode: only the teacher (the first client, or whoever "
+                        "opens the printed teacher link) controls; the others watch")
     return parser.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    if args.host in LAN_HOSTS:
-        print(f"WARNING: listening on {args.host or 'all interfaces'}: anyone who can reach "
-              "this machine can open the page and control the simulation (viser has no "
-              "authentication). Use the default 127.0.0.1 unless you mean it.",
-              file=sys.stderr)
+    host = args.host if args.host is not None else (LAN_HOST if args.lan else DEFAULT_HOST)
+    if not is_loopback(host):
+        if not args.lan:
+            print(f"error: --host {host} would open the app beyond this machine; add --lan "
+                  "if you mean it (viser has no authentication)", file=sys.stderr)
+            return EXIT_BAD_HOST
+        print(f"WARNING: listening on {host}: anyone who can reach this machine can open "
+              "the page and control the simulation (viser has no authentication). Use "
+              f"--teacher to limit control, or the default {DEFAULT_HOST}.", file=sys.stderr)
     try:
-        app = TeachingApp(args.host, args.port, args.preset)
+        app = TeachingApp(host, args.port, args.preset, teacher=args.teacher)
     except PortInUseError as err:
         print(f"error: {err}. Stop the program using it or pick another with --port.",
               file=sys.stderr)
         return EXIT_PORT_IN_USE
     except OSError as err:  # an unknown host name, an address not on this machine
-        print(f"error: cannot listen on {args.host}:{args.port}: {err}", file=sys.stderr)
+        print(f"error: cannot listen on {host}:{args.port}: {err}", file=sys.stderr)
         return EXIT_CANNOT_LISTEN
     print("loading the robot and the simulation...", flush=True)
     app.start()
+    if app.teacher_url:
+        print(f"teacher mode: the first client to connect controls, the others watch. "
+              f"Teacher link (keep it private): {app.teacher_url}", flush=True)
     print(f"iCub walking app ready: open {app.url} (Ctrl+C to stop)", flush=True)
     try:
         while True:
-            time.sleep(1.0)
+            time.sleep(MAIN_LOOP_SLEEP_S)
     except KeyboardInterrupt:
         print("stopping")
     finally:

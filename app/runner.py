@@ -162,7 +162,7 @@ class RunnerState:
     processed_seq: int  # every command with seq <= this has been applied
     real_time_factor: float  # measured sim s per wall s over the last RATE_WINDOW_S
     ticks: int  # control ticks since the app started
-    fault: str  # why the controller stopped the walk ("" if it did not)
+    fault: str  # why the controller stopped the walk ("" if it did not): snapshot.fault
 
 
 class SimThreadError(RuntimeError):
@@ -311,7 +311,7 @@ class SimRunner:
                 self.notices.post("info", "reset to the initial standing state")
             case SingleStep():
                 self._running = False
-                if w.fell or _fault(w):
+                if w.fell or w.fault:
                     self.notices.post("warning", "the walk is over: press Reset first")
                 else:
                     self._tick()
@@ -334,7 +334,7 @@ class SimRunner:
 
     def _start_walk(self, direction: float) -> None:
         w = self._walker
-        if w.fell or _fault(w):
+        if w.fell or w.fault:
             self.notices.post("warning", "the walk is over: press Reset first")
             return
         # Standing at the end (or asked to walk back): walk the distance again.
@@ -384,9 +384,9 @@ class SimRunner:
             self._running = False
             self.notices.post("error", f"the robot fell: {w.fall_reason or w.message}. "
                               "Paused; press Reset to start again")
-        elif _fault(w):
+        elif w.fault:
             self._running = False
-            self.notices.post("error", f"the controller stopped the walk: {_fault(w)}. "
+            self.notices.post("error", f"the controller stopped the walk: {w.fault}. "
                               "Paused; press Reset to start again")
         elif w.finished:
             self._running = False
@@ -433,13 +433,10 @@ class SimRunner:
             return
         self._last_publish_s = now
         self._dirty = False
+        snapshot = self._walker.snapshot()
         self._state = RunnerState(
-            snapshot=self._walker.snapshot(), params=self._store, running=self._running,
+            snapshot=snapshot, params=self._store, running=self._running,
             speed=self._speed, processed_seq=self._processed_seq,
             real_time_factor=self._real_time_factor(), ticks=self._ticks,
-            fault=_fault(self._walker))
+            fault=snapshot.fault)
 
-
-def _fault(walker: Walker) -> str:
-    """Why the controller stopped the walk, or ""."""
-    return str(getattr(walker, "fault", "") or "")

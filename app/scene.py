@@ -135,7 +135,7 @@ def footprint_outline_world(centre_world_m: np.ndarray) -> np.ndarray:
 
 def _dim(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
     return tuple(round(DONE_DIM * c + (1 - DONE_DIM) * b)  # type: ignore[return-value]
-                 for c, b in zip(rgb, DIM_BASE_RGB))
+                 for c, b in zip(rgb, DIM_BASE_RGB, strict=True))
 
 
 def _side_rgb(side: str) -> tuple[int, int, int]:
@@ -275,7 +275,7 @@ class SceneRenderer:
         n = len(footsteps)
         lifts = np.array([FOOTPRINT_LIFT_M[footstep_status(i, next_index)] for i in range(n)])
         positions = np.array([[s.position_world_m[0], s.position_world_m[1], lift]
-                              for s, lift in zip(footsteps, lifts)])
+                              for s, lift in zip(footsteps, lifts, strict=True)])
         colors = footstep_colors(footsteps, next_index)
         vertices, faces = self._footprint_mesh
         self._footprints = self._server.scene.add_batched_meshes_simple(
@@ -283,8 +283,9 @@ class SceneRenderer:
             batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
             batched_positions=positions, batched_colors=colors, side="double",
             cast_shadow=False, receive_shadow=False)
-        outlines = [polyline_segments(footprint_outline_world(p) + [0.0, 0.0, p[2] + FOOTPRINT_THICKNESS_M],
-                                      closed=True) for p in positions]
+        outlines = [polyline_segments(footprint_outline_world(p)
+                                      + [0.0, 0.0, p[2] + FOOTPRINT_THICKNESS_M], closed=True)
+                    for p in positions]
         outline_colors = np.repeat((colors * OUTLINE_DARKEN).astype(np.uint8), 4 * 2,
                                    axis=0).reshape(-1, 2, 3)
         self._footprint_outlines = self._server.scene.add_line_segments(
@@ -330,6 +331,10 @@ class SceneRenderer:
     def _draw_contacts(self, snap: Snapshot) -> None:
         forces = np.asarray(snap.contact_forces, float).reshape(-1, 3)
         points = np.asarray(snap.contact_points, float).reshape(-1, 3)
+        if snap.t == 0.0:
+            # No physics step since the (re)start: whatever DART reports is from the
+            # previous run (after Walker.reset the last collision result is kept).
+            forces, points = forces[:0], points[:0]
         active = forces[:, 2] > ACTIVE_CONTACT_FORCE_N
         if not active.any():
             self._cones.visible = False

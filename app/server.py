@@ -13,8 +13,8 @@ Threads:
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import math
+import secrets
 import socket
 import threading
 import time
@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import viser
-from viser._messages import GuiUpdateMessage
 
+from app.guard import ClientGate, ErrorLog, Role, guarded
 from app.robot_meshes import RobotMeshes
 from app.runner import (
     LoadPreset,
@@ -44,7 +44,7 @@ from app.runner import (
 )
 from app.scene import FORCE_SCALE_M_PER_N, SceneRenderer
 from walking.errors import ParameterError
-from walking.params import WalkParams, clamp_value, param_fields
+from walking.params import WalkParams, clamp_value, fields_applying, param_fields
 from walking.presets import PRESETS
 from walking.walker import PUSH_DURATION_S
 
@@ -79,10 +79,10 @@ GROUP_TITLES = {"gait": "Gait", "contact": "Contact and friction", "weights": "T
 SLIDER_GROUPS = ("gait", "contact", "sim")  # other float groups get number boxes
 SLIDER_DIVISIONS = 100  # a slider's step is about (hi - lo) / this, rounded down to 10^k
 NUMBER_STEP = 0.001
-# Fields that the walker adopts only on Reset (it rebuilds the DART world or reads them
-# at setup). A field's metadata key "applies" overrides this when the backend gives it.
-RESET_ONLY_FIELDS = ("ground_friction", "joint_damping", "torque_limits")
 APPLIES_TEXT = {"tick": "next tick", "step": "next step", "reset": "on Reset"}
+NOTICE_TOASTS_PER_FRAME = 2  # newest warnings/errors shown as toasts per frame (a flood of
+# rejected values must not become a flood of toasts on every client)
+TEACHER_TOKEN_BYTES = 16
 PHASE_TEXT = {
     "stand": "STAND (standing on both feet)",
     "dsp": "DSP (double support: CoM shifts)",
@@ -90,13 +90,18 @@ PHASE_TEXT = {
     "ssp_right": "SSP (right foot swinging)",
     "fallen": "FALLEN",
 }
+
+
+def _names(when: str) -> str:
+    return ", ".join(name.replace("_", " ") for name in fields_applying(when))
+
+
+# Generated from walking.params's "applies" metadata (the single source of truth).
 APPLY_NOTE = (
-    "**When changes apply.** Weights, gains and mu: at the next 1 ms control tick. "
-    "Gait values (step length, spread, CoM offset and height, swing height, T_DSP, "
-    "T_SSP, distance, swing rule, cone): from the next step, when the remaining "
-    "footsteps are re-planned at the next double support. Ground friction, joint damping "
-    "and torque limits: on Reset. Before the walk starts (t = 0) every change applies at "
-    "once.")
+    "**When changes apply.** At the next 1 ms control tick: " + _names("tick") + ". "
+    "From the next step (the remaining footsteps are re-planned at the next double "
+    "support): " + _names("step") + ". On Reset (they change the simulated world): "
+    + _names("reset") + ". Before the walk starts (t = 0) every change applies at once.")
 
 
 class PortInUseError(OSError):
@@ -121,42 +126,9 @@ def port_is_free(host: str, port: int) -> bool:
     return True
 
 
-def accept_only_value_updates(server: viser.ViserServer) -> bool:
-    """Drop every GuiUpdateMessage whose updates name anything but "value".
-
-    viser 1.1.1 applies each named field of an update to the handle's state before any
-    check, so a crafted update such as ``{"update_cb": []}`` would silently remove this
-    app's callbacks for every client. viser's own web client only ever sends
-    ``{"value": ...}``. This wraps viser's handler (private attributes of the pinned
-    version); returns False, leaving viser unchanged, if they are not there.
-    """
-    interface = getattr(server, "_websock_server", None)
-    handlers = getattr(interface, "_incoming_handlers", None)
-    if not isinstance(handlers, dict) or not handlers.get(GuiUpdateMessage):
-        return False
-    originals = list(handlers[GuiUpdateMessage])
-    interface.unregister_handler(GuiUpdateMessage)
-
-    async def value_only(client_id: int, message: GuiUpdateMessage) -> None:
-        if not isinstance(message.updates, dict) or set(message.updates) != {"value"}:
-            return
-        for handler in originals:
-            result = handler(client_id, message)
-            if inspect.isawaitable(result):
-                await result
-
-    interface.register_handler(GuiUpdateMessage, value_only)
-    return True
-
-
 def applies_when(f: dataclasses.Field) -> str:
     """"tick", "step" or "reset": when a change of field `f` reaches the walk."""
-    meta = f.metadata
-    if "applies" in meta:
-        return str(meta["applies"])
-    if meta.get("live"):
-        return "tick"
-    return "reset" if f.name in RESET_ONLY_FIELDS else "step"
+    return str(f.metadata["applies"])
 
 
 def slider_step(lo: float, hi: float) -> float:
@@ -213,10 +185,15 @@ class TeachingApp:
         host, port: where to serve. The port must be free (PortInUseError otherwise).
         preset: the parameter set the walk starts with.
         verbose: let viser print its own banner.
+        teacher: teacher mode: only the teacher controls, the other clients watch. The
+            teacher is whoever opens `teacher_url` (it carries a secret token) and, while
+            nobody holds it, the first client to connect (see `app.guard.ClientGate`).
+        teacher_token: the secret (default: a random one; only meaningful with teacher).
     """
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
-                 preset: str = DEFAULT_PRESET, verbose: bool = False) -> None:
+                 preset: str = DEFAULT_PRESET, verbose: bool = False,
+                 teacher: bool = False, teacher_token: str | None = None) -> None:
         if preset not in PRESETS:
             raise ParameterError(f"unknown preset {preset!r}; available: {sorted(PRESETS)}")
         if not port_is_free(host, port):
@@ -227,10 +204,16 @@ class TeachingApp:
             self.server.stop()
             raise PortInUseError(f"port {port} on {host} is already in use")
         self.host, self.port = host, port
-        self.update_filter_installed = accept_only_value_updates(self.server)
         self.server.gui.configure_theme(show_share_button=False, control_width="large",
                                         brand_color=(40, 110, 230))
         self.notices = NoticeBoard()
+        self.errors = ErrorLog()
+        self.teacher_token = (teacher_token or secrets.token_urlsafe(TEACHER_TOKEN_BYTES)) \
+            if teacher else None
+        self.gate = ClientGate(self.server, self.notices, self.errors, self.teacher_token)
+        self.update_filter_installed = self.gate.install()
+        if teacher:
+            self.server.on_client_connect(self._guard("role panel", self._show_role))
         self.runner = SimRunner(PRESETS[preset], PRESETS, self.notices)
         self._preset = preset
         self._speed = Speed.REAL_TIME
@@ -252,8 +235,33 @@ class TeachingApp:
 
     @property
     def url(self) -> str:
-        shown = "127.0.0.1" if self.host in ("0.0.0.0", "") else self.host
-        return f"http://{shown}:{self.port}/"
+        return f"http://{self._shown_host}:{self.port}/"
+
+    @property
+    def _shown_host(self) -> str:
+        return "127.0.0.1" if self.host in ("0.0.0.0", "", "::") else self.host
+
+    @property
+    def teacher_url(self) -> str | None:
+        """The page address that makes its browser a teacher (teacher mode only). viser's
+        web client takes its websocket address from the `websocket` query parameter, and
+        the token rides on that websocket URL, where the gate reads it."""
+        if self.teacher_token is None:
+            return None
+        websocket = f"ws://{self._shown_host}:{self.port}/?token={self.teacher_token}"
+        return f"{self.url}?websocket={websocket}"
+
+    def _guard(self, name: str, fn: Callable[..., Any]) -> Callable[..., None]:
+        return guarded(self.errors, self.notices, name, fn)
+
+    def _show_role(self, client: viser.ClientHandle) -> None:
+        """Teacher mode: tell each client, in its own panel, whether it controls."""
+        if self.gate.role(client.client_id) is Role.WATCHER:
+            text = ("**Teacher mode: you are watching.** The teacher controls the "
+                    "simulation; your changes are not applied.")
+        else:
+            text = "**Teacher mode: you control the simulation;** the other clients watch."
+        client.gui.add_markdown(text)
 
     def start(self, timeout_s: float = 60.0) -> None:
         """Build the walker (in the sim thread) and start drawing."""
@@ -269,6 +277,7 @@ class TeachingApp:
             self._render_thread.join(5.0)
         self.runner.stop()
         self.server.stop()
+        self.gate.uninstall_logging()
 
     # ------------------------------------------------------------------ panel
     def _build_panel(self, params: WalkParams) -> None:
@@ -286,37 +295,41 @@ class TeachingApp:
             reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, color="red")
             for button, command in ((walk, Walk()), (walk_back, WalkBack()), (pause, Pause()),
                                     (step, SingleStep()), (reset, Reset())):
-                button.on_click(lambda _event, c=command: self.runner.submit(c))
+                button.on_click(self._guard(
+                    f"button {button.label}", lambda _event, c=command: self.runner.submit(c)))
             speed = gui.add_dropdown("speed", [s.value for s in Speed],
                                      initial_value=self._speed.value,
                                      hint="sim seconds per wall second")
-            speed.on_update(lambda _e: self._on_speed(speed))
+            speed.on_update(self._guard("speed", lambda _e: self._on_speed(speed)))
             self._add_gui_control("__speed", speed, lambda _s: self._speed.value)
             preset = gui.add_dropdown("preset", list(PRESETS), initial_value=self._preset,
                                       hint="load a named parameter set (applies like any "
                                       "other change; Reset to start from it)")
-            preset.on_update(lambda _e: self._on_preset(preset))
+            preset.on_update(self._guard("preset", lambda _e: self._on_preset(preset)))
             self._add_gui_control("__preset", preset, lambda _s: self._preset)
         with gui.add_folder("Push the robot"):
             impulse = gui.add_slider("impulse [N s]", 0.0, PUSH_MAX_NS, PUSH_STEP_NS,
                                      PUSH_DEFAULT_NS,
                                      hint=f"range 0 to {PUSH_MAX_NS:g} N s, on the pelvis, "
                                      f"spread over {PUSH_DURATION_S * 1000:g} ms")
-            impulse.on_update(lambda _e: self._on_push_impulse(impulse))
+            impulse.on_update(self._guard("push impulse",
+                                         lambda _e: self._on_push_impulse(impulse)))
             self._add_gui_control("__push_impulse", impulse,
                                   lambda _s: self._push_impulse_ns)
             direction = gui.add_dropdown("direction", list(PUSH_DIRECTIONS),
                                          initial_value=self._push_direction)
-            direction.on_update(lambda _e: self._on_push_direction(direction))
+            direction.on_update(self._guard("push direction",
+                                           lambda _e: self._on_push_direction(direction)))
             self._add_gui_control("__push_direction", direction,
                                   lambda _s: self._push_direction)
             push = gui.add_button("Push", icon=viser.Icon.HAND_STOP)
-            push.on_click(lambda _e: self._on_push())
+            push.on_click(self._guard("push", lambda _e: self._on_push()))
         with gui.add_folder("Display", expand_by_default=False):
             opacity = gui.add_slider("robot opacity", ROBOT_OPACITY_MIN, 1.0,
                                      ROBOT_OPACITY_STEP, self._robot_opacity,
                                      hint="lower it to see the CoM through the robot")
-            opacity.on_update(lambda _e: self._on_robot_opacity(opacity))
+            opacity.on_update(self._guard("robot opacity",
+                                         lambda _e: self._on_robot_opacity(opacity)))
             self._add_gui_control("__robot_opacity", opacity, lambda _s: self._robot_opacity)
         gui.add_markdown(APPLY_NOTE)
         self._notice_box = gui.add_markdown("**Notices:** none")
@@ -361,7 +374,7 @@ class TeachingApp:
         else:
             handle = gui.add_checkbox(label, bool(value), hint=hint)
         name = f.name
-        handle.on_update(lambda _event: self._on_param(name, handle))
+        handle.on_update(self._guard(name, lambda _event: self._on_param(name, handle)))
         self._controls[name] = _Control(handle, lambda s: getattr(s.params, name))
 
     # ------------------------------------------------------------------ callbacks
@@ -495,9 +508,7 @@ class TeachingApp:
         shown = self.notices.latest(NOTICES_SHOWN)
         self._notice_box.content = "**Notices** (newest last):\n\n" + "\n".join(
             f"- {_notice_line(n)}" for n in shown)
-        for notice in new:
-            if notice.level == "info":
-                continue
+        for notice in [n for n in new if n.level != "info"][-NOTICE_TOASTS_PER_FRAME:]:
             for client in self.server.get_clients().values():
                 client.add_notification(
                     notice.level.capitalize(), notice.text, auto_close_seconds=NOTICE_TOAST_S,

@@ -212,7 +212,8 @@ def test_meshes_are_upright_at_the_standing_pose(app):
     q = app.runner.state().snapshot.q
     poses = meshes.poses(q)
     tops = {}
-    for mesh, p, wxyz in zip(meshes.meshes, poses.positions_world_m, poses.wxyz):
+    for mesh, p, wxyz in zip(meshes.meshes, poses.positions_world_m, poses.wxyz,
+                             strict=True):
         w, x, y, z = wxyz
         R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
                       [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
@@ -448,3 +449,25 @@ def test_renderer_keeps_up(fresh):
     app.runner.submit(Reset())
     # 30 Hz target; the machine is shared, so only insist on clearly live updates.
     assert rate > 15.0, f"{rate:.1f} frames/s"
+
+
+def test_support_polygon_shows_at_the_initial_state(fresh):
+    """Before the first physics step the feet stand flat on the ground: the snapshot
+    reports them in contact, so the support polygon is drawn at t = 0 already."""
+    app = fresh
+    snap = app.runner.state().snapshot
+    assert snap.t == 0.0 and set(snap.feet_in_contact) == {"left", "right"}
+    wait_for(lambda: app.scene._support_line.visible, what="the support polygon")
+    # Contact points at t = 0 are DART's from the previous run (if any): not drawn.
+    wait_for(lambda: not app.scene._forces.visible, what="no stale contact forces")
+    points = np.asarray(app.scene._support_line.points)
+    # The hull of both feet spans both soles laterally.
+    assert np.ptp(points[:, :, 1]) > 2 * PRESETS["classroom"].spread
+
+
+def test_apply_note_lists_every_field_from_the_params_metadata():
+    from app.server import APPLY_NOTE
+    from walking.params import RESET_FIELDS, fields_applying
+
+    for name in fields_applying("tick") + fields_applying("step") + RESET_FIELDS:
+        assert name.replace("_", " ") in APPLY_NOTE

@@ -1,0 +1,331 @@
+"""The boundary between viser's websocket and the app.
+
+Every client message that could change something passes `ClientGate` first, on viser's
+event-loop thread, before viser applies it to a control's state or echoes it to the
+other clients:
+
+- a GuiUpdateMessage must name a known control, carry only a "value", and that value
+  must be of the control's type and of bounded size (viser would otherwise cast it with
+  ``type(old)(new)``: a 400-digit integer raises inside viser's task, ``bool("false")``
+  is True, and a megabyte string would be stored and broadcast). What passes is still
+  only a request: the app's callbacks validate its meaning and the sim thread keeps its
+  own store.
+- teacher mode: only the teacher's clients may change anything. A watcher's update is
+  dropped here (so nobody else ever sees it), the watcher is sent the control's current
+  value back and a notice.
+- share-tunnel requests (which would open a public URL to this machine) are refused for
+  every client; the share button is hidden as well.
+
+`ErrorLog` collects what went wrong anywhere in the app's server side (callbacks,
+viser's event loop, the websocket library's connection handler), so tests and the
+status can check it instead of scraping stderr.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import enum
+import hmac
+import logging
+import math
+import threading
+import time
+import urllib.parse
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import viser
+from viser._messages import (
+    GuiUpdateMessage,
+    ShareUrlDisconnect,
+    ShareUrlRequest,
+)
+
+from app.runner import NoticeBoard
+
+# --- limits on what a client may send ---
+MAX_UUID_CHARS = 64  # viser's uuids are 32 hex digits
+MAX_TEXT_CHARS = 200  # longest string accepted for a dropdown (ours are < 40)
+MAX_NUMBER_TEXT_CHARS = 32  # a number sent as text ("1e-3") longer than this is refused
+# --- teacher mode ---
+TOKEN_QUERY_KEY = "token"  # ws://host:port/?token=... on the websocket URL
+REFUSAL_NOTICE_PERIOD_S = 1.0  # at most one "you are watching" toast per client per second
+REFUSAL_TOAST_S = 4.0
+# --- error log ---
+ERROR_HISTORY = 200
+WEBSOCKET_LOGGERS = ("websockets", "websockets.server", "websockets.asyncio.server")
+
+
+class ErrorLog:
+    """Thread-safe counts and latest texts of server-side errors, by kind."""
+
+    def __init__(self, history: int = ERROR_HISTORY) -> None:
+        self._lock = threading.Lock()
+        self._latest: collections.deque[tuple[str, str]] = collections.deque(maxlen=history)
+        self.counts: collections.Counter[str] = collections.Counter()
+
+    def record(self, kind: str, text: str) -> None:
+        with self._lock:
+            self.counts[kind] += 1
+            self._latest.append((kind, text))
+
+    def latest(self, kind: str | None = None) -> list[str]:
+        with self._lock:
+            return [t for k, t in self._latest if kind is None or k == kind]
+
+    def total(self, kind: str | None = None) -> int:
+        with self._lock:
+            return sum(self.counts.values()) if kind is None else self.counts[kind]
+
+
+class _LogToErrorLog(logging.Handler):
+    """Feeds ERROR records of the websocket library (a connection handler that raised,
+    e.g. on a frame that is not msgpack) into the ErrorLog."""
+
+    def __init__(self, errors: ErrorLog) -> None:
+        super().__init__(level=logging.ERROR)
+        self._errors = errors
+
+    def emit(self, record: logging.LogRecord) -> None:
+        detail = f": {record.exc_info[1]!r}" if record.exc_info else ""
+        self._errors.record("connection", f"{record.getMessage()}{detail}")
+
+
+class Role(enum.Enum):
+    CONTROLLER = "controller"  # teacher mode off: every client controls
+    TEACHER = "teacher"
+    WATCHER = "watcher"
+
+
+@dataclass
+class GateCounters:
+    """What the gate dropped (read by tests and benchmarks; written on the event loop)."""
+
+    malformed: int = 0  # not a {"value": ...} update of a known control
+    bad_value: int = 0  # wrong type or size for the control
+    refused_watcher: int = 0  # teacher mode: a watcher tried to control
+    share_refused: int = 0
+
+
+class ClientGate:
+    """Wraps viser's handlers for client messages; see the module docstring.
+
+    Args:
+        server: the viser server (its private handler table is wrapped; viser 1.1.1).
+        notices: the app's notice board (rejections are posted there).
+        errors: where server-side errors are recorded.
+        teacher_token: None: every client controls. Otherwise teacher mode: a client
+            whose websocket URL carries ``?token=<teacher_token>`` is a teacher, and so
+            is the first client to connect while no client holds the "first seat".
+    """
+
+    def __init__(self, server: viser.ViserServer, notices: NoticeBoard, errors: ErrorLog,
+                 teacher_token: str | None = None) -> None:
+        self._server = server
+        self._notices = notices
+        self._errors = errors
+        self._token = teacher_token
+        self._lock = threading.Lock()
+        self._roles: dict[int, Role] = {}
+        self._connections: dict[int, Any] = {}  # client id -> viser's client connection
+        self._seat: int | None = None  # the client holding the first-connected seat
+        self._last_refusal_s: dict[int, float] = {}
+        self.counters = GateCounters()
+        self.installed = False
+        self._log_handler = _LogToErrorLog(errors)
+
+    @property
+    def teacher_mode(self) -> bool:
+        return self._token is not None
+
+    # ------------------------------------------------------------------ install
+    def install(self) -> bool:
+        """Wrap viser's handlers. Returns False (viser unchanged) if the private
+        attributes of the pinned viser version are not there."""
+        interface = getattr(self._server, "_websock_server", None)
+        handlers = getattr(interface, "_incoming_handlers", None)
+        inputs = getattr(self._server.gui, "_gui_input_handle_from_uuid", None)
+        if not isinstance(handlers, dict) or not handlers.get(GuiUpdateMessage) \
+                or not isinstance(inputs, dict):
+            return False
+        self._interface = interface
+        self._inputs = inputs
+        originals = list(handlers[GuiUpdateMessage])
+        interface.unregister_handler(GuiUpdateMessage)
+
+        async def gated(client_id: int, message: GuiUpdateMessage) -> None:
+            if not self._admit(client_id, message):
+                return
+            for handler in originals:
+                result = handler(client_id, message)
+                if asyncio.iscoroutine(result):
+                    await result
+
+        interface.register_handler(GuiUpdateMessage, gated)
+        for kind in (ShareUrlRequest, ShareUrlDisconnect):
+            if kind in handlers:
+                interface.unregister_handler(kind)
+        interface.register_handler(ShareUrlRequest, self._refuse_share)
+        interface.on_client_connect(self._on_connect)
+        interface.on_client_disconnect(self._on_disconnect)
+        loop = getattr(interface, "_background_event_loop", None)
+        if loop is not None:
+            loop.call_soon_threadsafe(loop.set_exception_handler, self._on_loop_error)
+        for name in WEBSOCKET_LOGGERS:
+            logging.getLogger(name).addHandler(self._log_handler)
+        self.installed = True
+        return True
+
+    def uninstall_logging(self) -> None:
+        for name in WEBSOCKET_LOGGERS:
+            logging.getLogger(name).removeHandler(self._log_handler)
+
+    def _on_loop_error(self, loop: asyncio.AbstractEventLoop, context: dict) -> None:
+        err = context.get("exception")
+        self._errors.record("event_loop", f"{context.get('message', '')}: {err!r}")
+
+    # ------------------------------------------------------------------ roles
+    def _on_connect(self, connection: Any) -> None:
+        client_id = connection.client_id
+        with self._lock:
+            self._connections[client_id] = connection
+        self.role(client_id)
+
+    def _on_disconnect(self, connection: Any) -> None:
+        client_id = connection.client_id
+        with self._lock:
+            self._connections.pop(client_id, None)
+            self._roles.pop(client_id, None)
+            self._last_refusal_s.pop(client_id, None)
+            if self._seat == client_id:
+                self._seat = None
+
+    def role(self, client_id: int) -> Role:
+        """The client's role, decided once, when it connects."""
+        with self._lock:
+            role = self._roles.get(client_id)
+            if role is not None:
+                return role
+            if self._token is None:
+                role = Role.CONTROLLER
+            elif self._presented_token(client_id):
+                role = Role.TEACHER
+            elif self._seat is None and client_id in self._connections:
+                self._seat = client_id
+                role = Role.TEACHER
+            else:
+                role = Role.WATCHER
+            self._roles[client_id] = role
+            return role
+
+    def may_control(self, client_id: int) -> bool:
+        return self.role(client_id) is not Role.WATCHER
+
+    def _presented_token(self, client_id: int) -> bool:
+        """True if the client's websocket URL carries the teacher token (lock held)."""
+        connection = getattr(self._interface, "_live_connections", {}).get(client_id)
+        request = getattr(connection, "request", None)
+        path = getattr(request, "path", "") or ""
+        query = urllib.parse.parse_qs(urllib.parse.urlsplit(path).query)
+        presented = query.get(TOKEN_QUERY_KEY, [""])[0]
+        return bool(presented) and hmac.compare_digest(presented.encode(),
+                                                       str(self._token).encode())
+
+    # ------------------------------------------------------------------ messages
+    def _admit(self, client_id: int, message: GuiUpdateMessage) -> bool:
+        uuid, updates = message.uuid, message.updates
+        if (not isinstance(uuid, str) or len(uuid) > MAX_UUID_CHARS
+                or not isinstance(updates, dict) or set(updates) != {"value"}):
+            self.counters.malformed += 1
+            return False
+        handle = self._inputs.get(uuid)
+        if handle is None or handle._impl.removed:
+            self.counters.malformed += 1
+            return False
+        if not self.may_control(client_id):
+            self.counters.refused_watcher += 1
+            self._resync_client(client_id, uuid, handle)
+            self._tell_watcher(client_id)
+            return False
+        problem = value_problem(handle._impl.value, updates["value"])
+        if problem:
+            self.counters.bad_value += 1
+            label = getattr(handle._impl.props, "label", uuid)
+            self._notices.post("warning", f"rejected: {label}: {problem}")
+            self._resync_client(client_id, uuid, handle)
+            return False
+        return True
+
+    def _resync_client(self, client_id: int, uuid: str, handle: Any) -> None:
+        """Send one client the control's current value (its browser shows its own)."""
+        with self._lock:
+            connection = self._connections.get(client_id)
+        if connection is not None and not handle._impl.is_button:
+            connection.queue_message(GuiUpdateMessage(uuid, {"value": handle._impl.value}))
+
+    def _tell_watcher(self, client_id: int) -> None:
+        now = time.monotonic()
+        with self._lock:
+            if now - self._last_refusal_s.get(client_id, -math.inf) < REFUSAL_NOTICE_PERIOD_S:
+                return
+            self._last_refusal_s[client_id] = now
+        client = self._server.get_clients().get(client_id)
+        if client is not None:
+            client.add_notification(
+                "Watching only", "Teacher mode: only the teacher can change the "
+                "simulation. Your change was not applied.", auto_close_seconds=REFUSAL_TOAST_S,
+                color="yellow")
+
+    def _refuse_share(self, client_id: int, message: ShareUrlRequest) -> None:
+        self.counters.share_refused += 1
+        self._notices.post("warning", "a public share link was requested and refused: this "
+                           "app never opens a tunnel")
+
+
+def value_problem(current: Any, value: Any) -> str:
+    """Why `value` cannot replace a control value of `current`'s type ("" if it can).
+
+    Only type and size: the meaning (range, options) is checked by the app's callbacks
+    and again by the sim thread.
+    """
+    shown = repr(value)
+    shown = shown if len(shown) <= MAX_NUMBER_TEXT_CHARS else shown[:MAX_NUMBER_TEXT_CHARS] + "..."
+    if isinstance(current, bool):
+        return "" if isinstance(value, bool) else f"{shown} is not true or false"
+    if isinstance(current, float):
+        if isinstance(value, bool):
+            return f"{shown} is not a number"
+        if isinstance(value, str):
+            if len(value) > MAX_NUMBER_TEXT_CHARS:
+                return f"a {len(value)}-character text is not a number"
+        elif not isinstance(value, (int, float)):
+            return f"{shown} is not a number"
+        try:
+            float(value)
+        except (ValueError, OverflowError):
+            return f"{shown} is not a number"
+        return ""
+    if isinstance(current, str):
+        if not isinstance(value, str):
+            return f"{shown} is not a text"
+        if len(value) > MAX_TEXT_CHARS:
+            return f"a {len(value)}-character text (at most {MAX_TEXT_CHARS})"
+        return ""
+    return f"{type(current).__name__} controls accept no client updates"
+
+
+def guarded(errors: ErrorLog, notices: NoticeBoard, name: str,
+            fn: Callable[..., Any]) -> Callable[..., None]:
+    """`fn` as a GUI callback that never raises: an exception is recorded, counted and
+    posted as an error notice (viser's pool would only print it)."""
+
+    def callback(*args: Any) -> None:
+        try:
+            fn(*args)
+        except Exception as err:  # noqa: BLE001 -- recorded, and the user is told
+            errors.record("callback", f"{name}: {err!r}")
+            notices.post("error", f"internal error in {name}: {err!r}")
+
+    return callback
