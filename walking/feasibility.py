@@ -24,6 +24,7 @@ Each check reports its worst value, where (time and phase) and by how much it br
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -119,19 +120,20 @@ def nominal_plan(params: WalkParams):
             kind, duration, spec.support_side, spec.phase.swing_side,
             spec.footstep.position_world_m if spec.footstep is not None else None,
             com, com_hold, feet, p)
-        n = int(round(duration / SAMPLE_DT_S))
+        n = round(duration / SAMPLE_DT_S)
+        swing_side = spec.phase.swing_side
         for k in range(n):
             t = k * SAMPLE_DT_S
             c = com_traj.evaluate(t)
             foot_pos = {s: feet[s].copy() for s in M.SIDES}
-            if swing is not None:
-                foot_pos[spec.phase.swing_side] = swing.evaluate(t).position
+            if swing is not None and swing_side is not None:
+                foot_pos[swing_side] = swing.evaluate(t).position
             samples.append((t0 + t, spec.phase, c, foot_pos))
         t0 += n * SAMPLE_DT_S
         com = com_traj.p1.copy()
         com_hold = com_traj.p1.copy()
-        if swing is not None:
-            feet[spec.phase.swing_side] = swing.second.p1.copy()
+        if swing is not None and swing_side is not None:
+            feet[swing_side] = swing.second.p1.copy()
     return samples
 
 
@@ -193,8 +195,9 @@ def check_feasibility(params: WalkParams) -> FeasibilityReport:
     mass = robot.mass_kg
     mu_tilde = pyramid_mu(params.mu, params.cone)
     corners_local = M.foot_corners_in_centre_frame()
-    worst = dict(fz_min=(np.inf, 0), fz_max=(-np.inf, 0), friction=(0.0, 0), zmp=(0.0, 0),
-                 torque=(0.0, 0, 0, 0.0), acc=(0.0, 0))
+    # Worst value of each requirement and the sample index where it happened.
+    worst: dict[str, Any] = dict(fz_min=(np.inf, 0), fz_max=(-np.inf, 0), friction=(0.0, 0),
+                                 zmp=(0.0, 0), torque=(0.0, 0, 0, 0.0), acc=(0.0, 0))
     effort = robot.effort_limit_nm
     for k in range(2, n - 2):
         # Differences inside one phase only: the plan's accelerations jump at phase
@@ -381,7 +384,8 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    lower, upper = [], []
+    lower: list[tuple[float, ...]] = []
+    upper: list[tuple[float, ...]] = []
     for p in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
             lower.pop()

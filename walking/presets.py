@@ -13,9 +13,9 @@ from __future__ import annotations
 from walking.errors import ParameterError
 from walking.params import WalkParams
 
-# Weights that track well (feet stiff, CoM firm, posture light); used by the walking
-# presets. The method's own weights are WalkParams' defaults.
-_TRACKING_WEIGHTS = dict(
+# The method's geometry with weights that track well (feet stiff, CoM firm, posture
+# light); the walking presets start from it. The method's own weights are the defaults.
+_TRACKING = WalkParams(
     w_com_stand=10.0, w_com_dsp=10.0, w_com_ssp=10.0,
     w_foot_stand=100.0, w_foot_dsp=100.0, w_foot_swing=100.0, w_foot_stance=100.0,
 )
@@ -25,10 +25,10 @@ PRESETS: dict[str, WalkParams] = {
     # The shortest T_DSP = T_SSP that walks with margin: T = 0.2 and 0.3 s and steps of
     # 0.07 and 0.09 m also walk (measured); 0.15 s does not. In double support the CoM
     # must win over the feet (w_com_dsp 100) so it is stopped after each landing.
-    "seed-feasible": WalkParams(t_dsp=0.25, t_ssp=0.25,
-                                **{**_TRACKING_WEIGHTS, "w_com_dsp": 100.0}, w_pelvis=10.0),
-    "classroom": WalkParams(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
-                            offset=0.02, **_TRACKING_WEIGHTS),
+    "seed-feasible": _TRACKING.replace(t_dsp=0.25, t_ssp=0.25, w_com_dsp=100.0,
+                                       w_pelvis=10.0),
+    "classroom": _TRACKING.replace(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
+                                   offset=0.02),
 }
 
 

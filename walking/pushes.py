@@ -44,7 +44,7 @@ def try_push(params: WalkParams, impulse_ns: float, direction: str, push_time_s:
         w.tick()
         if w.finished and w.time_s >= push_time_s + SETTLE_AFTER_PUSH_S:
             break
-    after = (w.fall_time_s - push_time_s) if w.fell else None
+    after = (w.fall_time_s - push_time_s) if w.fall_time_s is not None else None
     return PushOutcome(impulse_ns, direction, w.fell or bool(w.fault), after,
                        w.fall_reason or w.fault)
 

@@ -45,9 +45,9 @@ class SoakResult:
 
 
 def soak(params: WalkParams, wall_time_s: float, warmup_walks: int = 1,
-         sample_every_s: float = 10.0) -> SoakResult:
+         sample_every_s: float = 10.0, max_walks: int | None = None) -> SoakResult:
     """Walk `params.distance` forward, then back, and so on, for `wall_time_s` of wall time
-    (the current walk is finished first)."""
+    (the current walk is finished first) or `max_walks` walks, whichever comes first."""
     res = SoakResult(threads_start=threading.active_count())
     walker = Walker(params, log=False, history_ticks=SOAK_HISTORY_TICKS)
     start = time.perf_counter()
@@ -65,7 +65,8 @@ def soak(params: WalkParams, wall_time_s: float, warmup_walks: int = 1,
         if elapsed >= next_sample:
             res.samples.append((walker.time_s, rss_mb()))
             next_sample = elapsed + sample_every_s
-        if elapsed >= wall_time_s:
+        if elapsed >= wall_time_s or (max_walks is not None
+                                      and res.walks_completed >= max_walks):
             break
         walker.walk_again(direction)
         direction = -direction

@@ -8,7 +8,7 @@ p(t) = H(t/T), p'(t) = H'(s) / T, p''(t) = H''(s) / T^2.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,6 +36,8 @@ class CubicHermite:
     p1: np.ndarray
     v1: np.ndarray
     duration_s: float
+    _control: np.ndarray = field(init=False, repr=False, compare=False)
+    _scale: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.duration_s > 0:

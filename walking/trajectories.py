@@ -115,6 +115,8 @@ def phase_trajectories(phase_kind: str, duration_s: float, support_side: str | N
             target = np.array([mid[0], mid[1], p.com_height])
         return com_trajectory(com_start_world_m, target, duration_s), None
     if phase_kind == "ssp":
+        if swing_side is None or swing_target_world_m is None:
+            raise ValueError("a single support needs its swing side and target")
         swing = swing_trajectory(feet_world_m[swing_side], swing_target_world_m,
                                  p.swing_height, duration_s, p.swing_rule)
         return com_trajectory(hold, hold, duration_s), swing

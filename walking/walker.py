@@ -14,7 +14,7 @@ import numpy as np
 
 from walking import model as M
 from walking.contacts import pyramid_mu
-from walking.errors import ParameterError, QPError
+from walking.errors import ParameterError, QPError, WalkingError
 from walking.footsteps import (
     FIRST_SWING_SIDE,
     Footstep,
@@ -27,7 +27,8 @@ from walking.kinematics import Kinematics
 from walking.params import WalkParams, live_fields, step_fields
 from walking.qp import QPSolution, WholeBodyQP
 from walking.recorder import Recorder, Series
-from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim
+from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim, FootContact
+from walking.splines import CubicHermite
 from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
 from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
 
@@ -120,13 +121,14 @@ class Walker:
         self._log_enabled = log
         self._eliminate = eliminate_torques
         self.kin = Kinematics(self.robot)
-        self.controllers = {
+        self.controllers: dict[tuple[str, ...], WholeBodyQP] = {
             sides: WholeBodyQP(self.robot, sides, eliminate_torques)
             for sides in (("left", "right"), ("left",), ("right",))
         }
-        self.sim: DartSim | None = None
+        self._sim_key = (self.params.ground_friction, self.params.joint_damping)
+        self.sim = DartSim(*self._sim_key)
         self._non_foot_frames = [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES]
-        self._contacts = None
+        self._contacts: dict[str, FootContact] | None = None
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -135,9 +137,9 @@ class Walker:
         if params is not None:
             self.params = params
         p = self.params
-        if self.sim is None or self._sim_key != (p.ground_friction, p.joint_damping):
-            self.sim = DartSim(p.ground_friction, p.joint_damping)
+        if self._sim_key != (p.ground_friction, p.joint_damping):
             self._sim_key = (p.ground_friction, p.joint_damping)
+            self.sim = DartSim(*self._sim_key)
         self.q0 = M.standing_configuration(self.robot, p.spread, p.com_height)
         self.sim.set_state(self.q0)
         for qp in self.controllers.values():
@@ -168,7 +170,8 @@ class Walker:
         self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
         self._pending_params: WalkParams | None = None
         self._anchor: dict[str, np.ndarray] = {}
-        self._com_traj = None
+        self._com_traj: CubicHermite | None = None
+        self._swing: SwingTrajectory | None = None
         self._start_phase()
 
     @property
@@ -256,7 +259,7 @@ class Walker:
 
     def _advance_phase(self) -> None:
         spec = self.spec
-        if spec.phase.swing_side:
+        if spec.phase.swing_side and spec.footstep is not None:
             self._feet_landed[spec.phase.swing_side] = spec.footstep.position_world_m.copy()
             self.stats.steps_completed += 1
         self.phase_index += 1
@@ -268,11 +271,14 @@ class Walker:
     # ------------------------------------------------------------------ control
     def _references(self) -> tuple[Reference, dict[str, Reference]]:
         t = self.phase_time
-        com_ref = Reference(*self._com_traj.evaluate(min(t, self._com_traj.duration_s)))
+        com_traj = self._com_traj
+        if com_traj is None:
+            raise WalkingError("no phase has started")  # _start_phase runs in reset()
+        com_ref = Reference(*com_traj.evaluate(min(t, com_traj.duration_s)))
         zero = np.zeros(3)
         feet = {s: Reference(self._anchor[s], zero, zero) for s in M.SIDES}
-        if self._swing is not None:
-            side = self.spec.phase.swing_side
+        side = self.spec.phase.swing_side
+        if self._swing is not None and side is not None:
             feet[side] = self._swing.evaluate(min(t, self._swing.duration_s))
             overdue = t - self._swing.duration_s
             if overdue > 0:
