@@ -1,0 +1,37 @@
+"""Every example runs to completion (short settings) and prints its table."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+pytestmark = pytest.mark.slow
+
+
+def run(*args):
+    return subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True,
+                          timeout=300, check=False)
+
+
+def test_compare_swing_rules(tmp_path):
+    out = tmp_path / "rules.png"
+    res = run(EXAMPLES / "compare_swing_rules.py", "--distance", "0.1", "--out", out)
+    assert res.returncode == 0, res.stderr
+    assert "finite-difference" in res.stdout and "continuous-acceleration" in res.stdout
+    assert "fell=False" in res.stdout and out.stat().st_size > 10_000
+
+
+def test_sweep_step_length():
+    res = run(EXAMPLES / "sweep_step_length.py", "--lengths", "0.04", "0.06",
+              "--distance", "0.1")
+    assert res.returncode == 0, res.stderr
+    rows = [line for line in res.stdout.splitlines()[1:] if line.strip()]
+    assert len(rows) == 2 and all("False" in r for r in rows)
+
+
+def test_sweep_rejects_bad_length():
+    res = run(EXAMPLES / "sweep_step_length.py", "--lengths", "9")
+    assert res.returncode == 2 and "step_length" in res.stderr
