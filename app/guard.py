@@ -48,14 +48,20 @@ from app.runner import NoticeBoard
 # --- limits on what a client may send ---
 MAX_UUID_CHARS = 64  # viser's uuids are 32 hex digits
 MAX_TEXT_CHARS = 200  # longest string accepted for a dropdown (ours are < 40)
-MAX_NUMBER_TEXT_CHARS = 32  # a number sent as text ("1e-3") longer than this is refused
+SHOWN_VALUE_CHARS = 32  # a rejected value is quoted up to this many characters
+# --- flood control: a token bucket per client for GUI updates. viser's web client sends
+# one update per animation frame while a slider is dragged (<= 60 per s); beyond the
+# bucket, updates are dropped before any work is done on them, so that one flooding
+# client cannot starve the simulation of the GIL.
+UPDATES_PER_S = 120.0
+UPDATE_BURST = 120.0
 # --- teacher mode ---
 TOKEN_QUERY_KEY = "token"  # ws://host:port/?token=... on the websocket URL
 REFUSAL_NOTICE_PERIOD_S = 1.0  # at most one "you are watching" toast per client per second
 REFUSAL_TOAST_S = 4.0
 # --- error log ---
 ERROR_HISTORY = 200
-WEBSOCKET_LOGGERS = ("websockets", "websockets.server", "websockets.asyncio.server")
+WEBSOCKET_LOGGER = "websockets"  # its children (the server's connection handler) propagate
 
 
 class ErrorLog:
@@ -106,6 +112,7 @@ class GateCounters:
     malformed: int = 0  # not a {"value": ...} update of a known control
     bad_value: int = 0  # wrong type or size for the control
     refused_watcher: int = 0  # teacher mode: a watcher tried to control
+    rate_limited: int = 0  # over the client's update budget
     share_refused: int = 0
 
 
@@ -132,6 +139,7 @@ class ClientGate:
         self._connections: dict[int, Any] = {}  # client id -> viser's client connection
         self._seat: int | None = None  # the client holding the first-connected seat
         self._last_refusal_s: dict[int, float] = {}
+        self._buckets: dict[int, tuple[float, float]] = {}  # id -> (tokens, at time)
         self.counters = GateCounters()
         self.installed = False
         self._log_handler = _LogToErrorLog(errors)
@@ -173,24 +181,53 @@ class ClientGate:
         loop = getattr(interface, "_background_event_loop", None)
         if loop is not None:
             loop.call_soon_threadsafe(loop.set_exception_handler, self._on_loop_error)
-        for name in WEBSOCKET_LOGGERS:
-            logging.getLogger(name).addHandler(self._log_handler)
+        logging.getLogger(WEBSOCKET_LOGGER).addHandler(self._log_handler)
+        self._require_string_uuids(handlers)
         self.installed = True
         return True
 
     def uninstall_logging(self) -> None:
-        for name in WEBSOCKET_LOGGERS:
-            logging.getLogger(name).removeHandler(self._log_handler)
+        logging.getLogger(WEBSOCKET_LOGGER).removeHandler(self._log_handler)
 
     def _on_loop_error(self, loop: asyncio.AbstractEventLoop, context: dict) -> None:
         err = context.get("exception")
         self._errors.record("event_loop", f"{context.get('message', '')}: {err!r}")
 
     # ------------------------------------------------------------------ roles
+    def _require_string_uuids(self, handlers: dict) -> None:
+        """Every handler of a message naming a `uuid` (GUI updates, button holds, form
+        submits, commands...) first checks that it is a short string: viser looks it up
+        in a dict, and a list there raises inside viser's task."""
+        for kind, callbacks in list(handlers.items()):
+            if "uuid" not in getattr(kind, "__dataclass_fields__", {}):
+                continue
+            handlers[kind] = [self._uuid_checked(cb) for cb in callbacks]
+
+    def _uuid_checked(self, callback: Callable[..., Any]) -> Callable[..., Any]:
+        async def checked(client_id: int, message: Any) -> None:
+            uuid = getattr(message, "uuid", None)
+            if not isinstance(uuid, str) or len(uuid) > MAX_UUID_CHARS:
+                self.counters.malformed += 1
+                return
+            if isinstance(message, GuiUpdateMessage) and not (
+                    isinstance(message.updates, dict) and set(message.updates) == {"value"}):
+                self.counters.malformed += 1
+                return
+            result = callback(client_id, message)
+            if asyncio.iscoroutine(result):
+                await result
+
+        return checked
+
     def _on_connect(self, connection: Any) -> None:
         client_id = connection.client_id
         with self._lock:
             self._connections[client_id] = connection
+        # The client's own handlers (viser's per-client GUI and scene) were registered
+        # just before this callback runs, and before any message of this client.
+        client_handlers = getattr(connection, "_incoming_handlers", None)
+        if isinstance(client_handlers, dict):
+            self._require_string_uuids(client_handlers)
         self.role(client_id)
 
     def _on_disconnect(self, connection: Any) -> None:
@@ -199,6 +236,7 @@ class ClientGate:
             self._connections.pop(client_id, None)
             self._roles.pop(client_id, None)
             self._last_refusal_s.pop(client_id, None)
+            self._buckets.pop(client_id, None)
             if self._seat == client_id:
                 self._seat = None
 
@@ -234,7 +272,20 @@ class ClientGate:
                                                        str(self._token).encode())
 
     # ------------------------------------------------------------------ messages
+    def _within_budget(self, client_id: int) -> bool:
+        now = time.monotonic()
+        tokens, then = self._buckets.get(client_id, (UPDATE_BURST, now))
+        tokens = min(UPDATE_BURST, tokens + (now - then) * UPDATES_PER_S)
+        if tokens < 1.0:
+            self._buckets[client_id] = (tokens, now)
+            return False
+        self._buckets[client_id] = (tokens - 1.0, now)
+        return True
+
     def _admit(self, client_id: int, message: GuiUpdateMessage) -> bool:
+        if not self._within_budget(client_id):
+            self.counters.rate_limited += 1
+            return False
         uuid, updates = message.uuid, message.updates
         if (not isinstance(uuid, str) or len(uuid) > MAX_UUID_CHARS
                 or not isinstance(updates, dict) or set(updates) != {"value"}):
@@ -249,7 +300,8 @@ class ClientGate:
             self._resync_client(client_id, uuid, handle)
             self._tell_watcher(client_id)
             return False
-        problem = value_problem(handle._impl.value, updates["value"])
+        options = getattr(handle._impl.props, "options", None)
+        problem = value_problem(handle._impl.value, updates["value"], options)
         if problem:
             self.counters.bad_value += 1
             label = getattr(handle._impl.props, "label", uuid)
@@ -284,34 +336,33 @@ class ClientGate:
                            "app never opens a tunnel")
 
 
-def value_problem(current: Any, value: Any) -> str:
+def value_problem(current: Any, value: Any, options: tuple[str, ...] | None = None) -> str:
     """Why `value` cannot replace a control value of `current`'s type ("" if it can).
 
-    Only type and size: the meaning (range, options) is checked by the app's callbacks
-    and again by the sim thread.
+    Type, size and, for a dropdown, its `options`: the meaning (ranges) is checked by
+    the app's callbacks and again by the sim thread.
     """
     shown = repr(value)
-    shown = shown if len(shown) <= MAX_NUMBER_TEXT_CHARS else shown[:MAX_NUMBER_TEXT_CHARS] + "..."
+    shown = shown if len(shown) <= SHOWN_VALUE_CHARS else shown[:SHOWN_VALUE_CHARS] + "..."
     if isinstance(current, bool):
         return "" if isinstance(value, bool) else f"{shown} is not true or false"
     if isinstance(current, float):
-        if isinstance(value, bool):
-            return f"{shown} is not a number"
-        if isinstance(value, str):
-            if len(value) > MAX_NUMBER_TEXT_CHARS:
-                return f"a {len(value)}-character text is not a number"
-        elif not isinstance(value, (int, float)):
+        # viser's web client sends numbers as numbers; viser itself would cast a text
+        # ("1_000", "1e999") or a bool with float().
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f"{shown} is not a number"
         try:
-            float(value)
-        except (ValueError, OverflowError):
-            return f"{shown} is not a number"
-        return ""
+            number = float(value)
+        except OverflowError:
+            return f"{shown} is too large"
+        return "" if math.isfinite(number) else f"{shown} is not finite"
     if isinstance(current, str):
         if not isinstance(value, str):
             return f"{shown} is not a text"
         if len(value) > MAX_TEXT_CHARS:
             return f"a {len(value)}-character text (at most {MAX_TEXT_CHARS})"
+        if options is not None and value not in options:
+            return f"{shown} is not one of {list(options)}"
         return ""
     return f"{type(current).__name__} controls accept no client updates"
 
@@ -319,9 +370,17 @@ def value_problem(current: Any, value: Any) -> str:
 def guarded(errors: ErrorLog, notices: NoticeBoard, name: str,
             fn: Callable[..., Any]) -> Callable[..., None]:
     """`fn` as a GUI callback that never raises: an exception is recorded, counted and
-    posted as an error notice (viser's pool would only print it)."""
+    posted as an error notice (viser's pool would only print it).
+
+    Events without a client (client_id None) are ignored: viser runs the callbacks
+    synchronously when the app itself assigns `.value` (its write-back of the
+    authoritative value), and that is not a request. (Re-running the preset callback on
+    a write-back would reload the preset over every change made since.)
+    """
 
     def callback(*args: Any) -> None:
+        if args and hasattr(args[0], "client_id") and args[0].client_id is None:
+            return
         try:
             fn(*args)
         except Exception as err:  # noqa: BLE001 -- recorded, and the user is told

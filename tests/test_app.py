@@ -19,12 +19,8 @@ import time
 from collections.abc import Callable
 from unittest import mock
 
-import msgpack
 import numpy as np
 import pytest
-import viser
-import zstandard
-from websockets.sync.client import ClientConnection, connect
 
 from app.robot_meshes import RobotMeshes
 from app.runner import LoadPreset, Reset, SetSpeed, Speed, Walk
@@ -37,24 +33,14 @@ from app.server import (
     port_is_free,
     slider_step,
 )
+from app.wire_client import RawClient
 from walking.params import param_field, param_fields
 from walking.presets import PRESETS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 WAIT_S = 10.0  # longest wait for an effect to show (the machine is shared and slow)
 POLL_S = 0.02
-# The server keeps streaming poses; a client that stopped reading should not wait for the
-# whole close handshake.
-CLOSE_TIMEOUT_S = 0.5
 SETTLE_TICKS = 10  # single steps after which both feet rest on their 4 corners
-# A camera message: viser runs a client's GUI callbacks only after it has sent one.
-CAMERA_MESSAGE = {
-    "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [1.0, -1.0, 0.7],
-    "fov": 1.0, "near": 0.01, "far": 100.0, "image_height": 480, "image_width": 640,
-    "look_at": [0.2, 0.0, 0.3], "up_direction": [0.0, 0.0, 1.0],
-}
-
-
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -69,60 +55,6 @@ def wait_for(condition: Callable[[], bool], timeout_s: float = WAIT_S,
             return
         time.sleep(POLL_S)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-
-
-class RawClient:
-    """viser's wire protocol by hand: msgpack maps up, zstd'd msgpack batches down."""
-
-    def __init__(self, port: int, send_camera: bool = True) -> None:
-        self.ws: ClientConnection = connect(
-            f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None, open_timeout=WAIT_S, close_timeout=CLOSE_TIMEOUT_S)
-        self.replay = self._read_until_replay_done()
-        self.controls = {m["props"]["label"]: m for m in self.replay
-                         if m["type"].startswith("Gui") and m.get("props", {}).get("label")}
-        if send_camera:
-            self.send(CAMERA_MESSAGE)
-
-    def _decode(self, frame: bytes) -> list[dict]:
-        inner_len = int.from_bytes(frame[:8], "little")
-        compressed_len = int.from_bytes(frame[8:16], "little")
-        inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + compressed_len],
-                                                        max_output_size=inner_len)
-        return msgpack.unpackb(inner, strict_map_key=False)["messages"]
-
-    def _read_until_replay_done(self) -> list[dict]:
-        messages: list[dict] = []
-        end = time.monotonic() + WAIT_S
-        while time.monotonic() < end:
-            batch = self._decode(self.ws.recv(timeout=WAIT_S))
-            messages.extend(batch)
-            if any(m["type"] == "ReplayDoneMessage" for m in batch):
-                return messages
-        raise AssertionError("no ReplayDoneMessage from the server")
-
-    def read(self, duration_s: float) -> list[dict]:
-        messages: list[dict] = []
-        end = time.monotonic() + duration_s
-        while (left := end - time.monotonic()) > 0:
-            try:
-                messages.extend(self._decode(self.ws.recv(timeout=left)))
-            except TimeoutError:
-                break
-        return messages
-
-    def send(self, message: dict) -> None:
-        self.ws.send(msgpack.packb(message))
-
-    def set_value(self, label: str, value: object) -> None:
-        self.send({"type": "GuiUpdateMessage", "uuid": self.controls[label]["uuid"],
-                   "updates": {"value": value}})
-
-    def click(self, label: str) -> None:
-        self.set_value(label, True)
-
-    def close(self) -> None:
-        self.ws.close()
 
 
 @pytest.fixture(scope="module")
@@ -291,7 +223,7 @@ def test_nan_inf_and_wrong_types_are_rejected(fresh, client):
     before = app.runner.state().params.step_length
     for bad in (float("nan"), "nan", float("inf"), "1e999", -math.inf):
         client.set_value(label, bad)
-        wait_for(lambda: any("rejected: step_length" in t for t in notice_texts(app)),
+        wait_for(lambda: any("rejected: step" in t for t in notice_texts(app)),
                  what=f"a rejection notice for {bad!r}")
         app.notices.post("info", "--")  # separates the next case's notice
     for bad in ("abc", [1, 2], {"x": 1}):  # viser's own float() cast refuses these
@@ -362,7 +294,7 @@ def test_preset_dropdown_loads_every_field(fresh, client):
     wait_for(lambda: app._controls["t_dsp"].handle.value == PRESETS["seed-feasible"].t_dsp,
              what="the t_dsp control showing the preset")
     client.set_value("preset", "no-such-preset")
-    wait_for(lambda: any("rejected preset" in t for t in notice_texts(app)))
+    wait_for(lambda: any("rejected: preset" in t for t in notice_texts(app)))
     assert app.runner.state().params == PRESETS["seed-feasible"]
 
 

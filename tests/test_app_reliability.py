@@ -1,0 +1,583 @@
+"""Reliability of the app's server side, over viser's real websocket protocol on loopback.
+
+- fuzz: thousands of hostile GuiUpdateMessages (and other client messages) at every
+  control while the robot walks; undecodable frames from throwaway connections;
+- client churn: 30 clients connecting and leaving repeatedly, half of them by cutting
+  the TCP connection;
+- teacher mode: a watcher cannot change anything and is told so;
+- deployment defaults: loopback bind, --lan, share tunnel refused, no free-text input.
+
+Everything is bounded in count and in time. Errors are read from the app's `ErrorLog`
+(callbacks, viser's event loop, the websocket library's connection handler), never from
+stderr.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import random
+import socket
+import subprocess
+import sys
+import threading
+import time
+from unittest import mock
+
+import pytest
+
+from app.guard import UPDATES_PER_S
+from app.runner import LoadPreset, Pause, Reset, SetParam, SetSpeed, Speed, Walk
+from app.server import PUSH_MAX_NS, ROBOT_OPACITY_MIN, TeachingApp
+from app.wire_client import RawClient
+from walking.params import param_fields, validate_value
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+WAIT_S = 15.0
+POLL_S = 0.02
+SEED = 20240605
+# --- fuzz ---
+FUZZ_MESSAGES = 2500  # paced within the gate's per-client budget: all are validated
+FUZZ_PACE_FRACTION = 0.9  # of app.guard.UPDATES_PER_S
+FUZZ_MAX_S = 30.0
+FLOOD_MESSAGES = 3000  # then as fast as the socket takes them: mostly rate-limited
+FUZZ_DRAIN_EVERY = 50  # the fuzzing client reads its inbox every this many messages
+SAMPLE_PERIOD_S = 0.002  # the parameter checker looks at the published state this often
+MIN_STATE_SAMPLES = 50  # published states checked (the sim publishes about 50 per s)
+OVERSIZED_CHARS = 200_000
+WALK_DISTANCE_M = 3.0  # long enough that the walk never ends during a test
+# Pace is compared with the pace measured just before, in the same test, with the same
+# clients connected: on this shared 2-core machine (a soak on one core, load 2.5-3) even
+# the quiet sim manages only 0.74-0.79 x real time, so an absolute 1x cannot be asked.
+BASELINE_S = 3.0
+# Measured (sim/wall over the window divided by the baseline's), two runs: paced fuzz
+# 0.89 and 0.79, flood 0.72 and 0.54, churn 0.76. The bounds leave room for the shared
+# machine's noise and would still catch a sim that stalls for half the window.
+MIN_PACE_FUZZ = 0.6
+MIN_PACE_FLOOD = 0.35
+MIN_PACE_CHURN = 0.5
+# --- churn ---
+CHURN_CLIENTS = 30
+CHURN_ROUNDS = 2  # measured rounds, after one warm-up round
+CHURN_STAY_S = (0.5, 2.0)  # how long each client stays connected (uniform)
+CHURN_STAGGER_S = 0.2  # client i starts i times this late (a class arriving, not a storm)
+POOL_THREAD_PREFIX = "ThreadPoolExecutor"  # viser's callback pool (32 workers at most)
+POOL_MAX_WORKERS = 32
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition") -> None:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if condition():
+            return
+        time.sleep(POLL_S)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+def make_app(**kwargs) -> TeachingApp:
+    with mock.patch("viser._client_autobuild.ensure_client_is_built"):
+        the_app = TeachingApp(port=free_port(), **kwargs)
+    the_app.start()
+    return the_app
+
+
+@pytest.fixture(scope="module")
+def app():
+    the_app = make_app()
+    yield the_app
+    the_app.stop()
+
+
+def start_walking(app: TeachingApp) -> None:
+    """Classroom preset, a long walk, 1x real time, running."""
+    runner = app.runner
+    seq = runner.submit(Reset())
+    wait_for(lambda: runner.state().processed_seq >= seq, what="the reset")
+    runner.submit(LoadPreset("classroom"))
+    runner.submit(SetParam("distance", WALK_DISTANCE_M))
+    runner.submit(SetSpeed(Speed.REAL_TIME))
+    seq = runner.submit(Walk())
+    wait_for(lambda: runner.state().processed_seq >= seq and runner.state().running,
+             what="walking")
+
+
+def sim_pace(app: TeachingApp, duration_s: float = BASELINE_S) -> float:
+    """Sim seconds per wall second over `duration_s` now."""
+    wall0, sim0 = time.perf_counter(), app.runner.state().snapshot.t
+    time.sleep(duration_s)
+    return (app.runner.state().snapshot.t - sim0) / (time.perf_counter() - wall0)
+
+
+def error_counts(app: TeachingApp) -> dict[str, int]:
+    return {k: app.errors.total(k) for k in ("callback", "event_loop", "connection")}
+
+
+TEST_CLIENT_THREADS = ("recv_events", "keepalive")  # the websockets sync client's, here
+
+
+def non_pool_threads() -> list[str]:
+    """The app's threads (this process also runs the test's clients, whose websocket
+    threads finish a moment after their close)."""
+    return sorted(t.name for t in threading.enumerate()
+                  if not t.name.startswith(POOL_THREAD_PREFIX)
+                  and not any(k in t.name for k in TEST_CLIENT_THREADS))
+
+
+class StateSampler(threading.Thread):
+    """Checks every published state while a test runs: the validated store and the
+    walker's own parameters are valid WalkParams (finite, in range) and equal to the
+    expected store; sim time never goes back."""
+
+    def __init__(self, app: TeachingApp, expected_params) -> None:
+        super().__init__(daemon=True)
+        self._app, self._expected = app, expected_params
+        self.stop_event = threading.Event()
+        self.problems: list[str] = []
+        self.samples = 0
+
+    def run(self) -> None:
+        last, last_t = None, -math.inf
+        while not self.stop_event.is_set():
+            state = self._app.runner.state()
+            if state is not last:
+                last = state
+                self.samples += 1
+                for where, params in (("store", state.params),
+                                      ("walker", state.snapshot.params)):
+                    for f in param_fields():
+                        try:
+                            validate_value(f, getattr(params, f.name))
+                        except Exception as err:  # noqa: BLE001 -- collected for the assert
+                            self.problems.append(f"{where}: {err}")
+                    if params != self._expected:
+                        self.problems.append(f"{where} changed: {params}")
+                if state.snapshot.t < last_t:
+                    self.problems.append(f"sim time went back: {state.snapshot.t} < {last_t}")
+                last_t = state.snapshot.t
+            time.sleep(SAMPLE_PERIOD_S)
+
+
+class Watcher(threading.Thread):
+    """A well-behaved client that keeps reading; records when frames arrive."""
+
+    def __init__(self, port: int) -> None:
+        super().__init__(daemon=True)
+        self.client = RawClient(port)
+        self.stop_event = threading.Event()
+        self.frame_times: list[float] = []
+        self.error: BaseException | None = None
+
+    def run(self) -> None:
+        try:
+            while not self.stop_event.is_set():
+                self.frame_times.extend(f.arrival_s for f in self.client.frames(0.2))
+        except BaseException as err:  # noqa: BLE001 -- reported by the test
+            self.error = err
+
+    def finish(self) -> None:
+        self.stop_event.set()
+        self.join(WAIT_S)
+        self.client.close()
+
+
+# ---------------------------------------------------------------------------- fuzz
+NON_NUMBERS = [None, [], [1.0], [1.0, 2.0, 3.0], {}, {"value": 1.0}, True, False, b"\x00\xff",
+               "nan", "1e999", "-inf", "1_000", "0x10", "", " 1 ", "1" + "0" * 400,
+               "A" * OVERSIZED_CHARS]
+NON_FINITE = [math.nan, math.inf, -math.inf]
+# Finite numbers that are valid input once clamped: sent only to display controls.
+EXTREME_NUMBERS = [1e308, -1e308, 5e-324, -0.0, 2**63 - 1, -(2**63), 2**64 - 1, 0]
+NON_TEXTS = [None, 1.0, math.nan, [], {}, True, b"abc", "A" * OVERSIZED_CHARS]
+BAD_CHOICES = ["square", "../../etc/passwd", "__import__('os').system('true')", "", "\x00",
+               "{{7*7}}", "<script>alert(1)</script>", "1x (REAL TIME)"]
+DISPLAY_LABELS = ("robot opacity", "impulse [N s]")
+
+
+def hostile_updates(rng: random.Random, controls: dict[str, dict]) -> list[dict]:
+    """FUZZ_MESSAGES client messages that must all be refused or be harmless."""
+    uuids = {label: m["uuid"] for label, m in controls.items() if "value" in m}
+    kinds = {label: type(controls[label]["value"]) for label in uuids}
+    messages: list[dict] = []
+    while len(messages) < FUZZ_MESSAGES:
+        label = rng.choice(sorted(uuids))
+        kind, uuid = kinds[label], uuids[label]
+        roll = rng.random()
+        if roll < 0.75:  # a hostile value for a real control
+            if controls[label]["type"] == "GuiButtonMessage":
+                value = rng.choice(NON_NUMBERS + NON_FINITE + [1.0, 0])  # never a bool
+                if isinstance(value, bool):
+                    value = None
+            elif kind is float:
+                pool = NON_NUMBERS + NON_FINITE
+                if label in DISPLAY_LABELS:
+                    pool = pool + EXTREME_NUMBERS
+                value = rng.choice(pool)
+            elif kind is bool:
+                value = rng.choice(NON_NUMBERS + NON_FINITE + [1, 0, "true"])
+                if isinstance(value, bool):
+                    value = "false"
+            else:  # dropdowns
+                value = rng.choice(NON_TEXTS + BAD_CHOICES)
+            messages.append({"type": "GuiUpdateMessage", "uuid": uuid,
+                             "updates": {"value": value}})
+        elif roll < 0.9:  # a well-formed frame with a hostile shape
+            messages.append(rng.choice([
+                {"type": "GuiUpdateMessage", "uuid": "0" * 32, "updates": {"value": 1.0}},
+                {"type": "GuiUpdateMessage", "uuid": "x" * OVERSIZED_CHARS,
+                 "updates": {"value": 1.0}},
+                {"type": "GuiUpdateMessage", "uuid": [uuid], "updates": {"value": 1.0}},
+                {"type": "GuiUpdateMessage", "uuid": None, "updates": {"value": 1.0}},
+                {"type": "GuiUpdateMessage", "uuid": uuid, "updates": [1.0]},
+                {"type": "GuiUpdateMessage", "uuid": uuid, "updates": None},
+                {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {}},
+                {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"update_cb": []}},
+                {"type": "GuiUpdateMessage", "uuid": uuid,
+                 "updates": {"value": 0.5, "min": -1e9}},
+                {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"label": "pwned"}},
+            ]))
+        else:  # other client->server messages
+            messages.append(rng.choice([
+                {"type": "ShareUrlRequest"},
+                {"type": "ShareUrlDisconnect"},
+                {"type": "GuiFormSubmitMessage", "uuid": {"a": 1}},
+                {"type": "GuiFormSubmitMessage", "uuid": uuid},
+                {"type": "GuiFormDirtyMessage", "uuid": uuid},
+                {"type": "CommandTriggerMessage", "uuid": uuid},
+                {"type": "FileTransferStartUpload", "source_component_uuid": uuid,
+                 "transfer_uuid": "t", "filename": "../../etc/passwd", "mime_type": "x",
+                 "part_count": 10**9, "size_bytes": 10**18},
+                {"type": "FileTransferPart", "source_component_uuid": uuid,
+                 "transfer_uuid": "t", "part_index": 0, "content": b"\x00" * 1024},
+            ]))
+    return messages
+
+
+# Frames viser cannot turn into a message: it closes that client's connection (and the
+# websocket library logs it, which the app's ErrorLog counts as "connection").
+UNDECODABLE_FRAMES: list[bytes | str] = [
+    b"\xc1\xff\x00", b"\x83\xa4type", b"", b"\x05", "a text frame",
+    b"\x81\xa4type\xa4Nope",  # {"type": "Nope"}: an unknown message type
+    b"\x81\xa4uuid\xa1x",  # no type
+    b"\x84\xa4type\xb0GuiUpdateMessage\xa4uuid\xa1x\xa7updates\x80\xa4evil\x01",  # extra key
+    b"\x82\xa4type\xb0GuiUpdateMessage\xa4uuid\xa1x",  # a field missing
+    b"\xdd\xff\xff\xff\xff",  # an array claiming 4 billion elements
+]
+
+
+def test_fuzz_every_control_while_walking(app):
+    start_walking(app)
+    expected = app.runner.state().params
+    assert expected.distance == WALK_DISTANCE_M
+    errors_before = error_counts(app)
+    counters_before = dataclasses.replace(app.gate.counters)
+    fuzzer = RawClient(app.port)
+    watcher = Watcher(app.port)
+    watcher.start()
+    sampler = StateSampler(app, expected)
+    sampler.start()
+    rng = random.Random(SEED)
+    messages = hostile_updates(rng, fuzzer.controls)
+    baseline = sim_pace(app)
+    wall0, sim0 = time.perf_counter(), app.runner.state().snapshot.t
+    period_s = 1.0 / (FUZZ_PACE_FRACTION * UPDATES_PER_S)
+    sent = 0
+    with mock.patch("viser._viser.ViserTunnel") as tunnel:  # hermetic even if it leaked
+        for message in messages:
+            if time.perf_counter() - wall0 > FUZZ_MAX_S:
+                break
+            fuzzer.send(message)
+            sent += 1
+            if sent % FUZZ_DRAIN_EVERY == 0:
+                fuzzer.frames(0.001)
+            delay = wall0 + sent * period_s - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+        wall1, sim1 = time.perf_counter(), app.runner.state().snapshot.t
+        limited_before = app.gate.counters.rate_limited
+        flood = hostile_updates(random.Random(SEED + 1), fuzzer.controls)
+        for i in range(FLOOD_MESSAGES):
+            fuzzer.send(flood[i % len(flood)])
+            if i % FUZZ_DRAIN_EVERY == 0:
+                fuzzer.frames(0.001)
+        time.sleep(1.0)  # the flood's messages are processed
+        wall2, sim2 = time.perf_counter(), app.runner.state().snapshot.t
+        # Frames that cannot be decoded, each from a throwaway connection.
+        for frame in UNDECODABLE_FRAMES:
+            kamikaze = RawClient(app.port, send_camera=False)
+            kamikaze.send_raw(frame)
+            with pytest.raises(Exception):  # noqa: B017 -- any closed-connection error
+                while True:
+                    kamikaze.ws.recv(timeout=WAIT_S)
+        time.sleep(0.5)
+        assert not tunnel.called, "a share tunnel was started"
+    sampler.stop_event.set()
+    sampler.join(WAIT_S)
+    fuzzer.frames(0.2)  # the fuzzing client is still connected and served
+    watcher_frames = [t for t in watcher.frame_times if t > wall2 - 1.0]
+    watcher.finish()
+    state = app.runner.state()
+    errors_after = error_counts(app)
+
+    assert sent == FUZZ_MESSAGES, f"only {sent} messages in {FUZZ_MAX_S} s"
+    assert limited_before == counters_before.rate_limited  # none limited while paced
+    assert sampler.samples > MIN_STATE_SAMPLES and sampler.problems == [], sampler.problems[:5]
+    assert errors_after["callback"] == errors_before["callback"], app.errors.latest("callback")
+    assert errors_after["event_loop"] == errors_before["event_loop"], \
+        app.errors.latest("event_loop")
+    assert errors_after["connection"] - errors_before["connection"] == len(UNDECODABLE_FRAMES)
+    assert watcher.error is None and watcher_frames, "the watching client was dropped"
+    assert state.running and not state.snapshot.fell and state.params == expected
+    sim_fraction = (sim1 - sim0) / (wall1 - wall0)
+    flood_fraction = (sim2 - sim1) / (wall2 - wall1)
+    print(f"fuzz: baseline sim/wall {baseline:.3f}; {sent} paced messages in "
+          f"{wall1 - wall0:.1f} s, sim/wall {sim_fraction:.3f}; flood of {FLOOD_MESSAGES} in "
+          f"{wall2 - wall1:.1f} s, sim/wall {flood_fraction:.3f}, rate-limited "
+          f"{app.gate.counters.rate_limited - limited_before}")
+    assert sim_fraction > MIN_PACE_FUZZ * baseline, f"paced: {sim_fraction:.2f} x wall"
+    assert flood_fraction > MIN_PACE_FLOOD * baseline, f"flood: {flood_fraction:.2f} x wall"
+    assert app.gate.counters.rate_limited - limited_before > FLOOD_MESSAGES / 2
+    # Display controls: clamped or rejected, never outside their range.
+    assert ROBOT_OPACITY_MIN <= app._robot_opacity <= 1.0
+    assert 0.0 <= app._push_impulse_ns <= PUSH_MAX_NS
+    counters = app.gate.counters
+    assert counters.bad_value > counters_before.bad_value
+    assert counters.malformed > counters_before.malformed
+    assert counters.share_refused > counters_before.share_refused
+    # The controls still work for a legitimate change after all that.
+    label = next(lbl for lbl in fuzzer.controls if lbl.startswith("w chest"))
+    fuzzer.set_value(label, 2.5)
+    wait_for(lambda: app.runner.state().params.w_chest == 2.5, what="a legitimate change")
+    fuzzer.close()
+    app.runner.submit(Pause())
+
+
+# ---------------------------------------------------------------------------- churn
+def _churn(port: int, rounds: int, rng_seed: int, failures: list[str],
+           start_delay_s: float) -> None:
+    rng = random.Random(rng_seed)
+    time.sleep(start_delay_s)
+    for _ in range(rounds):
+        try:
+            client = RawClient(port, timeout_s=WAIT_S * 2)
+            client.frames(rng.uniform(*CHURN_STAY_S))
+            if rng_seed % 2:
+                client.cut()
+            else:
+                client.close()
+        except Exception as err:  # noqa: BLE001 -- collected for the assert
+            failures.append(f"client {rng_seed}: {err!r}")
+
+
+def churn_round(port: int, rounds: int, seed: int) -> list[str]:
+    failures: list[str] = []
+    threads = [threading.Thread(target=_churn, args=(port, rounds, seed * 100 + i, failures,
+                                                     i * CHURN_STAGGER_S))
+               for i in range(CHURN_CLIENTS)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(WAIT_S * 4)
+    return failures
+
+
+def test_thirty_clients_come_and_go_while_walking(app):
+    start_walking(app)
+    baseline_clients = len(app.server.get_clients())
+    assert churn_round(app.port, 1, seed=0) == []  # warm-up: viser's pool starts its workers
+    wait_for(lambda: len(app.server.get_clients()) == baseline_clients, what="warm-up exits")
+    baseline_threads = non_pool_threads()
+    baseline_gate = set(app.gate._connections)
+    errors_before = error_counts(app)
+    start_walking(app)
+    baseline = sim_pace(app)
+    wall0, sim0 = time.perf_counter(), app.runner.state().snapshot.t
+    failures = churn_round(app.port, CHURN_ROUNDS, seed=1)
+    wall1, sim1 = time.perf_counter(), app.runner.state().snapshot.t
+    assert failures == []
+    wait_for(lambda: len(app.server.get_clients()) == baseline_clients,
+             what=f"{baseline_clients} clients again (now {len(app.server.get_clients())})")
+    wait_for(lambda: non_pool_threads() == baseline_threads,
+             what=f"the threads of before: {baseline_threads} (now {non_pool_threads()})")
+    pool = [t for t in threading.enumerate() if t.name.startswith(POOL_THREAD_PREFIX)]
+    assert len(pool) <= POOL_MAX_WORKERS
+    assert error_counts(app) == errors_before, app.errors.latest()[-5:]
+    assert set(app.gate._connections) == baseline_gate  # nothing kept per client
+    assert set(app.gate._roles) <= baseline_gate
+    state = app.runner.state()
+    assert state.running and not state.snapshot.fell
+    ratio = (sim1 - sim0) / (wall1 - wall0)
+    print(f"churn: baseline sim/wall {baseline:.3f}; {CHURN_CLIENTS} clients x {CHURN_ROUNDS} "
+          f"rounds in {wall1 - wall0:.1f} s, sim/wall {ratio:.3f}")
+    assert ratio > MIN_PACE_CHURN * baseline, f"sim/wall {ratio:.3f} during the churn"
+    app.runner.submit(Pause())
+
+
+# ---------------------------------------------------------------------------- teacher
+@pytest.fixture(scope="module")
+def teacher_app():
+    the_app = make_app(teacher=True, teacher_token="s3cret-token")
+    yield the_app
+    the_app.stop()
+
+
+def test_teacher_mode_only_the_teacher_controls(teacher_app):
+    app = teacher_app
+    assert app.teacher_url.endswith(f"?websocket=ws://127.0.0.1:{app.port}/?token=s3cret-token")
+    teacher = RawClient(app.port)  # first to connect: holds the seat
+    wait_for(lambda: len(app.server.get_clients()) == 1, what="the teacher")
+    student = RawClient(app.port)
+    wait_for(lambda: len(app.server.get_clients()) == 2, what="the student")
+    label = next(lbl for lbl in teacher.controls if lbl.startswith("w chest"))
+    uuid = teacher.uuid(label)
+    before = app.runner.state().params.w_chest
+
+    # The student's change is refused: not applied, not echoed, re-synced, told why.
+    student.set_value(label, 7.0)
+    student.click("Walk")
+    messages = student.read(1.5)
+    assert app.runner.state().params.w_chest == before and not app.runner.state().running
+    assert app._controls["w_chest"].handle.value == before
+    resync = [m["updates"]["value"] for m in messages
+              if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid]
+    assert resync == [before]
+    toasts = [m for m in messages if m["type"] == "NotificationShowMessage"]
+    assert any("only the teacher" in m["props"]["body"] for m in toasts)
+    assert app.gate.counters.refused_watcher == 2
+    echoed = [m for m in teacher.read(0.3)
+              if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid]
+    assert echoed == []  # the refused value never reached the other clients
+    panel = [m for m in student.replay + messages if m["type"] == "GuiMarkdownMessage"]
+    assert any("you are watching" in m["props"]["_markdown"] for m in panel)
+
+    # The teacher's change applies.
+    teacher.set_value(label, 3.0)
+    wait_for(lambda: app.runner.state().params.w_chest == 3.0, what="the teacher's change")
+
+    # A client presenting the token controls too; a wrong token does not.
+    with_token = RawClient(app.port, path="/?token=s3cret-token")
+    wrong = RawClient(app.port, path="/?token=guess")
+    wrong.set_value(label, 9.0)
+    with_token.set_value(label, 4.0)
+    wait_for(lambda: app.runner.state().params.w_chest == 4.0, what="the token holder")
+    time.sleep(0.3)
+    assert app.runner.state().params.w_chest == 4.0
+
+    # The seat frees when the teacher leaves and goes to the next client to connect,
+    # not to a watcher already there.
+    teacher.close()
+    wait_for(lambda: len(app.server.get_clients()) == 3, what="the teacher to leave")
+    student.set_value(label, 8.0)
+    time.sleep(0.3)
+    assert app.runner.state().params.w_chest == 4.0
+    newcomer = RawClient(app.port)
+    newcomer.set_value(label, 5.0)
+    wait_for(lambda: app.runner.state().params.w_chest == 5.0, what="the new seat holder")
+    for c in (student, with_token, wrong, newcomer):
+        c.close()
+    assert app.errors.total() == 0, app.errors.latest()
+
+
+# ---------------------------------------------------------------------------- deployment
+def listening_addresses(port: int) -> set[str]:
+    """Local addresses (hex, as in /proc/net/tcp) of sockets listening on `port`."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        path = pathlib.Path(table)
+        if not path.exists():
+            continue
+        for line in path.read_text().splitlines()[1:]:
+            fields = line.split()
+            address, state = fields[1], fields[3]
+            host_hex, port_hex = address.rsplit(":", 1)
+            if int(port_hex, 16) == port and state == "0A":  # LISTEN
+                found.add(host_hex)
+    return found
+
+
+LOOPBACK_HEX = "0100007F"  # 127.0.0.1 in /proc/net/tcp's byte order
+ANY_HEX = "00000000"
+
+
+def test_default_bind_is_loopback_only(app):
+    assert app.host == "127.0.0.1"
+    assert listening_addresses(app.port) == {LOOPBACK_HEX}
+
+
+def test_lan_needs_the_flag_and_warns():
+    port = free_port()
+    refused = subprocess.run([sys.executable, "-m", "app", "--host", "0.0.0.0", "--port",
+                              str(port)], cwd=REPO, capture_output=True, text=True,
+                             timeout=60, check=False)
+    assert refused.returncode == 2 and "--lan" in refused.stderr
+    assert listening_addresses(port) == set()
+    process = subprocess.Popen([sys.executable, "-m", "app", "--lan", "--port", str(port)],
+                               cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    try:
+        wait_for(lambda: listening_addresses(port) or process.poll() is not None,
+                 timeout_s=60.0, what="the --lan app to listen")
+        assert listening_addresses(port) == {ANY_HEX}
+    finally:
+        process.terminate()
+        _, stderr = process.communicate(timeout=30)
+    assert "WARNING: listening on 0.0.0.0" in stderr
+
+
+def test_share_requests_are_refused(app):
+    client = RawClient(app.port)
+    before = app.gate.counters.share_refused
+    with mock.patch("viser._viser.ViserTunnel") as tunnel:
+        client.send({"type": "ShareUrlRequest"})
+        wait_for(lambda: app.gate.counters.share_refused == before + 1, what="the refusal")
+        time.sleep(0.3)
+    assert not tunnel.called and app.server._share_tunnel is None
+    assert not [m for m in client.read(0.3) if m["type"] == "ShareUrlUpdated"]
+    themes = [m for m in client.replay if m["type"] == "ThemeConfigurationMessage"]
+    assert themes[-1]["show_share_button"] is False
+    client.close()
+
+
+# GUI element messages that take no free text, code, path or file from the client.
+CLOSED_INPUTS = {"GuiSliderMessage", "GuiNumberMessage", "GuiDropdownMessage",
+                 "GuiCheckboxMessage", "GuiButtonMessage"}
+DISPLAY_ONLY = {"GuiMarkdownMessage", "GuiFolderMessage"}
+
+
+def test_no_control_takes_free_text_paths_or_files(app):
+    client = RawClient(app.port)
+    gui = {m["type"] for m in client.replay
+           if m["type"].startswith("Gui") and m["type"].endswith("Message")
+           and "uuid" in m and ("props" in m)}
+    assert gui <= CLOSED_INPUTS | DISPLAY_ONLY, gui - CLOSED_INPUTS - DISPLAY_ONLY
+    # Every dropdown's choices are fixed, and a value outside them never lands.
+    dropdown = next(m for m in client.replay if m["type"] == "GuiDropdownMessage"
+                    and m["props"]["label"] == "cone")
+    client.set_value("cone", "../../etc/passwd")
+    wait_for(lambda: any("rejected: cone" in n.text for n in app.notices.latest(50)))
+    assert app.runner.state().params.cone in dropdown["props"]["options"]
+    client.close()
+
+
+def test_oversized_and_mistyped_values_never_reach_viser_state(app):
+    """The gate drops them before viser casts them (bool("false") would be True)."""
+    client = RawClient(app.port)
+    checkbox = next(lbl for lbl in client.controls if lbl.startswith("torque limits"))
+    before = app._controls["torque_limits"].handle.value
+    client.set_value(checkbox, "false")
+    client.set_value("cone", "x" * OVERSIZED_CHARS)
+    client.set_value(next(lbl for lbl in client.controls if lbl.startswith("mu")), "0.5")
+    time.sleep(0.5)
+    assert app._controls["torque_limits"].handle.value == before
+    assert app._controls["cone"].handle.value in ("inner", "outer")
+    texts = [n.text for n in app.notices.latest(50)]
+    assert any("is not true or false" in t for t in texts)
+    assert any("200000-character text" in t for t in texts)
+    assert any("'0.5' is not a number" in t for t in texts)
+    client.close()
