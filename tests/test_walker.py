@@ -100,3 +100,13 @@ def test_live_weight_change_applies_next_tick_gait_change_from_next_step(walker)
     assert walker.params.step_length == 0.06
     xs = sorted({round(s.x, 6) for s in walker.footsteps})
     assert np.allclose(np.diff(xs)[:-1], 0.06)
+
+
+def test_reset_forgets_the_previous_contacts(walker):
+    walker.reset()
+    for _ in range(200):
+        walker.tick()
+    assert len(walker.snapshot().contact_points) > 0
+    walker.reset()
+    snap = walker.snapshot()
+    assert len(snap.contact_points) == 0 and snap.feet_in_contact == ("left", "right")

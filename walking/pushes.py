@@ -1,8 +1,8 @@
 """Push recovery: how hard a push on the pelvis can the controller take?
 
 A push is an impulse [N s] on the pelvis spread over walker.PUSH_DURATION_S. The
-largest survived impulse is found by bisection; a push counts as survived when the walk
-(or, standing, a hold of SETTLE_AFTER_PUSH_S) finishes without a fall.
+largest survived impulse is found by bisection; a push counts as survived when no fall
+follows within SURVIVE_WINDOW_S.
 """
 
 from __future__ import annotations
@@ -14,7 +14,9 @@ import numpy as np
 from walking.params import WalkParams
 from walking.walker import Walker
 
-SETTLE_AFTER_PUSH_S = 2.0
+# A push is survived when no fall follows within this window (standing: the robot is
+# back at rest; walking: the next two or more steps are taken).
+SURVIVE_WINDOW_S = 3.0
 BISECTION_STEPS = 7
 MAX_IMPULSE_NS = 30.0  # 1.1 m/s for the 28 kg robot: far beyond recovery
 DIRECTIONS = {"forward": (1.0, 0.0), "backward": (-1.0, 0.0), "left": (0.0, 1.0),
@@ -39,11 +41,9 @@ def try_push(params: WalkParams, impulse_ns: float, direction: str, push_time_s:
     while w.time_s < push_time_s - 1e-9 and not w.finished:
         w.tick()
     w.push(np.array([dx, dy, 0.0]) * impulse_ns)
-    end = max(w.time_s + SETTLE_AFTER_PUSH_S, w.planned_duration_s() + 1.0)
+    end = w.time_s + SURVIVE_WINDOW_S
     while w.time_s < end and not (w.fell or w.fault):
         w.tick()
-        if w.finished and w.time_s >= push_time_s + SETTLE_AFTER_PUSH_S:
-            break
     after = (w.fall_time_s - push_time_s) if w.fall_time_s is not None else None
     return PushOutcome(impulse_ns, direction, w.fell or bool(w.fault), after,
                        w.fall_reason or w.fault)

@@ -149,6 +149,8 @@ class DartSim:
         self.skel.resetAccelerations()
         self.skel.resetGeneralizedForces()
         self.world.setTime(0.0)
+        # Forget the previous run's contacts (they would be read back before the next step).
+        self.world.getConstraintSolver().clearLastCollisionResult()
         self._pending_force = None
         self._push_steps_left = 0
 
