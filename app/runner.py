@@ -43,6 +43,8 @@ MAX_LAG_S = 0.1  # further behind real time than this, the sim stops trying to c
 RATE_WINDOW_S = 1.0  # window of the measured real-time factor
 # --- notices ---
 NOTICE_HISTORY = 50
+# Timing history the app's walker keeps (bounded: a class session runs for hours).
+APP_HISTORY_TICKS = 10_000
 
 
 class Speed(enum.Enum):
@@ -185,7 +187,8 @@ class SimRunner:
         self._store = params
         self._presets = dict(presets)
         self.notices = notices or NoticeBoard()
-        self._factory = walker_factory or (lambda p: Walker(p, log=False))
+        self._factory = walker_factory or (
+            lambda p: Walker(p, log=False, history_ticks=APP_HISTORY_TICKS))
         self._queue: queue.Queue[tuple[int, Command]] = queue.Queue()
         self._seq_lock = threading.Lock()
         self._next_seq = 1

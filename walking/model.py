@@ -13,6 +13,7 @@ State conventions (measured; see the project's facts note):
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -154,11 +155,12 @@ def joint_index(robot: RobotModel, joint_name: str) -> int:
 def quat_xyzw_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """The method's axis-angle -> quaternion rule: theta = |a|, q = (a/theta sin(theta/2),
     cos(theta/2)); the unit quaternion for theta = 0."""
-    theta = float(np.linalg.norm(rotvec))
+    ax, ay, az = float(rotvec[0]), float(rotvec[1]), float(rotvec[2])
+    theta = math.sqrt(ax * ax + ay * ay + az * az)
     if theta < 1e-12:
         return np.array([0.0, 0.0, 0.0, 1.0])
-    axis = rotvec / theta
-    return np.r_[axis * np.sin(theta / 2.0), np.cos(theta / 2.0)]
+    s = math.sin(theta / 2.0) / theta
+    return np.array([ax * s, ay * s, az * s, math.cos(theta / 2.0)])
 
 
 def q_dart_to_pin(q_dart: np.ndarray) -> np.ndarray:

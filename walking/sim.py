@@ -189,14 +189,9 @@ class DartSim:
         """
         if foot_centres_world_m is None:
             foot_centres_world_m = {s: self.foot_centre_world_m(s) for s in M.SIDES}
-        result = self.world.getLastCollisionResult()
-        n = result.getNumContacts()
-        points = np.empty((n, 3))
-        forces = np.empty((n, 3))
-        for i in range(n):
-            c = result.getContact(i)
-            points[i] = c.point
-            forces[i] = c.force
+        contacts = self.world.getLastCollisionResult().getContacts()
+        points = np.array([c.point for c in contacts]).reshape(-1, 3)
+        forces = np.array([c.force for c in contacts]).reshape(-1, 3)
         forces[forces[:, 2] < 0] *= -1.0
         d_left = np.sum((points[:, :2] - foot_centres_world_m["left"][:2]) ** 2, axis=1)
         d_right = np.sum((points[:, :2] - foot_centres_world_m["right"][:2]) ** 2, axis=1)

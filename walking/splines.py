@@ -58,3 +58,10 @@ class CubicHermite:
             return self.p1.copy(), np.zeros_like(self.p1), np.zeros_like(self.p1)
         pos, vel, acc = (hermite_basis_matrix(t / T) @ self._control) * self._scale
         return pos, vel, acc
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        """Positions at many times at once (for drawing), (len(ts), 3); held outside."""
+        s = np.clip(np.asarray(ts, dtype=float) / self.duration_s, 0.0, 1.0)[:, None]
+        s2, s3 = s * s, s * s * s
+        basis = np.hstack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2])
+        return basis @ self._control

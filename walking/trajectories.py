@@ -68,6 +68,13 @@ class SwingTrajectory:
     def duration_s(self) -> float:
         return self.first.duration_s + self.second.duration_s
 
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        """Positions at many times at once (for drawing), (len(ts), 3)."""
+        ts = np.asarray(ts, dtype=float)
+        half = self.first.duration_s
+        return np.where((ts <= half)[:, None], self.first.positions(ts),
+                        self.second.positions(ts - half))
+
     def evaluate(self, t: float) -> Reference:
         half = self.first.duration_s
         if t <= half:

@@ -456,11 +456,11 @@ LIVE_FIELDS = live_fields()
 STEP_FIELDS = step_fields()
 
 
-def _sample(traj, n: int = 30) -> np.ndarray:
-    ts = np.linspace(0.0, traj.duration_s, n)
-    if isinstance(traj, SwingTrajectory):
-        return np.array([traj.evaluate(t).position for t in ts])
-    return np.array([traj.evaluate(t)[0] for t in ts])
+PLAN_SAMPLES = 30  # points of a drawn trajectory
+
+
+def _sample(traj: CubicHermite | SwingTrajectory) -> np.ndarray:
+    return traj.positions(np.linspace(0.0, traj.duration_s, PLAN_SAMPLES))
 
 
 def make_snapshot(w: Walker) -> Snapshot:
