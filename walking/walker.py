@@ -489,7 +489,7 @@ def make_snapshot(w: Walker) -> Snapshot:
         next_footstep_index=done, feet_in_contact=in_contact, foot_corners=corners,
         contact_points=points, contact_forces=forces,
         mu_tilde=pyramid_mu(w.params.mu, w.params.cone),
-        com_plan=_sample(w._com_traj),
+        com_plan=_sample(w._com_traj) if w._com_traj is not None else np.zeros((0, 3)),
         swing_plan=_sample(w._swing) if w._swing is not None else np.zeros((0, 3)),
         fell=w.fell, fall_reason=w.fall_reason, fault=w.fault, finished=w.finished,
         message=w.message,
