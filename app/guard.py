@@ -8,7 +8,7 @@ other clients:
   must be of the control's type and of bounded size (viser would otherwise cast it with
   ``type(old)(new)``: a 400-digit integer raises inside viser's task, ``bool("false")``
   is True, and a megabyte string would be stored and broadcast). What passes is still
-  only a request: the app's callbacks validate its meaning and the sim thread keeps its
+  only a request: the app's callbacks validate its meaning and the sim process keeps its
   own store.
 - teacher mode: only the teacher's clients may change anything. A watcher's update is
   dropped here (so nobody else ever sees it), the watcher is sent the control's current
@@ -340,7 +340,7 @@ def value_problem(current: Any, value: Any, options: tuple[str, ...] | None = No
     """Why `value` cannot replace a control value of `current`'s type ("" if it can).
 
     Type, size and, for a dropdown, its `options`: the meaning (ranges) is checked by
-    the app's callbacks and again by the sim thread.
+    the app's callbacks and again by the sim process.
     """
     shown = repr(value)
     shown = shown if len(shown) <= SHOWN_VALUE_CHARS else shown[:SHOWN_VALUE_CHARS] + "..."

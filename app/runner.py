@@ -1,14 +1,20 @@
-"""The simulation thread: the only code that touches the Walker (and so DART, Pinocchio's
+"""The simulation process: the only code that touches the Walker (and so DART, Pinocchio's
 controller model and proxsuite).
 
 GUI callbacks never call the walker. They validate a value and `submit` a command; the
-sim thread drains the command queue between control ticks, keeps its own validated
+sim loop drains the command queue between control ticks, keeps its own validated
 parameter store (`RunnerState.params`) and publishes an immutable `RunnerState` that the
 renderer reads. Reading the state is a single attribute load, so no lock is needed.
 
-Pacing: the sim thread runs ticks in chunks of at most `CHUNK_WALL_S` of wall time and
-then sleeps `YIELD_S`. dartpy's ``world.step()`` holds the GIL, so without these sleeps
-viser's event loop and the renderer would starve.
+The sim loop runs in a child process (`SimRunner` is the app-side proxy): with the loop
+in a thread of the app's process, viser's event loop and the renderer shared its
+interpreter (GIL) and cache, and the walk ran at 0.95x real time with one browser
+connected and 0.5x with 30 (measured, benchmarks/app_bench.py), though the loop alone
+runs faster than real time. Commands go to the child over a queue; states and notices
+come back over a pipe, read by one receiver thread.
+
+Pacing: the sim loop runs ticks in chunks of at most `CHUNK_WALL_S` of wall time, paced
+to the chosen speed, and checks for commands between chunks.
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import collections
 import dataclasses
 import enum
 import math
+import multiprocessing
+import os
 import queue
 import threading
 import time
@@ -33,14 +41,16 @@ from walking.sim import TIME_STEP_S
 from walking.walker import Snapshot, Walker
 
 # --- pacing ---
-CHUNK_WALL_S = 0.005  # longest run of ticks before the sim thread yields
-YIELD_S = 0.0005  # sleep after each chunk: viser's event loop and the renderer run then
-IDLE_POLL_S = 0.02  # how long a paused sim thread waits for a command
+CHUNK_WALL_S = 0.02  # longest run of ticks before the sim loop looks for commands
+IDLE_POLL_S = 0.02  # how long a paused sim loop waits for a command
 # Snapshots are published at most this often while running: faster than the renderer's
 # 30 Hz, so that nearly every frame it draws is a new one.
 PUBLISH_PERIOD_S = 1.0 / 50.0
 MAX_LAG_S = 0.1  # further behind real time than this, the sim stops trying to catch up
 RATE_WINDOW_S = 1.0  # window of the measured real-time factor
+# --- the child process ---
+PARENT_CHECK_S = 1.0  # the sim process exits this soon after the app's process is gone
+STOP_TIMEOUT_S = 5.0
 # --- notices ---
 NOTICE_HISTORY = 50
 # Timing history the app's walker keeps (bounded: a class session runs for hours).
@@ -128,7 +138,8 @@ class Notice:
 
 
 class NoticeBoard:
-    """Thread-safe list of the latest notices (GUI callbacks and the sim thread post)."""
+    """Thread-safe list of the latest notices (GUI callbacks post here, and the receiver
+    thread posts the sim process's notices)."""
 
     def __init__(self, history: int = NOTICE_HISTORY) -> None:
         self._lock = threading.Lock()
@@ -155,7 +166,7 @@ class NoticeBoard:
 # --------------------------------------------------------------------------- state
 @dataclass(frozen=True)
 class RunnerState:
-    """What the sim thread publishes; never mutated after publication."""
+    """What the sim process publishes; never mutated after publication."""
 
     snapshot: Snapshot
     params: WalkParams  # the validated store: what the controls must show
@@ -168,36 +179,146 @@ class RunnerState:
 
 
 class SimThreadError(RuntimeError):
-    """The sim thread could not start (the walker failed to build)."""
+    """The simulation could not start (the walker failed to build, or its process died)."""
+
+
+def build_app_walker(params: WalkParams) -> Walker:
+    """The app's walker: no per-tick log, a bounded timing history."""
+    return Walker(params, log=False, history_ticks=APP_HISTORY_TICKS)
 
 
 class SimRunner:
-    """Owns the Walker in its own thread and applies queued commands between ticks.
+    """The app's handle on the simulation, which runs in a child process.
 
     Args:
         params: the initial parameter store.
         presets: named parameter sets that `LoadPreset` can load.
         notices: where notices go (shared with the GUI).
-        walker_factory: builds the walker, in the sim thread.
+        walker_factory: builds the walker in the sim process (a picklable callable).
     """
 
     def __init__(self, params: WalkParams, presets: Mapping[str, WalkParams],
                  notices: NoticeBoard | None = None,
                  walker_factory: Callable[[WalkParams], Walker] | None = None) -> None:
-        self._store = params
+        self._params = params
         self._presets = dict(presets)
         self.notices = notices or NoticeBoard()
-        self._factory = walker_factory or (
-            lambda p: Walker(p, log=False, history_ticks=APP_HISTORY_TICKS))
-        self._queue: queue.Queue[tuple[int, Command]] = queue.Queue()
+        self._factory = walker_factory or build_app_walker
+        context = multiprocessing.get_context("spawn")  # never fork viser's threads
+        self._commands: Any = context.Queue()
+        self._stop = context.Event()
+        self._receive_end, self._send_end = context.Pipe(duplex=False)
+        self._process = context.Process(
+            target=run_sim_process, name="sim",
+            args=(params, self._presets, self._factory, self._commands, self._send_end,
+                  self._stop, os.getpid()),
+            daemon=True)
+        self._receiver = threading.Thread(target=self._receive, name="sim-receiver",
+                                          daemon=True)
         self._seq_lock = threading.Lock()
         self._next_seq = 1
-        self._stop = threading.Event()
         self._ready = threading.Event()
-        self._thread = threading.Thread(target=self._main, name="sim", daemon=True)
         self._state: RunnerState | None = None
-        self._startup_error: BaseException | None = None
-        # Sim-thread-only fields below.
+        self._startup_error: str | None = None
+
+    # ------------------------------------------------------------ any thread
+    def start(self) -> None:
+        self._process.start()
+        self._send_end.close()  # the child holds its own copy
+        self._receiver.start()
+
+    def wait_ready(self, timeout_s: float = 30.0) -> RunnerState:
+        """Block until the walker is built and a first state is published."""
+        if not self._ready.wait(timeout_s):
+            raise SimThreadError(f"the simulation did not start within {timeout_s} s")
+        if self._startup_error is not None:
+            raise SimThreadError(f"the walker could not be built: {self._startup_error}")
+        assert self._state is not None  # set before _ready
+        return self._state
+
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
+        self._stop.set()
+        if self._process.is_alive():
+            self._process.join(timeout_s)
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join(timeout_s)
+        if self._receiver.is_alive():
+            self._receiver.join(timeout_s)
+        self._commands.close()
+        self._commands.join_thread()
+
+    def submit(self, command: Command) -> int:
+        """Queue a command for the sim loop; returns its sequence number."""
+        with self._seq_lock:
+            seq = self._next_seq
+            self._next_seq += 1
+            self._commands.put((seq, command))
+        return seq
+
+    def state(self) -> RunnerState | None:
+        """The latest published state (None before the walker is built)."""
+        return self._state
+
+    @property
+    def preset_names(self) -> tuple[str, ...]:
+        return tuple(self._presets)
+
+    # ------------------------------------------------------------ receiver thread
+    def _receive(self) -> None:
+        """States and notices from the sim process, until it ends."""
+        while True:
+            try:
+                kind, payload = self._receive_end.recv()
+            except (EOFError, OSError):
+                break
+            if kind == "state":
+                self._state = payload
+                self._ready.set()
+            elif kind == "notice":
+                self.notices.post(*payload)
+            elif kind == "startup_error":
+                self._startup_error = payload
+                self._ready.set()
+        if not self._ready.is_set():
+            self._startup_error = "the simulation process ended before it was ready"
+            self._ready.set()
+        elif not self._stop.is_set():
+            self.notices.post("error", "the simulation process stopped unexpectedly")
+
+
+class _ForwardedNotices:
+    """The sim process's notice board: each notice goes to the app over the pipe."""
+
+    def __init__(self, send: Callable[[tuple[str, Any]], None]) -> None:
+        self._send = send
+
+    def post(self, level: str, text: str) -> None:
+        self._send(("notice", (level, text)))
+
+
+def run_sim_process(params: WalkParams, presets: Mapping[str, WalkParams],
+                    factory: Callable[[WalkParams], Walker], commands: Any, conn: Any,
+                    stop: Any, parent_pid: int) -> None:
+    """Entry point of the sim process."""
+    _SimLoop(params, presets, factory, commands, conn, stop, parent_pid).main()
+
+
+class _SimLoop:
+    """Owns the Walker (in the sim process) and applies queued commands between ticks."""
+
+    def __init__(self, params: WalkParams, presets: Mapping[str, WalkParams],
+                 factory: Callable[[WalkParams], Walker], commands: Any, conn: Any,
+                 stop: Any, parent_pid: int) -> None:
+        self._store = params
+        self._presets = dict(presets)
+        self._factory = factory
+        self._queue = commands
+        self._conn = conn
+        self._stop = stop
+        self._parent_pid = parent_pid
+        self._last_parent_check_s = time.perf_counter()
+        self.notices = _ForwardedNotices(self._send)
         self._walker: Walker | None = None
         self._running = False
         self._speed = Speed.REAL_TIME
@@ -209,52 +330,27 @@ class SimRunner:
         self._last_publish_s = -math.inf
         self._dirty = True  # something changed since the last publication
 
-    # ------------------------------------------------------------ any thread
-    def start(self) -> None:
-        self._thread.start()
+    def _send(self, message: tuple[str, Any]) -> None:
+        try:
+            self._conn.send(message)
+        except (BrokenPipeError, OSError):
+            self._stop.set()  # the app is gone
 
-    def wait_ready(self, timeout_s: float = 30.0) -> RunnerState:
-        """Block until the walker is built and a first state is published."""
-        if not self._ready.wait(timeout_s):
-            raise SimThreadError(f"the sim thread did not start within {timeout_s} s")
-        if self._startup_error is not None:
-            raise SimThreadError(f"the walker could not be built: {self._startup_error}") \
-                from self._startup_error
-        assert self._state is not None  # set before _ready
-        return self._state
+    def _parent_alive(self) -> bool:
+        now = time.perf_counter()
+        if now - self._last_parent_check_s < PARENT_CHECK_S:
+            return True
+        self._last_parent_check_s = now
+        return os.getppid() == self._parent_pid
 
-    def stop(self, timeout_s: float = 5.0) -> None:
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout_s)
-
-    def submit(self, command: Command) -> int:
-        """Queue a command for the sim thread; returns its sequence number."""
-        with self._seq_lock:
-            seq = self._next_seq
-            self._next_seq += 1
-            self._queue.put((seq, command))
-        return seq
-
-    def state(self) -> RunnerState | None:
-        """The latest published state (None before the walker is built)."""
-        return self._state
-
-    @property
-    def preset_names(self) -> tuple[str, ...]:
-        return tuple(self._presets)
-
-    # ------------------------------------------------------------ sim thread
-    def _main(self) -> None:
+    def main(self) -> None:
         try:
             self._walker = self._factory(self._store)
-            self._publish(force=True)
-        except BaseException as err:  # noqa: BLE001 -- handed to wait_ready's caller
-            self._startup_error = err
+        except Exception as err:  # noqa: BLE001 -- handed to wait_ready's caller
+            self._send(("startup_error", repr(err)))
             return
-        finally:
-            self._ready.set()
-        while not self._stop.is_set():
+        self._publish(force=True)
+        while not self._stop.is_set() and self._parent_alive():
             try:
                 self._drain(block_s=None if self._running else IDLE_POLL_S)
                 self._publish()  # at once if a command was applied
@@ -422,7 +518,6 @@ class SimRunner:
         self._rate_samples.append((now, w.time_s))
         while self._rate_samples and now - self._rate_samples[0][0] > RATE_WINDOW_S:
             self._rate_samples.popleft()
-        time.sleep(YIELD_S)
 
     def _real_time_factor(self) -> float:
         if not self._running or len(self._rate_samples) < 2:
@@ -437,9 +532,9 @@ class SimRunner:
         self._last_publish_s = now
         self._dirty = False
         snapshot = self._walker.snapshot()
-        self._state = RunnerState(
+        self._send(("state", RunnerState(
             snapshot=snapshot, params=self._store, running=self._running,
             speed=self._speed, processed_seq=self._processed_seq,
             real_time_factor=self._real_time_factor(), ticks=self._ticks,
-            fault=snapshot.fault)
+            fault=snapshot.fault)))
 

@@ -3,7 +3,7 @@
 Threads:
 - viser's event loop and its callback pool: callbacks only validate a value (with
   `walking.params.clamp_value`) and submit a command to the `SimRunner`.
-- the sim thread (`app.runner`): the only code that touches the Walker.
+- the sim process (`app.runner`): the only code that touches the Walker.
 - the renderer thread (`TeachingApp._render_loop`): about 30 times a second it draws the
   latest published state, shows notices, and writes the authoritative values back into
   the controls (so a value a client sent that was clamped, rejected, or slipped past
@@ -264,7 +264,7 @@ class TeachingApp:
         client.gui.add_markdown(text)
 
     def start(self, timeout_s: float = 60.0) -> None:
-        """Build the walker (in the sim thread) and start drawing."""
+        """Build the walker (in the sim process) and start drawing."""
         self.runner.start()
         state = self.runner.wait_ready(timeout_s)
         self.scene = SceneRenderer(self.server, self._meshes)

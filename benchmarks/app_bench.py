@@ -10,7 +10,8 @@ Definitions:
 - startup: from spawning `python -m app` to the first HTTP 200 on its page, and to the
   "ready" line (walker built, first scene drawn); warm machine (the first run is a
   discarded warm-up of the OS caches).
-- RSS: VmRSS of the app process (/proc/<pid>/status).
+- RSS: VmRSS of the app process and its children (the sim process, multiprocessing's
+  resource tracker), from /proc.
 - scene frame rate: server frames per second, as received by one client, that carry
   robot link poses (SetPositionMessage / SetOrientationMessage).
 - slider-to-screen latency: at the initial state (paused, t = 0), wall time from sending
@@ -70,11 +71,37 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def rss_mb(pid: int) -> float:
+def _own_rss_mb(pid: int) -> float:
     for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
     return float("nan")
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for task in pathlib.Path(f"/proc/{pid}/task").iterdir():
+        children = (task / "children").read_text().split()
+        out.extend(int(c) for c in children)
+    return out
+
+
+def rss_mb(pid: int) -> float:
+    """RSS of the app [MB]: its process and every child (the sim process and
+    multiprocessing's resource tracker), counted once each."""
+    pids, seen = [pid], set()
+    total = 0.0
+    while pids:
+        p = pids.pop()
+        if p in seen:
+            continue
+        seen.add(p)
+        try:
+            total += _own_rss_mb(p)
+            pids.extend(_children(p))
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+    return total
 
 
 def machine() -> dict:
