@@ -96,3 +96,29 @@ def test_extreme_weights_still_finite_or_raise(robot, standing):
     else:
         assert np.isfinite(sol.tau_nm).all()
         assert (np.abs(sol.tau_nm) <= robot.effort_limit_nm + 1e-4).all()
+
+
+def test_contradictory_constraints_raise(robot, standing, monkeypatch):
+    """Bounds that cannot hold together (a normal force both >= 1 kN and <= 0 N) give a
+    QPError within the bounded iterations, never a solution."""
+    import time
+
+    from walking import contacts
+
+    def impossible(mu_tilde, n_points):
+        C, lower, upper = friction_pyramid_original(mu_tilde, n_points)
+        lower = lower.copy()
+        upper = upper.copy()
+        lower[4::5] = 1000.0  # f_z >= 1000 N ...
+        upper[4::5] = 0.0  # ... and f_z <= 0 N
+        return C, lower, upper
+
+    friction_pyramid_original = contacts.friction_pyramid
+    monkeypatch.setattr("walking.qp.friction_pyramid", impossible)
+    q0, kin = standing
+    qp = WholeBodyQP(robot, ("left", "right"))
+    start = time.perf_counter()
+    with pytest.raises(QPError) as err:
+        qp.solve(kin, tasks_for(robot, kin, q0), MU, 1e-6, True)
+    assert err.value.status != "SOLVED"
+    assert time.perf_counter() - start < 1.0  # bounded: max_iter, not minutes
