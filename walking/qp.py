@@ -35,8 +35,18 @@ from walking.tasks import TaskTerm
 
 # Bounded solver effort: one tick must never stall the loop.
 QP_MAX_ITER = 200
+# Inner (proximal) iterations per outer one; proxsuite's default 1500 let a truly
+# infeasible problem run for about 5 s. Walking solves never come near it (measured:
+# the same trajectories, solve maxima and failure counts at 1500, 100 and 30).
+QP_MAX_ITER_IN = 30
 QP_EPS_ABS = 1e-6
 QP_BIG = 1e20  # proxsuite's "no bound"
+# This QP always has a feasible point (zero torques, zero contact forces, dv the free fall
+# -M^-1 h), so a primal-infeasibility verdict is always numerical. With proxsuite's
+# default threshold (1e-4) the badly scaled problem (forces of hundreds of newtons, masses
+# of grams) was declared infeasible on 0-5 ticks per walk and needed cold re-solves on
+# about 20 (measured on seed-feasible); at 1e-9 neither happened.
+QP_EPS_PRIMAL_INFEASIBLE = 1e-9
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
@@ -190,6 +200,8 @@ class WholeBodyQP:
         s.eps_abs = QP_EPS_ABS
         s.eps_rel = 0.0
         s.max_iter = QP_MAX_ITER
+        s.eps_primal_inf = QP_EPS_PRIMAL_INFEASIBLE
+        s.max_iter_in = QP_MAX_ITER_IN
         s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         s.verbose = False
         return qp
