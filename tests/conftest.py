@@ -24,3 +24,19 @@ def random_state(robot, rng):
     q[7:] = rng.uniform(-0.8, 0.8, robot.na)
     v = rng.normal(size=robot.nv)
     return q, v
+
+
+@pytest.fixture(scope="module")
+def app():
+    """The real app on a free port, headless, for one test module."""
+    from unittest import mock
+
+    from app.server import TeachingApp
+    from tests.app_helpers import free_port
+
+    # Hermetic: viser must not try to build its web client (node, network).
+    with mock.patch("viser._client_autobuild.ensure_client_is_built"):
+        the_app = TeachingApp(port=free_port())
+    the_app.start()
+    yield the_app
+    the_app.stop()

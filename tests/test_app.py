@@ -16,8 +16,6 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable
-from unittest import mock
 
 import numpy as np
 import pytest
@@ -34,6 +32,7 @@ from app.server import (
     slider_step,
 )
 from app.wire_client import RawClient
+from tests.app_helpers import wait_for as shared_wait_for
 from walking.params import param_field, param_fields
 from walking.presets import PRESETS
 
@@ -41,30 +40,10 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 WAIT_S = 10.0  # longest wait for an effect to show (the machine is shared and slow)
 POLL_S = 0.02
 SETTLE_TICKS = 10  # single steps after which both feet rest on their 4 corners
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
-def wait_for(condition: Callable[[], bool], timeout_s: float = WAIT_S,
-             what: str = "condition") -> None:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if condition():
-            return
-        time.sleep(POLL_S)
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-
-
-@pytest.fixture(scope="module")
-def app():
-    # Hermetic: viser must not try to build its web client (node, network).
-    with mock.patch("viser._client_autobuild.ensure_client_is_built"):
-        the_app = TeachingApp(port=free_port())
-    the_app.start()
-    yield the_app
-    the_app.stop()
+def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition") -> None:
+    shared_wait_for(condition, timeout_s, what)
 
 
 @pytest.fixture

@@ -9,15 +9,15 @@ from __future__ import annotations
 
 import pathlib
 import shutil
-import socket
-import time
-from unittest import mock
 
 import pytest
 from PIL import Image
 
 from app.runner import Reset
-from app.server import TeachingApp
+
+# Flags that render viser headless without a GPU and keep chromium off the network.
+from app.screenshot import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
+from tests.app_helpers import wait_for as shared_wait_for
 from walking.params import param_field
 from walking.presets import PRESETS
 
@@ -26,14 +26,6 @@ pytestmark = pytest.mark.skipif(CHROMIUM is None,
                                 reason="chromium is not installed (apt-get install chromium)")
 
 OUTPUT = pathlib.Path(__file__).resolve().parents[1] / "test-output"
-# Flags that render viser headless without a GPU and keep chromium off the network.
-CHROMIUM_FLAGS = [
-    "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--no-first-run",
-]
-VIEWPORT = {"width": 1400, "height": 900}
-PAGE_TIMEOUT_MS = 60_000
 WAIT_S = 20.0
 SLIDER_DRAG_PX = 30  # drag the step-length thumb this far to the right
 SLIDER_DRAG_STEPS = 6
@@ -42,28 +34,8 @@ SCENE_FRACTION = 0.6  # the left part of the page shows only the 3D scene
 MIN_CANVAS_COLOURS = 50  # a rendered 3D scene has many; a blank canvas has one or two
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition") -> None:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if condition():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-
-
-@pytest.fixture(scope="module")
-def app():
-    with mock.patch("viser._client_autobuild.ensure_client_is_built"):
-        the_app = TeachingApp(port=free_port())
-    the_app.start()
-    yield the_app
-    the_app.stop()
+    shared_wait_for(condition, timeout_s, what)
 
 
 @pytest.fixture(scope="module")

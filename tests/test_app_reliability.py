@@ -18,7 +18,6 @@ import dataclasses
 import math
 import pathlib
 import random
-import socket
 import subprocess
 import sys
 import threading
@@ -31,6 +30,8 @@ from app.guard import UPDATES_PER_S
 from app.runner import LoadPreset, Pause, Reset, SetParam, SetSpeed, Speed, Walk
 from app.server import PUSH_MAX_NS, ROBOT_OPACITY_MIN, TeachingApp
 from app.wire_client import RawClient
+from tests.app_helpers import free_port
+from tests.app_helpers import wait_for as shared_wait_for
 from walking.params import param_fields, validate_value
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -66,19 +67,12 @@ POOL_THREAD_PREFIX = "ThreadPoolExecutor"  # viser's callback pool (32 workers a
 POOL_MAX_WORKERS = 32
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition") -> None:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if condition():
-            return
-        time.sleep(POLL_S)
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+    shared_wait_for(condition, timeout_s, what)
+
+
+
+
 
 
 def make_app(**kwargs) -> TeachingApp:
