@@ -26,6 +26,7 @@ import math
 import multiprocessing
 import os
 import queue
+import signal
 import threading
 import time
 import traceback
@@ -301,6 +302,9 @@ def run_sim_process(params: WalkParams, presets: Mapping[str, WalkParams],
                     factory: Callable[[WalkParams], Walker], commands: Any, conn: Any,
                     stop: Any, parent_pid: int) -> None:
     """Entry point of the sim process."""
+    # Ctrl+C in the terminal reaches the whole process group: the app stops this process
+    # itself (stop event, then terminate), so the interrupt is not ours to handle.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _SimLoop(params, presets, factory, commands, conn, stop, parent_pid).main()
 
 
