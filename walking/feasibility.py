@@ -101,9 +101,9 @@ class FeasibilityReport:
         return "\n".join(lines)
 
 
-def nominal_plan(params: WalkParams):
-    """Yield (t, phase, com (p, v, a), {side: foot position}, {side: foot velocity}...)
-    of the ideal walk, sampled every SAMPLE_DT_S. Feet positions are foot centres."""
+def nominal_plan(params: WalkParams) -> list[tuple[float, Phase, tuple, dict[str, np.ndarray]]]:
+    """The ideal walk (perfect tracking), sampled every SAMPLE_DT_S: a list of
+    (t, phase, CoM (position, velocity, acceleration), {side: foot centre position})."""
     p = params
     feet0 = initial_feet(p.spread)
     feet = {s: feet0[s].position_world_m.copy() for s in M.SIDES}

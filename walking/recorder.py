@@ -71,10 +71,6 @@ class Recorder:
         out["tau"] = self._tau[: self.n]
         return out
 
-    def last(self, name: str) -> np.ndarray | float:
-        sl = _SLICES[name]
-        row = self._rows[self.n - 1]
-        return row[sl] if sl.stop - sl.start > 1 else float(row[sl.start])
 
 
 class Series:

@@ -27,7 +27,7 @@ from walking.kinematics import Kinematics
 from walking.params import WalkParams, live_fields, step_fields
 from walking.qp import QPSolution, WholeBodyQP
 from walking.recorder import Recorder, Series
-from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim, FootContact
+from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim
 from walking.splines import CubicHermite
 from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
 from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
@@ -119,7 +119,6 @@ class Walker:
         self.robot = M.load_robot_model()
         self.params = params or WalkParams()
         self._log_enabled = log
-        self._eliminate = eliminate_torques
         self.kin = Kinematics(self.robot)
         self.controllers: dict[tuple[str, ...], WholeBodyQP] = {
             sides: WholeBodyQP(self.robot, sides, eliminate_torques)
@@ -128,7 +127,6 @@ class Walker:
         self._sim_key = (self.params.ground_friction, self.params.joint_damping)
         self.sim = DartSim(*self._sim_key)
         self._non_foot_frames = [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES]
-        self._contacts: dict[str, FootContact] | None = None
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -339,7 +337,6 @@ class Walker:
         t1 = clock()
         contacts = self.sim.foot_contacts(  # of the last physics step
             {s: self.kin.position(self.robot.foot_frame_id[s]) for s in M.SIDES})
-        self._contacts = contacts
         if self._check_fall(q, v):
             return
         spec = self.spec
