@@ -115,7 +115,7 @@ def bench_contact_points(ticks: int) -> dict:
             times, iters = [], []
             for q, v in states:
                 w.kin.update(q, v)
-                terms = w.task_terms(com_ref, foot_refs)
+                terms = w.task_stack(com_ref, foot_refs)
                 t0 = time.perf_counter()
                 sol = qp.solve(w.kin, terms, mu, w.params.regularization, True)
                 times.append((time.perf_counter() - t0) * 1e6)

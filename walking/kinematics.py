@@ -13,6 +13,12 @@ import pinocchio as pin
 from walking.model import RobotModel
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+# -[r]x = [[0, r_z, -r_y], [-r_z, 0, r_x], [r_y, -r_x, 0]]: its nonzero entries, with the
+# component of r and the sign each one takes.
+_SKEW_ROWS = np.array([0, 0, 1, 1, 2, 2])
+_SKEW_COLS = np.array([1, 2, 0, 2, 0, 1])
+_SKEW_SRC = np.array([2, 1, 2, 0, 1, 0])
+_SKEW_SIGN = np.array([1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 
 
 class Kinematics:
@@ -26,6 +32,7 @@ class Kinematics:
         self.q = pin.neutral(robot.model)
         self.v = np.zeros(robot.nv)
         self._upper = np.triu_indices(robot.nv, 1)
+        self._placements: dict[int, np.ndarray] = {}
         self._jacobians: dict[int, np.ndarray] = {}
         self._velocities: dict[int, np.ndarray] = {}
         self._drifts: dict[int, np.ndarray] = {}
@@ -45,6 +52,7 @@ class Kinematics:
         self.com_velocity = data.vcom[0].copy()
         self.com_drift = data.acom[0].copy()
         pin.updateFramePlacements(model, data)
+        self._placements.clear()
         self._jacobians.clear()
         self._velocities.clear()
         self._drifts.clear()
@@ -53,11 +61,19 @@ class Kinematics:
     def placement(self, frame_id: int) -> pin.SE3:
         return self.data.oMf[frame_id]
 
+    def _homogeneous(self, frame_id: int) -> np.ndarray:
+        T = self._placements.get(frame_id)
+        if T is None:
+            T = self._placements[frame_id] = self.data.oMf[frame_id].homogeneous
+        return T
+
     def position(self, frame_id: int) -> np.ndarray:
-        return self.data.oMf[frame_id].translation
+        """World position of the frame's origin (3,)."""
+        return self._homogeneous(frame_id)[:3, 3]
 
     def rotation(self, frame_id: int) -> np.ndarray:
-        return self.data.oMf[frame_id].rotation
+        """World <- frame rotation (3, 3)."""
+        return self._homogeneous(frame_id)[:3, :3]
 
     def jacobian(self, frame_id: int) -> np.ndarray:
         """6 x nv, rows (linear, angular), LOCAL_WORLD_ALIGNED."""
@@ -84,20 +100,26 @@ class Kinematics:
         return a
 
     def point_jacobians(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
-        """Linear Jacobians of points fixed in a frame, stacked: (3k) x nv.
+        """Linear Jacobians of points fixed in a frame, stacked: (3k) x nv."""
+        return self.points_jacobian((frame_id,), points_local_m)
 
-        v_p = v_o + omega x r = v_o - [r]x omega, with r = R p_local (world axes).
+    def points_jacobian(self, frame_ids: tuple[int, ...], points_local_m: np.ndarray
+                        ) -> np.ndarray:
+        """Linear Jacobians of the same local points in each of several frames, stacked
+        frame by frame: (3 k len(frame_ids)) x nv.
+
+        v_p = v_o + omega x r = v_o - [r]x omega, with r = R p_local (world axes): per
+        frame, one product of the stacked -[r_i]x (3k x 3) with the angular rows.
         """
-        J = self.jacobian(frame_id)
-        r = points_local_m @ self.rotation(frame_id).T  # (k, 3)
-        J_lin, J_ang = J[:3], J[3:]
-        # -[r]x J_ang, row by row: (r_z w_y - r_y w_z, r_x w_z - r_z w_x, r_y w_x - r_x w_y)
-        cross = np.empty((len(r), 3, J.shape[1]))
-        cross[:, 0] = r[:, 2, None] * J_ang[1] - r[:, 1, None] * J_ang[2]
-        cross[:, 1] = r[:, 0, None] * J_ang[2] - r[:, 2, None] * J_ang[0]
-        cross[:, 2] = r[:, 1, None] * J_ang[0] - r[:, 0, None] * J_ang[1]
-        cross += J_lin
-        return cross.reshape(3 * len(r), J.shape[1])
+        nf, k, nv = len(frame_ids), len(points_local_m), self.robot.nv
+        J = np.array([self.jacobian(f) for f in frame_ids])  # (nf, 6, nv)
+        R = np.array([self.rotation(f) for f in frame_ids])  # (nf, 3, 3)
+        r = points_local_m @ R.transpose(0, 2, 1)  # (nf, k, 3)
+        skew = np.zeros((nf, k, 3, 3))  # -[r]x
+        skew[:, :, _SKEW_ROWS, _SKEW_COLS] = r[:, :, _SKEW_SRC] * _SKEW_SIGN
+        out = (skew.reshape(nf, 3 * k, 3) @ J[:, 3:]).reshape(nf, k, 3, nv)
+        out += J[:, None, :3]
+        return out.reshape(3 * k * nf, nv)
 
     def points_world(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
         oMf = self.data.oMf[frame_id]

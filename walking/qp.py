@@ -21,6 +21,7 @@ method's controller, controllerL and controllerR.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -31,7 +32,7 @@ from walking.contacts import ROWS_PER_POINT, contact_points_local, friction_pyra
 from walking.errors import QPError
 from walking.kinematics import Kinematics
 from walking.model import NV_BASE, RobotModel
-from walking.tasks import TaskTerm
+from walking.tasks import TaskStack, TaskTerm, stack_terms
 
 # Bounded solver effort: one tick must never stall the loop.
 QP_MAX_ITER = 200
@@ -86,6 +87,7 @@ class WholeBodyQP:
         self.n_friction = ROWS_PER_POINT * self.n_points
         self.n_in = self.n_friction + (na if eliminate_torques else 0)
         self._f0 = self.n - nf  # first force column
+        self._foot_frames = tuple(robot.foot_frame_id[s] for s in contact_sides)
         self._qp = self._new_solver()
         self._initialized = False
         self._mu_tilde: float | None = None
@@ -115,21 +117,20 @@ class WholeBodyQP:
         """Stacked linear Jacobians of all contact points, (3k) x nv."""
         if not self.contact_sides:
             return np.zeros((0, self.nv))
-        return np.vstack([kin.point_jacobians(self.robot.foot_frame_id[s], self.points_local)
-                          for s in self.contact_sides])
+        return kin.points_jacobian(self._foot_frames, self.points_local)
 
-    def solve(self, kin: Kinematics, tasks: list[TaskTerm], mu_tilde: float,
+    def solve(self, kin: Kinematics, tasks: TaskStack | list[TaskTerm], mu_tilde: float,
               regularization: float, torque_limits: bool) -> QPSolution:
         """Solve at the state in `kin`. Raises QPError when there is no usable solution."""
-        nv, na, _n, f0 = self.nv, self.na, self.n, self._f0
+        nv, na, f0 = self.nv, self.na, self._f0
+        stack = tasks if isinstance(tasks, TaskStack) else stack_terms(tasks)
         M, h = kin.M, kin.h
         Jc = self.contact_jacobian(kin)
         # Q = sum_i w_i W_i^T W_i + r I and q = -sum_i w_i W_i^T t_i, with W_i = [J_i 0]:
         # one product of the stacked sqrt(w_i) J_i.
-        active = [t for t in tasks if not t.inactive]
-        sqrt_w = np.concatenate([np.full(len(t.target), np.sqrt(t.weight)) for t in active])
-        W = np.vstack([t.jacobian for t in active]) * sqrt_w[:, None]
-        target = np.concatenate([t.target for t in active]) * sqrt_w
+        sqrt_w = stack.sqrt_weight
+        W = stack.jacobian * sqrt_w[:, None]
+        target = stack.target * sqrt_w
         H = self._H
         g = self._g
         H.fill(0.0)
@@ -140,29 +141,31 @@ class WholeBodyQP:
         self._set_friction(mu_tilde)
         tau_max = self.robot.effort_limit_nm if torque_limits else self._no_limit
         A, b = self._A, self._b
+        JcT = Jc.T
         if self.eliminate_torques:
             # u = B x + h_a with B = [M_a, -J_a^T]
             B = self._C[self.n_friction:]
             B[:, :nv] = M[NV_BASE:]
-            B[:, f0:] = -Jc[:, NV_BASE:].T
+            np.negative(JcT[NV_BASE:], out=B[:, f0:])
             h_a = h[NV_BASE:]
             H += regularization * (B.T @ B)
             g += regularization * (B.T @ h_a)
             A[:, :nv] = M[:NV_BASE]
-            A[:, f0:] = -Jc[:, :NV_BASE].T
-            b[:] = -h[:NV_BASE]
+            np.negative(JcT[:NV_BASE], out=A[:, f0:])
+            np.negative(h[:NV_BASE], out=b)
             np.subtract(-tau_max, h_a, out=self._l[self.n_friction:])
             np.subtract(tau_max, h_a, out=self._u[self.n_friction:])
             box = {}
         else:
             A[:, :nv] = M
             A[NV_BASE:, nv:nv + na] = -np.eye(na)
-            A[:, f0:] = -Jc.T
+            A[:, f0:] = -JcT
             b[:] = -h
             self._l_box[nv:nv + na] = -tau_max
             self._u_box[nv:nv + na] = tau_max
             box = {"l_box": self._l_box, "u_box": self._u_box}
-        if not (np.isfinite(H).all() and np.isfinite(g).all() and np.isfinite(b).all()):
+        # A NaN or inf anywhere in the data makes these sums non-finite.
+        if not math.isfinite(H.sum() + g.sum() + b.sum()):
             raise QPError("NON_FINITE", "non-finite QP data (state or task targets)")
         start = time.perf_counter()
         if not self._initialized:
@@ -173,20 +176,19 @@ class WholeBodyQP:
         self._qp.solve()
         solve_us = (time.perf_counter() - start) * 1e6
         res = self._qp.results
-        x = res.x
-        if res.info.status != _SOLVED:
-            raise QPError(res.info.status.name.replace("PROXQP_", ""),
-                          f"after {res.info.iter} iterations")
-        if not np.isfinite(x).all():
+        info = res.info
+        if info.status != _SOLVED:
+            raise QPError(info.status.name.replace("PROXQP_", ""), f"after {info.iter} iterations")
+        x = res.x.copy()  # res.x is a view of the solver's memory
+        if not math.isfinite(x.sum()):
             raise QPError("NON_FINITE", "solution has NaN or inf")
-        dv = x[:nv].copy()
-        f = x[f0:].copy()
+        dv = x[:nv]
+        f = x[f0:]
         if self.eliminate_torques:
-            tau = M[NV_BASE:] @ dv + h[NV_BASE:] - Jc[:, NV_BASE:].T @ f
+            tau = M[NV_BASE:] @ dv + h[NV_BASE:] - JcT[NV_BASE:] @ f
         else:
             tau = x[nv:nv + na].copy()
-        return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(res.info.iter),
-                          solve_us)
+        return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(info.iter), solve_us)
 
     def reset_warm_start(self) -> None:
         """Forget the previous solution (the next solve starts cold)."""

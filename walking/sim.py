@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import dartpy as dart
 import numpy as np
+import pinocchio as pin
 
 from walking import model as M
 from walking.errors import ModelError
@@ -156,9 +157,9 @@ class DartSim:
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in Pinocchio's conventions, read from DART."""
-        q = M.q_dart_to_pin(self.skel.getPositions())
-        R = M.base_rotation_from_q_pin(q)
-        return q, M.v_dart_to_pin(self.skel.getVelocities(), R)
+        q_dart = self.skel.getPositions()
+        R = pin.exp3(q_dart[:3])
+        return M.q_dart_to_pin(q_dart), M.v_dart_to_pin(self.skel.getVelocities(), R)
 
     # --- stepping ---
     def push(self, force_world_n: np.ndarray, duration_s: float = TIME_STEP_S) -> None:
@@ -201,6 +202,23 @@ class DartSim:
             f = forces[mask]
             out[s] = FootContact(f.sum(axis=0), points[mask], f)
         return out
+
+    def foot_vertical_forces_n(self, foot_centres_world_m: dict[str, np.ndarray]
+                               ) -> dict[str, float]:
+        """The vertical contact force on each foot in the last step [N]: the per-tick
+        reading of `foot_contacts` (same assignment of contacts to feet), without the
+        per-point arrays."""
+        lx, ly = foot_centres_world_m["left"][:2].tolist()
+        rx, ry = foot_centres_world_m["right"][:2].tolist()
+        left = right = 0.0
+        for c in self.world.getLastCollisionResult().getContacts():
+            px, py, _ = c.point.tolist()
+            fz = abs(c.force[2])
+            if (px - lx) ** 2 + (py - ly) ** 2 <= (px - rx) ** 2 + (py - ry) ** 2:
+                left += fz
+            else:
+                right += fz
+        return {"left": left, "right": right}
 
     def com_world_m(self) -> np.ndarray:
         """Whole-body CoM from DART."""

@@ -104,3 +104,134 @@ def _joint_selection(na: int, nv: int) -> np.ndarray:
     J[:, NV_BASE:] = np.eye(na)
     J.flags.writeable = False
     return J
+
+
+@dataclass(frozen=True)
+class TaskStack:
+    """Tasks stacked row by row: sum over rows of weight_row (jacobian_row dv - target_row)^2.
+
+    This is what the QP consumes; `stack_terms` builds one from TaskTerms and
+    `WalkingTasks` fills one in place every tick.
+    """
+
+    jacobian: np.ndarray  # (m, nv)
+    target: np.ndarray  # (m,)
+    sqrt_weight: np.ndarray  # (m,) square roots of the row weights
+
+
+def stack_terms(terms: list[TaskTerm]) -> TaskStack:
+    """The active terms (weight > 0) stacked."""
+    active = [t for t in terms if not t.inactive]
+    return TaskStack(np.vstack([t.jacobian for t in active]),
+                     np.concatenate([t.target for t in active]),
+                     np.concatenate([np.full(len(t.target), np.sqrt(t.weight))
+                                     for t in active]))
+
+
+class WalkingTasks:
+    """The walker's tasks in one preallocated stack, refilled in place every tick.
+
+    Rows: CoM (3), left foot pose (6), right foot pose (6), chest orientation (3), pelvis
+    orientation (3), posture (na). Each block is the same expression as com_task,
+    pose_task, orientation_task and posture_task (tests check that they agree), computed
+    with a fraction of the per-tick numpy calls: at 1 kHz those calls, not the
+    arithmetic, are the cost.
+    """
+
+    def __init__(self, kin: Kinematics, foot_frame_ids: dict[str, int], chest_frame_id: int,
+                 pelvis_frame_id: int) -> None:
+        robot = kin.robot
+        self.kin = kin
+        self._frames = (foot_frame_ids["left"], foot_frame_ids["right"], chest_frame_id,
+                        pelvis_frame_id)
+        m = 21 + robot.na
+        self.jacobian = np.zeros((m, robot.nv))
+        self.jacobian[21:] = _joint_selection(robot.na, robot.nv)
+        self.target = np.zeros(m)
+        self.error = np.zeros(m)
+        self._velocity = np.zeros(m)
+        self._drift = np.zeros(m)  # the posture rows have none
+        self._ref_velocity = np.zeros(m)  # nonzero on the CoM and foot translation rows
+        self._feedforward = np.zeros(m)
+        self._tmp = np.zeros(m)
+        self._gains: tuple[float, ...] = ()
+        self._kp = np.zeros(m)
+        self._kd = np.zeros(m)
+        self._weights: tuple[float, ...] = ()
+        self._sqrt_w = np.zeros(m)
+        self.stack = TaskStack(self.jacobian, self.target, self._sqrt_w)
+
+    def _set_gains(self, kp_com: float, kp_foot: float, kp_orientation: float,
+                   kp_posture: float) -> None:
+        gains = (kp_com, kp_foot, kp_orientation, kp_posture)
+        if gains == self._gains:
+            return
+        for sl, kp in zip(self._blocks(), (kp_com, kp_foot, kp_foot, kp_orientation,
+                                           kp_orientation, kp_posture), strict=True):
+            self._kp[sl] = kp
+            self._kd[sl] = critically_damped_kd(kp)
+        self._gains = gains
+
+    def _set_weights(self, weights: tuple[float, ...]) -> None:
+        if weights == self._weights:
+            return
+        for sl, w in zip(self._blocks(), weights, strict=True):
+            self._sqrt_w[sl] = np.sqrt(w)
+        self._weights = weights
+
+    def _blocks(self) -> tuple[slice, ...]:
+        return (slice(0, 3), slice(3, 9), slice(9, 15), slice(15, 18), slice(18, 21),
+                slice(21, None))
+
+    def update(self, com_ref: Reference, foot_refs: dict[str, Reference],
+               foot_rotations_desired: dict[str, np.ndarray], chest_rotation_desired: np.ndarray,
+               pelvis_rotation_desired: np.ndarray, q_reference: np.ndarray,
+               gains: tuple[float, float, float, float],
+               weights: tuple[float, float, float, float, float, float]) -> TaskStack:
+        """Fill the stack at the state in `kin` (updated this tick).
+
+        Args:
+            gains: kp of CoM, feet, orientations, posture [1/s^2].
+            weights: CoM, left foot, right foot, chest, pelvis, posture.
+        """
+        kin = self.kin
+        self._set_gains(*gains)
+        self._set_weights(weights)
+        lf, rf, chest, pelvis = self._frames
+        J, e, vel, drift = self.jacobian, self.error, self._velocity, self._drift
+        J[0:3] = kin.J_com
+        J[3:9] = kin.jacobian(lf)
+        J[9:15] = kin.jacobian(rf)
+        J[15:18] = kin.jacobian(chest)[3:]
+        J[18:21] = kin.jacobian(pelvis)[3:]
+        left, right = foot_refs["left"], foot_refs["right"]
+        np.subtract(com_ref.position, kin.com, out=e[0:3])
+        np.subtract(left.position, kin.position(lf), out=e[3:6])
+        e[6:9] = orientation_error(foot_rotations_desired["left"], kin.rotation(lf))
+        np.subtract(right.position, kin.position(rf), out=e[9:12])
+        e[12:15] = orientation_error(foot_rotations_desired["right"], kin.rotation(rf))
+        e[15:18] = orientation_error(chest_rotation_desired, kin.rotation(chest))
+        e[18:21] = orientation_error(pelvis_rotation_desired, kin.rotation(pelvis))
+        np.subtract(q_reference[NQ_BASE:], kin.q[NQ_BASE:], out=e[21:])
+        np.matmul(J, kin.v, out=vel)  # every task's velocity: J v
+        drift[0:3] = kin.com_drift
+        drift[3:9] = kin.drift(lf)
+        drift[9:15] = kin.drift(rf)
+        drift[15:18] = kin.drift(chest)[3:]
+        drift[18:21] = kin.drift(pelvis)[3:]
+        ref_vel, ff = self._ref_velocity, self._feedforward
+        ref_vel[0:3] = com_ref.velocity
+        ref_vel[3:6] = left.velocity
+        ref_vel[9:12] = right.velocity
+        ff[0:3] = com_ref.acceleration
+        ff[3:6] = left.acceleration
+        ff[9:12] = right.acceleration
+        # target = (ff + kp e + kd (v_ref - v)) - drift, as desired_acceleration computes it
+        t, tmp = self.target, self._tmp
+        np.multiply(self._kp, e, out=t)
+        t += ff
+        np.subtract(ref_vel, vel, out=tmp)
+        tmp *= self._kd
+        t += tmp
+        t -= drift
+        return self.stack

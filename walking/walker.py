@@ -29,7 +29,15 @@ from walking.qp import QPSolution, WholeBodyQP
 from walking.recorder import Recorder, Series
 from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim
 from walking.splines import CubicHermite
-from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
+from walking.tasks import (
+    TaskStack,
+    TaskTerm,
+    WalkingTasks,
+    com_task,
+    orientation_task,
+    pose_task,
+    posture_task,
+)
 from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
 
 # --- fall detection ---
@@ -120,6 +128,8 @@ class Walker:
         self.params = params or WalkParams()
         self._log_enabled = log
         self.kin = Kinematics(self.robot)
+        self.tasks = WalkingTasks(self.kin, self.robot.foot_frame_id, self.robot.chest_frame_id,
+                                  self.robot.pelvis_frame_id)
         self.controllers: dict[tuple[str, ...], WholeBodyQP] = {
             sides: WholeBodyQP(self.robot, sides, eliminate_torques)
             for sides in (("left", "right"), ("left",), ("right",))
@@ -284,42 +294,55 @@ class Walker:
                 feet[side] = Reference(feet[side].position + overdue * down, down, zero)
         return com_ref, feet
 
-    def _weights(self) -> tuple[float, dict[str, float]]:
+    def _weights(self) -> tuple[float, float, float, float, float, float]:
+        """Task weights of this phase: CoM, left foot, right foot, chest, pelvis, posture."""
         p = self.params
         phase = self.spec.phase
         if phase is Phase.STAND:
-            return p.w_com_stand, {s: p.w_foot_stand for s in M.SIDES}
-        if phase is Phase.DSP:
-            return p.w_com_dsp, {s: p.w_foot_dsp for s in M.SIDES}
-        swing = phase.swing_side
-        return p.w_com_ssp, {s: (p.w_foot_swing if s == swing else p.w_foot_stance)
-                             for s in M.SIDES}
+            w_com, w_left, w_right = p.w_com_stand, p.w_foot_stand, p.w_foot_stand
+        elif phase is Phase.DSP:
+            w_com, w_left, w_right = p.w_com_dsp, p.w_foot_dsp, p.w_foot_dsp
+        else:
+            w_com = p.w_com_ssp
+            swing_left = phase.swing_side == "left"
+            w_left = p.w_foot_swing if swing_left else p.w_foot_stance
+            w_right = p.w_foot_stance if swing_left else p.w_foot_swing
+        return w_com, w_left, w_right, p.w_chest, p.w_pelvis, p.w_posture
+
+    def task_stack(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> TaskStack:
+        """The QP's tasks at the state in `kin` (walking.tasks.WalkingTasks)."""
+        p = self.params
+        return self.tasks.update(
+            com_ref, foot_refs, self.R_foot_des, self.R_chest_des, self.R_pelvis_des, self.q0,
+            (p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture), self._weights())
 
     def task_terms(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> list[TaskTerm]:
+        """The same tasks as `task_stack`, one readable TaskTerm each (tests compare them)."""
         p, kin, robot = self.params, self.kin, self.robot
-        w_com, w_feet = self._weights()
+        w_com, w_left, w_right, w_chest, w_pelvis, w_posture = self._weights()
+        w_feet = {"left": w_left, "right": w_right}
         terms = [com_task(kin, com_ref, p.kp_com, w_com)]
         for s in M.SIDES:
             terms.append(pose_task(kin, robot.foot_frame_id[s], foot_refs[s], self.R_foot_des[s],
                                    p.kp_foot, w_feet[s], f"{s}_foot"))
         terms.append(orientation_task(kin, robot.chest_frame_id, self.R_chest_des,
-                                      p.kp_orientation, p.w_chest, "chest"))
+                                      p.kp_orientation, w_chest, "chest"))
         terms.append(orientation_task(kin, robot.pelvis_frame_id, self.R_pelvis_des,
-                                      p.kp_orientation, p.w_pelvis, "pelvis"))
-        terms.append(posture_task(kin, self.q0, p.kp_posture, p.w_posture))
+                                      p.kp_orientation, w_pelvis, "pelvis"))
+        terms.append(posture_task(kin, self.q0, p.kp_posture, w_posture))
         return terms
 
-    def _solve(self, terms: list[TaskTerm]) -> QPSolution | None:
+    def _solve(self, tasks: TaskStack) -> QPSolution | None:
         p = self.params
         qp = self.controllers[self.spec.phase.support_sides]
         mu_tilde = pyramid_mu(p.mu, p.cone)
         try:
-            return qp.solve(self.kin, terms, mu_tilde, p.regularization, p.torque_limits)
+            return qp.solve(self.kin, tasks, mu_tilde, p.regularization, p.torque_limits)
         except QPError:
             self.stats.qp_cold_restarts += 1
             qp.reset_warm_start()
             try:
-                return qp.solve(self.kin, terms, mu_tilde, p.regularization, p.torque_limits)
+                return qp.solve(self.kin, tasks, mu_tilde, p.regularization, p.torque_limits)
             except QPError as err:
                 self.stats.qp_failures += 1
                 self.message = str(err)
@@ -335,8 +358,8 @@ class Walker:
         q, v = self.sim.state()
         self.kin.update(q, v)
         t1 = clock()
-        contacts = self.sim.foot_contacts(  # of the last physics step
-            {s: self.kin.position(self.robot.foot_frame_id[s]) for s in M.SIDES})
+        feet = {s: self.kin.position(self.robot.foot_frame_id[s]) for s in M.SIDES}
+        force_z = self.sim.foot_vertical_forces_n(feet)  # of the last physics step
         if self._check_fall(q, v):
             return
         spec = self.spec
@@ -344,13 +367,13 @@ class Walker:
         if self.phase_time >= spec.duration_s - 1e-9:
             side = spec.phase.swing_side
             overdue = self.phase_time - spec.duration_s
-            landed = side is not None and contacts[side].force_world_n[2] > TOUCHDOWN_FORCE_N
+            landed = side is not None and force_z[side] > TOUCHDOWN_FORCE_N
             if side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
                 self._advance_phase()
         com_ref, foot_refs = self._references()
-        terms = self.task_terms(com_ref, foot_refs)
+        tasks = self.task_stack(com_ref, foot_refs)
         t2 = clock()
-        sol = self._solve(terms)
+        sol = self._solve(tasks)
         t3 = clock()
         if sol is None:
             self._hold_ticks += 1
@@ -373,12 +396,10 @@ class Walker:
         if self._log_enabled:
             # Desired and actual at the same instant; actual = DART's state (q, v read from
             # DART this tick) through forward kinematics.
-            kin, robot = self.kin, self.robot
+            kin = self.kin
             self.log.append(
                 self.sim.time_s, self.spec.phase, com_ref.position, kin.com,
-                {s: foot_refs[s].position for s in M.SIDES},
-                {s: kin.position(robot.foot_frame_id[s]) for s in M.SIDES},
-                {s: contacts[s].force_world_n[2] for s in M.SIDES},
+                {s: foot_refs[s].position for s in M.SIDES}, feet, force_z,
                 solve_us, status, iters, tau)
         t4 = clock()
         self.sim.step(tau)
