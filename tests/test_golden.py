@@ -21,10 +21,14 @@ from walking.walker import Walker
 GOLDEN_DIR = Path(__file__).parent / "golden"
 # preset -> (simulated seconds, tolerance [m]). DART's results depend at the last bit on
 # heap layout (contact order: the same run launched with stdout to a file or to a pipe
-# differs by 1 ulp). The calm gait stays identical; seed-feasible, saturating its ankles,
-# amplifies that to about 2e-5 m within 2 s (measured). A real behaviour change moves
-# these trajectories by millimetres.
-CASES = {"classroom": (3.0, 1e-6), "seed-feasible": (2.0, 1e-4)}
+# differs by 1 ulp), and a reordered sum in the loop changes bits too. The calm gait stays
+# identical to 1e-9 m. seed-feasible, saturating its ankles, does not: a 1-ulp change of
+# its regularization leaves the first 1.5 s unchanged to 1e-9 m, then moves a foot by
+# 2e-6 m at 1.55 s and 3e-4 m at 1.85 s (measured). Its window ends before that, so that
+# only a real change can fail it. A real change, even a small one, shows: 1% more CoM
+# stiffness moves the classroom CoM by 2e-5 m, 20 times its tolerance
+# (test_golden_detects_a_small_change).
+CASES = {"classroom": (3.0, 1e-6), "seed-feasible": (1.5, 1e-4)}
 SAMPLE_EVERY_TICKS = 50
 
 
@@ -65,6 +69,19 @@ def test_golden_trajectory(preset):
     for key in ("com", "left", "right"):
         err = np.abs(np.array(now[key]) - np.array(golden[key])).max()
         assert err < tolerance, f"{key} differs from the golden run by {err:.2e} m"
+
+
+@pytest.mark.slow
+def test_golden_detects_a_small_change():
+    """A 1% change of one gain moves the classroom walk well beyond the tolerance: the
+    comparison can fail."""
+    golden = json.loads((GOLDEN_DIR / "classroom.json").read_text())
+    p = PRESETS["classroom"]
+    w = Walker(p.replace(kp_com=p.kp_com * 1.01))
+    for _ in range(int(round(CASES["classroom"][0] * 1000))):
+        w.tick()
+    com = w.log.arrays()["com"][::SAMPLE_EVERY_TICKS]
+    assert np.abs(com - np.array(golden["com"])).max() > 10 * CASES["classroom"][1]
 
 
 if __name__ == "__main__":

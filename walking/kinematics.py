@@ -13,12 +13,6 @@ import pinocchio as pin
 from walking.model import RobotModel
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-# -[r]x = [[0, r_z, -r_y], [-r_z, 0, r_x], [r_y, -r_x, 0]]: its nonzero entries, with the
-# component of r and the sign each one takes.
-_SKEW_ROWS = np.array([0, 0, 1, 1, 2, 2])
-_SKEW_COLS = np.array([1, 2, 0, 2, 0, 1])
-_SKEW_SRC = np.array([2, 1, 2, 0, 1, 0])
-_SKEW_SIGN = np.array([1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 
 
 class Kinematics:
@@ -100,26 +94,20 @@ class Kinematics:
         return a
 
     def point_jacobians(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
-        """Linear Jacobians of points fixed in a frame, stacked: (3k) x nv."""
-        return self.points_jacobian((frame_id,), points_local_m)
+        """Linear Jacobians of points fixed in a frame, stacked: (3k) x nv.
 
-    def points_jacobian(self, frame_ids: tuple[int, ...], points_local_m: np.ndarray
-                        ) -> np.ndarray:
-        """Linear Jacobians of the same local points in each of several frames, stacked
-        frame by frame: (3 k len(frame_ids)) x nv.
-
-        v_p = v_o + omega x r = v_o - [r]x omega, with r = R p_local (world axes): per
-        frame, one product of the stacked -[r_i]x (3k x 3) with the angular rows.
+        v_p = v_o + omega x r = v_o - [r]x omega, with r = R p_local (world axes).
         """
-        nf, k, nv = len(frame_ids), len(points_local_m), self.robot.nv
-        J = np.array([self.jacobian(f) for f in frame_ids])  # (nf, 6, nv)
-        R = np.array([self.rotation(f) for f in frame_ids])  # (nf, 3, 3)
-        r = points_local_m @ R.transpose(0, 2, 1)  # (nf, k, 3)
-        skew = np.zeros((nf, k, 3, 3))  # -[r]x
-        skew[:, :, _SKEW_ROWS, _SKEW_COLS] = r[:, :, _SKEW_SRC] * _SKEW_SIGN
-        out = (skew.reshape(nf, 3 * k, 3) @ J[:, 3:]).reshape(nf, k, 3, nv)
-        out += J[:, None, :3]
-        return out.reshape(3 * k * nf, nv)
+        J = self.jacobian(frame_id)
+        r = points_local_m @ self.rotation(frame_id).T  # (k, 3)
+        J_lin, J_ang = J[:3], J[3:]
+        # -[r]x J_ang, row by row: (r_z w_y - r_y w_z, r_x w_z - r_z w_x, r_y w_x - r_x w_y)
+        cross = np.empty((len(r), 3, J.shape[1]))
+        cross[:, 0] = r[:, 2, None] * J_ang[1] - r[:, 1, None] * J_ang[2]
+        cross[:, 1] = r[:, 0, None] * J_ang[2] - r[:, 2, None] * J_ang[0]
+        cross[:, 2] = r[:, 1, None] * J_ang[0] - r[:, 0, None] * J_ang[1]
+        cross += J_lin
+        return cross.reshape(3 * len(r), J.shape[1])
 
     def points_world(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
         oMf = self.data.oMf[frame_id]

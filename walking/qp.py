@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import proxsuite
 
+from walking import kernels
 from walking.contacts import ROWS_PER_POINT, contact_points_local, friction_pyramid
 from walking.errors import QPError
 from walking.kinematics import Kinematics
@@ -103,6 +104,11 @@ class WholeBodyQP:
         self._u_box = np.full(self.n, QP_BIG)
         self._diag = np.diag_indices(self.n)
         self._no_limit = np.full(self.na, QP_BIG)
+        self._Jc = np.zeros((self.nf, self.nv))
+        # The torque-limit rows of the reduced QP (views, filled by the kernel).
+        self._B = self._C[self.n_friction:]
+        self._l_tau = self._l[self.n_friction:]
+        self._u_tau = self._u[self.n_friction:]
 
     def _set_friction(self, mu_tilde: float) -> None:
         if self._mu_tilde == mu_tilde:
@@ -114,10 +120,18 @@ class WholeBodyQP:
         self._mu_tilde = mu_tilde
 
     def contact_jacobian(self, kin: Kinematics) -> np.ndarray:
-        """Stacked linear Jacobians of all contact points, (3k) x nv."""
-        if not self.contact_sides:
-            return np.zeros((0, self.nv))
-        return kin.points_jacobian(self._foot_frames, self.points_local)
+        """Stacked linear Jacobians of all contact points, (3k) x nv (a new array)."""
+        return self._fill_contact_jacobian(kin).copy()
+
+    def _fill_contact_jacobian(self, kin: Kinematics) -> np.ndarray:
+        """The contact Jacobian in this QP's buffer (overwritten at the next call)."""
+        frames = self._foot_frames
+        if not frames:
+            return self._Jc
+        kernels.contact_jacobian(np.array([kin.jacobian(f) for f in frames]),
+                                 np.array([kin.rotation(f) for f in frames]),
+                                 self.points_local, self._Jc)
+        return self._Jc
 
     def solve(self, kin: Kinematics, tasks: TaskStack | list[TaskTerm], mu_tilde: float,
               regularization: float, torque_limits: bool) -> QPSolution:
@@ -125,47 +139,34 @@ class WholeBodyQP:
         nv, na, f0 = self.nv, self.na, self._f0
         stack = tasks if isinstance(tasks, TaskStack) else stack_terms(tasks)
         M, h = kin.M, kin.h
-        Jc = self.contact_jacobian(kin)
-        # Q = sum_i w_i W_i^T W_i + r I and q = -sum_i w_i W_i^T t_i, with W_i = [J_i 0]:
-        # one product of the stacked sqrt(w_i) J_i.
-        sqrt_w = stack.sqrt_weight
-        W = stack.jacobian * sqrt_w[:, None]
-        target = stack.target * sqrt_w
-        H = self._H
-        g = self._g
-        H.fill(0.0)
-        g.fill(0.0)
-        H[:nv, :nv] = W.T @ W
-        g[:nv] = -(W.T @ target)
-        H[self._diag] += regularization
+        Jc = self._fill_contact_jacobian(kin)
         self._set_friction(mu_tilde)
         tau_max = self.robot.effort_limit_nm if torque_limits else self._no_limit
-        A, b = self._A, self._b
-        JcT = Jc.T
+        H, g, A, b = self._H, self._g, self._A, self._b
         if self.eliminate_torques:
-            # u = B x + h_a with B = [M_a, -J_a^T]
-            B = self._C[self.n_friction:]
-            B[:, :nv] = M[NV_BASE:]
-            np.negative(JcT[NV_BASE:], out=B[:, f0:])
-            h_a = h[NV_BASE:]
-            H += regularization * (B.T @ B)
-            g += regularization * (B.T @ h_a)
-            A[:, :nv] = M[:NV_BASE]
-            np.negative(JcT[:NV_BASE], out=A[:, f0:])
-            np.negative(h[:NV_BASE], out=b)
-            np.subtract(-tau_max, h_a, out=self._l[self.n_friction:])
-            np.subtract(tau_max, h_a, out=self._u[self.n_friction:])
+            total = kernels.reduced_qp_data(
+                stack.jacobian, stack.target, stack.sqrt_weight, M, h, Jc, regularization,
+                tau_max, H, g, A, b, self._B, self._l_tau, self._u_tau)
             box = {}
         else:
+            # The method's form, in numpy (the reference the reduced QP is tested against).
+            sqrt_w = stack.sqrt_weight
+            W = stack.jacobian * sqrt_w[:, None]
+            H.fill(0.0)
+            g.fill(0.0)
+            H[:nv, :nv] = W.T @ W
+            g[:nv] = -(W.T @ (stack.target * sqrt_w))
+            H[self._diag] += regularization
             A[:, :nv] = M
             A[NV_BASE:, nv:nv + na] = -np.eye(na)
-            A[:, f0:] = -JcT
+            A[:, f0:] = -Jc.T
             b[:] = -h
             self._l_box[nv:nv + na] = -tau_max
             self._u_box[nv:nv + na] = tau_max
             box = {"l_box": self._l_box, "u_box": self._u_box}
-        # A NaN or inf anywhere in the data makes these sums non-finite.
-        if not math.isfinite(H.sum() + g.sum() + b.sum()):
+            total = H.sum() + g.sum() + b.sum()
+        # A NaN or inf anywhere in the data makes the sum non-finite.
+        if not math.isfinite(total):
             raise QPError("NON_FINITE", "non-finite QP data (state or task targets)")
         start = time.perf_counter()
         if not self._initialized:
@@ -185,7 +186,7 @@ class WholeBodyQP:
         dv = x[:nv]
         f = x[f0:]
         if self.eliminate_torques:
-            tau = M[NV_BASE:] @ dv + h[NV_BASE:] - JcT[NV_BASE:] @ f
+            tau = kernels.reduced_qp_torques(M, h, Jc, dv, f)
         else:
             tau = x[nv:nv + na].copy()
         return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(info.iter), solve_us)

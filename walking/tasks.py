@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from walking import kernels
 from walking.kinematics import Kinematics
 from walking.model import NQ_BASE, NV_BASE
 from walking.trajectories import Reference
@@ -149,11 +150,6 @@ class WalkingTasks:
         self.jacobian[21:] = _joint_selection(robot.na, robot.nv)
         self.target = np.zeros(m)
         self.error = np.zeros(m)
-        self._velocity = np.zeros(m)
-        self._drift = np.zeros(m)  # the posture rows have none
-        self._ref_velocity = np.zeros(m)  # nonzero on the CoM and foot translation rows
-        self._feedforward = np.zeros(m)
-        self._tmp = np.zeros(m)
         self._gains: tuple[float, ...] = ()
         self._kp = np.zeros(m)
         self._kd = np.zeros(m)
@@ -198,40 +194,18 @@ class WalkingTasks:
         self._set_gains(*gains)
         self._set_weights(weights)
         lf, rf, chest, pelvis = self._frames
-        J, e, vel, drift = self.jacobian, self.error, self._velocity, self._drift
-        J[0:3] = kin.J_com
-        J[3:9] = kin.jacobian(lf)
-        J[9:15] = kin.jacobian(rf)
-        J[15:18] = kin.jacobian(chest)[3:]
-        J[18:21] = kin.jacobian(pelvis)[3:]
         left, right = foot_refs["left"], foot_refs["right"]
-        np.subtract(com_ref.position, kin.com, out=e[0:3])
-        np.subtract(left.position, kin.position(lf), out=e[3:6])
-        e[6:9] = orientation_error(foot_rotations_desired["left"], kin.rotation(lf))
-        np.subtract(right.position, kin.position(rf), out=e[9:12])
-        e[12:15] = orientation_error(foot_rotations_desired["right"], kin.rotation(rf))
-        e[15:18] = orientation_error(chest_rotation_desired, kin.rotation(chest))
-        e[18:21] = orientation_error(pelvis_rotation_desired, kin.rotation(pelvis))
-        np.subtract(q_reference[NQ_BASE:], kin.q[NQ_BASE:], out=e[21:])
-        np.matmul(J, kin.v, out=vel)  # every task's velocity: J v
-        drift[0:3] = kin.com_drift
-        drift[3:9] = kin.drift(lf)
-        drift[9:15] = kin.drift(rf)
-        drift[15:18] = kin.drift(chest)[3:]
-        drift[18:21] = kin.drift(pelvis)[3:]
-        ref_vel, ff = self._ref_velocity, self._feedforward
-        ref_vel[0:3] = com_ref.velocity
-        ref_vel[3:6] = left.velocity
-        ref_vel[9:12] = right.velocity
-        ff[0:3] = com_ref.acceleration
-        ff[3:6] = left.acceleration
-        ff[9:12] = right.acceleration
-        # target = (ff + kp e + kd (v_ref - v)) - drift, as desired_acceleration computes it
-        t, tmp = self.target, self._tmp
-        np.multiply(self._kp, e, out=t)
-        t += ff
-        np.subtract(ref_vel, vel, out=tmp)
-        tmp *= self._kd
-        t += tmp
-        t -= drift
+        references = np.array((com_ref.position, com_ref.velocity, com_ref.acceleration,
+                               left.position, left.velocity, left.acceleration,
+                               right.position, right.velocity, right.acceleration))
+        kernels.walking_task_rows(
+            kin.J_com, kin.com, kin.com_drift,
+            (kin.jacobian(lf), kin.jacobian(rf)), (kin.position(lf), kin.position(rf)),
+            (kin.rotation(lf), kin.rotation(rf), kin.rotation(chest), kin.rotation(pelvis)),
+            (foot_rotations_desired["left"], foot_rotations_desired["right"],
+             chest_rotation_desired, pelvis_rotation_desired),
+            (kin.drift(lf), kin.drift(rf), kin.drift(chest), kin.drift(pelvis)),
+            kin.jacobian(chest), kin.jacobian(pelvis), references,
+            q_reference[NQ_BASE:], kin.q[NQ_BASE:], kin.v, self._kp, self._kd,
+            self.jacobian, self.error, self.target)
         return self.stack

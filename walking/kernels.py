@@ -1,0 +1,200 @@
+"""Compiled per-tick kernels (numba): the QP's data and the task targets.
+
+At 1 kHz the loop's cost was not arithmetic but the number of numpy calls: each costs a
+microsecond or more once the physics step has run in between (cold caches), and
+assembling the QP took about 25 of them. Each kernel here replaces such a sequence with
+one call. The readable numpy definitions stay where they are (walking.tasks'
+TaskTerm functions, walking.qp's full QP), and tests check that the kernels compute the
+same numbers.
+
+Compiled once per machine and cached next to this file (numba's `cache=True`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+NV_BASE = 6  # walking.model.NV_BASE (the kernels do not import the model)
+
+
+@njit(cache=True)
+def contact_jacobian(J_feet: np.ndarray, R_feet: np.ndarray, points_local_m: np.ndarray,
+                     out: np.ndarray) -> None:
+    """Linear Jacobians of the contact points, foot by foot, into `out` (3 k n_feet, nv).
+
+    v_p = v_o + omega x r with r = R p_local (world axes); J_feet are the feet's
+    LOCAL_WORLD_ALIGNED Jacobians (n_feet, 6, nv), rows (linear, angular).
+    """
+    n_feet, nv = J_feet.shape[0], J_feet.shape[2]
+    k = points_local_m.shape[0]
+    for f in range(n_feet):
+        R = R_feet[f]
+        for i in range(k):
+            p = points_local_m[i]
+            rx = R[0, 0] * p[0] + R[0, 1] * p[1] + R[0, 2] * p[2]
+            ry = R[1, 0] * p[0] + R[1, 1] * p[1] + R[1, 2] * p[2]
+            rz = R[2, 0] * p[0] + R[2, 1] * p[1] + R[2, 2] * p[2]
+            row = 3 * (f * k + i)
+            for c in range(nv):
+                wx, wy, wz = J_feet[f, 3, c], J_feet[f, 4, c], J_feet[f, 5, c]
+                out[row, c] = J_feet[f, 0, c] + (wy * rz - wz * ry)
+                out[row + 1, c] = J_feet[f, 1, c] + (wz * rx - wx * rz)
+                out[row + 2, c] = J_feet[f, 2, c] + (wx * ry - wy * rx)
+
+
+@njit(cache=True)
+def reduced_qp_data(J_tasks: np.ndarray, target: np.ndarray, sqrt_weight: np.ndarray,
+                    M: np.ndarray, h: np.ndarray, Jc: np.ndarray, regularization: float,
+                    tau_max: np.ndarray, H: np.ndarray, g: np.ndarray, A: np.ndarray,
+                    b: np.ndarray, B: np.ndarray, l_tau: np.ndarray, u_tau: np.ndarray
+                    ) -> float:
+    """Fill the reduced QP (walking.qp: x = [dv, f], u eliminated) in place.
+
+    H = W^T W + r I + r B^T B, g = -W^T t + r B^T h_a with W, t the tasks scaled by
+    sqrt(weight) and B = [M_a, -J_a^T] (u = B x + h_a); A = [M_b, -J_b^T], b = -h_b;
+    -tau_max - h_a <= B x <= tau_max - h_a. Returns the sum of H, g and b: finite
+    exactly when all of them are.
+    """
+    nv = M.shape[0]
+    n = H.shape[0]
+    f0 = nv
+    W = J_tasks * sqrt_weight.reshape(-1, 1)
+    t = target * sqrt_weight
+    H[:, :] = 0.0
+    g[:] = 0.0
+    H[:nv, :nv] = W.T @ W
+    g[:nv] = -(W.T @ t)
+    for i in range(n):
+        H[i, i] += regularization
+    B[:, :nv] = M[NV_BASE:]
+    B[:, f0:] = -Jc[:, NV_BASE:].T
+    h_a = h[NV_BASE:]
+    H += regularization * (B.T @ B)
+    g += regularization * (B.T @ h_a)
+    A[:, :nv] = M[:NV_BASE]
+    A[:, f0:] = -Jc[:, :NV_BASE].T
+    b[:] = -h[:NV_BASE]
+    l_tau[:] = -tau_max - h_a
+    u_tau[:] = tau_max - h_a
+    return H.sum() + g.sum() + b.sum()
+
+
+@njit(cache=True)
+def reduced_qp_torques(M: np.ndarray, h: np.ndarray, Jc: np.ndarray, dv: np.ndarray,
+                       f: np.ndarray) -> np.ndarray:
+    """u = M_a dv + h_a - J_a^T f: the torques of a reduced-QP solution."""
+    nv, nf = M.shape[0], f.shape[0]
+    tau = np.empty(nv - NV_BASE)
+    for i in range(nv - NV_BASE):
+        row = NV_BASE + i
+        s = h[row]
+        for j in range(nv):
+            s += M[row, j] * dv[j]
+        for k in range(nf):
+            s -= Jc[k, row] * f[k]
+        tau[i] = s
+    return tau
+
+
+# Below this rotation angle [rad] log3 uses the series of theta / (2 sin theta).
+_LOG3_SMALL_RAD = 1e-4
+# Above pi minus this [rad] the axis comes from the symmetric part of R (sin theta ~ 0).
+_LOG3_NEAR_PI_RAD = 1e-3
+
+
+@njit(cache=True)
+def log3(R: np.ndarray) -> np.ndarray:
+    """The rotation vector theta * axis of a rotation matrix, theta in [0, pi]
+    (pinocchio.log3's result, computed in a kernel)."""
+    out = np.empty(3)
+    cos_theta = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    theta = np.arccos(cos_theta)
+    vx, vy, vz = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]  # 2 sin(theta) axis
+    if theta < _LOG3_SMALL_RAD:
+        k = 0.5 * (1.0 + theta * theta / 6.0)
+        out[0], out[1], out[2] = k * vx, k * vy, k * vz
+        return out
+    if theta < np.pi - _LOG3_NEAR_PI_RAD:
+        k = theta / (2.0 * np.sin(theta))
+        out[0], out[1], out[2] = k * vx, k * vy, k * vz
+        return out
+    # Near pi: R = cos I + (1 - cos) a a^T + sin [a]x; the largest a_i from the diagonal,
+    # the others from the symmetric off-diagonal terms, the sign from the skew part.
+    one_minus = 1.0 - cos_theta
+    i = 0
+    for j in range(1, 3):
+        if R[j, j] > R[i, i]:
+            i = j
+    axis = np.empty(3)
+    axis[i] = np.sqrt(max(0.0, (R[i, i] - cos_theta) / one_minus))
+    for j in range(3):
+        if j != i:
+            axis[j] = (R[i, j] + R[j, i]) / (2.0 * one_minus * axis[i])
+    if axis[0] * vx + axis[1] * vy + axis[2] * vz < 0.0:
+        axis = -axis
+    axis /= np.sqrt(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2)
+    return theta * axis
+
+
+@njit(cache=True)
+def walking_task_rows(J_com, com, com_drift, feet_J, feet_position, frames_rotation,
+                      rotations_desired, frames_drift, chest_J, pelvis_J, references,
+                      q_reference_a, q_a, v, kp, kd, J_out, error_out, target_out) -> None:
+    """Fill the rows of walking.tasks.WalkingTasks in place.
+
+    Rows: CoM (3), left foot pose (6), right foot pose (6), chest orientation (3), pelvis
+    orientation (3), posture (na, whose Jacobian rows J_out already holds). Per row,
+    target = (kp e + a_ff + kd (v_ref - J v)) - drift, the expression of
+    walking.tasks.desired_acceleration.
+
+    Args:
+        feet_J, feet_position: (left, right) Jacobians (6, nv) and origins.
+        frames_rotation, rotations_desired, frames_drift: (left, right, chest, pelvis).
+        references: (9, 3), position, velocity and acceleration of the CoM, the left
+            foot and the right foot, in that order.
+    """
+    ref_velocity = np.zeros(J_out.shape[0])
+    feedforward = np.zeros(J_out.shape[0])
+    drift = np.zeros(J_out.shape[0])
+    e = error_out
+    J_out[0:3] = J_com
+    for i in range(3):
+        e[i] = references[0, i] - com[i]
+        ref_velocity[i] = references[1, i]
+        feedforward[i] = references[2, i]
+        drift[i] = com_drift[i]
+    for foot in range(2):
+        r0 = 3 + 6 * foot
+        J_out[r0:r0 + 6] = feet_J[foot]
+        ref = 3 + 3 * foot  # this foot's position, velocity, acceleration references
+        for i in range(3):
+            e[r0 + i] = references[ref, i] - feet_position[foot][i]
+            ref_velocity[r0 + i] = references[ref + 1, i]
+            feedforward[r0 + i] = references[ref + 2, i]
+        e[r0 + 3:r0 + 6] = log3(_times_transpose(rotations_desired[foot], frames_rotation[foot]))
+        drift[r0:r0 + 6] = frames_drift[foot]
+    J_out[15:18] = chest_J[3:]
+    J_out[18:21] = pelvis_J[3:]
+    for k in range(2):
+        r0 = 15 + 3 * k
+        e[r0:r0 + 3] = log3(_times_transpose(rotations_desired[2 + k], frames_rotation[2 + k]))
+        drift[r0:r0 + 3] = frames_drift[2 + k][3:]
+    na = q_a.shape[0]
+    for i in range(na):
+        e[21 + i] = q_reference_a[i] - q_a[i]
+    velocity = J_out @ v
+    for i in range(J_out.shape[0]):
+        t = kp[i] * e[i] + feedforward[i]
+        t += kd[i] * (ref_velocity[i] - velocity[i])
+        target_out[i] = t - drift[i]
+
+
+@njit(cache=True)
+def _times_transpose(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B^T for 3 x 3 matrices."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[j, 0] + A[i, 1] * B[j, 1] + A[i, 2] * B[j, 2]
+    return out
