@@ -96,3 +96,57 @@ def test_reduced_qp_kernel_matches_numpy(robot, rng, sides):
     assert np.allclose(qp._l_tau, -tau_max - kin.h[M.NV_BASE:], atol=1e-12)
     assert np.allclose(qp._u_tau, tau_max - kin.h[M.NV_BASE:], atol=1e-12)
     assert f0 == nv
+
+
+def test_state_conversion_matches_model(robot, rng):
+    for angle_rad in (0.0, 1e-13, 0.4, 3.0):
+        q, v = random_state(robot, rng)
+        rotvec = random_rotation(rng, angle_rad)
+        q[3:7] = pin.Quaternion(rotvec).coeffs()  # (x, y, z, w)
+        q_dart = M.q_pin_to_dart(q)
+        v_dart = M.v_pin_to_dart(v, M.base_rotation_from_q_pin(q))
+        q_fast, v_fast = kernels.dart_to_pinocchio_state(q_dart, v_dart)
+        q_ref = M.q_dart_to_pin(q_dart)
+        assert np.allclose(q_fast, q_ref, atol=1e-12)
+        assert np.allclose(v_fast, M.v_dart_to_pin(v_dart, M.base_rotation_from_q_pin(q_ref)),
+                           atol=1e-12)
+
+
+def test_symmetrize_upper(rng):
+    A = rng.normal(size=(7, 7))
+    expected = np.triu(A) + np.triu(A, 1).T
+    kernels.symmetrize_upper(A)
+    assert np.array_equal(A, expected)
+
+
+def test_hermite_kernel_matches_basis(rng):
+    control = rng.normal(size=(4, 3))
+    T = 0.37
+    for t in (-0.1, 0.0, 0.1, 0.2, T, 0.5):
+        got = kernels.hermite_evaluate(control, T, t)
+        if t < 0 or t > T:
+            assert np.array_equal(got[0], control[0 if t < 0 else 2])
+            assert not got[1:].any()
+            continue
+        s = t / T
+        basis = np.array([[2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2,
+                           s**3 - s**2],
+                          [6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s,
+                           3 * s**2 - 2 * s],
+                          [12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2]])
+        expected = basis @ control * np.array([[1.0], [1 / T], [1 / T**2]])
+        assert np.allclose(got, expected, atol=1e-12)
+    ts = np.linspace(-0.1, 0.5, 13)
+    assert np.allclose(kernels.hermite_positions(control, T, ts),
+                       [kernels.hermite_evaluate(control, T, t)[0] for t in ts])
+
+
+def test_foot_vertical_forces_match_foot_contacts():
+    w = walker_mid_walk("classroom", 1100)  # single support: both feet and their contacts
+    for _ in range(300):
+        w.tick()
+        feet = {s: w.kin.position(w.robot.foot_frame_id[s]) for s in M.SIDES}
+        fast = w.sim.foot_vertical_forces_n(feet)
+        full = w.sim.foot_contacts(feet)
+        for s in M.SIDES:
+            assert fast[s] == pytest.approx(full[s].force_world_n[2], rel=1e-12, abs=1e-9)

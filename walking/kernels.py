@@ -198,3 +198,106 @@ def _times_transpose(A: np.ndarray, B: np.ndarray) -> np.ndarray:
         for j in range(3):
             out[i, j] = A[i, 0] * B[j, 0] + A[i, 1] * B[j, 1] + A[i, 2] * B[j, 2]
     return out
+
+
+@njit(cache=True)
+def _hermite_at(control: np.ndarray, duration_s: float, t: float, out: np.ndarray) -> None:
+    """Rows position, velocity, acceleration of a cubic Hermite segment at time t into
+    `out` (3, d); held (zero velocity and acceleration) outside [0, duration_s].
+
+    control: rows p0, m0 = v0 T, p1, m1 = v1 T. On s = t / T the basis is
+    h00 = 2s^3 - 3s^2 + 1, h10 = s^3 - 2s^2 + s, h01 = -2s^3 + 3s^2, h11 = s^3 - s^2;
+    p = H(s), p' = H'(s) / T, p'' = H''(s) / T^2.
+    """
+    T = duration_s
+    d = control.shape[1]
+    if t < 0.0 or t > T:
+        end = 0 if t < 0.0 else 2
+        for j in range(d):
+            out[0, j] = control[end, j]
+            out[1, j] = 0.0
+            out[2, j] = 0.0
+        return
+    s = t / T
+    s2, s3 = s * s, s * s * s
+    basis = ((2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2),
+             (6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s),
+             (12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2))
+    scale = (1.0, 1.0 / T, 1.0 / (T * T))
+    for row in range(3):
+        b = basis[row]
+        for j in range(d):
+            out[row, j] = (b[0] * control[0, j] + b[1] * control[1, j] + b[2] * control[2, j]
+                           + b[3] * control[3, j]) * scale[row]
+
+
+@njit(cache=True)
+def hermite_evaluate(control: np.ndarray, duration_s: float, t: float) -> np.ndarray:
+    """(3, d): position, velocity and acceleration at t (see _hermite_at)."""
+    out = np.empty((3, control.shape[1]))
+    _hermite_at(control, duration_s, t, out)
+    return out
+
+
+@njit(cache=True)
+def hermite_positions(control: np.ndarray, duration_s: float, ts: np.ndarray) -> np.ndarray:
+    """(len(ts), d): positions at many times (held outside [0, duration_s])."""
+    out = np.empty((ts.shape[0], control.shape[1]))
+    tmp = np.empty((3, control.shape[1]))
+    for i in range(ts.shape[0]):
+        _hermite_at(control, duration_s, ts[i], tmp)
+        out[i] = tmp[0]
+    return out
+
+
+# Below this rotation angle [rad] the base quaternion is the identity (walking.model).
+_ROTVEC_ZERO_RAD = 1e-12
+
+
+@njit(cache=True)
+def dart_to_pinocchio_state(q_dart: np.ndarray, v_dart: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """DART's free-floating state to Pinocchio's, as walking.model.q_dart_to_pin and
+    v_dart_to_pin compute it, in one call.
+
+    q: [log3(R), p, joints] -> [p, quat xyzw, joints] (theta = |a|, q = (a/theta
+    sin(theta/2), cos(theta/2))); v: [omega_world, v_world, joints] ->
+    [R^T v_world, R^T omega_world, joints].
+    """
+    q = np.empty(q_dart.shape[0] + 1)
+    v = v_dart.copy()
+    ax, ay, az = q_dart[0], q_dart[1], q_dart[2]
+    theta = np.sqrt(ax * ax + ay * ay + az * az)
+    if theta < _ROTVEC_ZERO_RAD:
+        x = y = z = 0.0
+        w = 1.0
+    else:
+        s = np.sin(theta / 2.0) / theta
+        x, y, z, w = ax * s, ay * s, az * s, np.cos(theta / 2.0)
+    q[0:3] = q_dart[3:6]
+    q[3], q[4], q[5], q[6] = x, y, z, w
+    q[7:] = q_dart[6:]
+    # R (world <- base) of the unit quaternion (x, y, z, w).
+    R = np.empty((3, 3))
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - z * w)
+    R[0, 2] = 2 * (x * z + y * w)
+    R[1, 0] = 2 * (x * y + z * w)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - x * w)
+    R[2, 0] = 2 * (x * z - y * w)
+    R[2, 1] = 2 * (y * z + x * w)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+    for i in range(3):
+        v[i] = R[0, i] * v_dart[3] + R[1, i] * v_dart[4] + R[2, i] * v_dart[5]
+        v[3 + i] = R[0, i] * v_dart[0] + R[1, i] * v_dart[1] + R[2, i] * v_dart[2]
+    return q, v
+
+
+@njit(cache=True)
+def symmetrize_upper(M: np.ndarray) -> None:
+    """Copy the upper triangle of a square matrix onto its lower one, in place."""
+    n = M.shape[0]
+    for i in range(n):
+        for j in range(i):
+            M[i, j] = M[j, i]

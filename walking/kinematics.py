@@ -10,13 +10,18 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from walking import kernels
 from walking.model import RobotModel
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class Kinematics:
-    """Mass matrix, nonlinear terms, CoM and frame quantities at (q, v)."""
+    """Mass matrix, nonlinear terms, CoM and frame quantities at (q, v).
+
+    The arrays (M, h, J_com, com, ...) are views of Pinocchio's data, valid until the
+    next `update`: copy what must outlive the tick.
+    """
 
     def __init__(self, robot: RobotModel) -> None:
         self.robot = robot
@@ -25,7 +30,6 @@ class Kinematics:
         self._zero_a = np.zeros(robot.nv)
         self.q = pin.neutral(robot.model)
         self.v = np.zeros(robot.nv)
-        self._upper = np.triu_indices(robot.nv, 1)
         self._placements: dict[int, np.ndarray] = {}
         self._jacobians: dict[int, np.ndarray] = {}
         self._velocities: dict[int, np.ndarray] = {}
@@ -35,16 +39,15 @@ class Kinematics:
         model, data = self.model, self.data
         self.q, self.v = q, v
         pin.computeAllTerms(model, data, q, v)
-        M = data.M
-        M[self._upper[1], self._upper[0]] = M[self._upper]  # crba fills the upper triangle
-        self.M = M.copy()
-        self.h = data.nle.copy()
-        self.J_com = data.Jcom.copy()
+        self.M = data.M
+        kernels.symmetrize_upper(self.M)  # crba fills the upper triangle only
+        self.h = data.nle
+        self.J_com = data.Jcom
         # CoM drift and frame drifts: forward pass with zero acceleration.
         pin.centerOfMass(model, data, q, v, self._zero_a)
-        self.com = data.com[0].copy()
-        self.com_velocity = data.vcom[0].copy()
-        self.com_drift = data.acom[0].copy()
+        self.com = data.com[0]
+        self.com_velocity = data.vcom[0]
+        self.com_drift = data.acom[0]
         pin.updateFramePlacements(model, data)
         self._placements.clear()
         self._jacobians.clear()
@@ -52,9 +55,6 @@ class Kinematics:
         self._drifts.clear()
 
     # --- frames (each quantity computed once per update) ---
-    def placement(self, frame_id: int) -> pin.SE3:
-        return self.data.oMf[frame_id]
-
     def _homogeneous(self, frame_id: int) -> np.ndarray:
         T = self._placements.get(frame_id)
         if T is None:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import proxsuite
@@ -52,8 +52,7 @@ QP_EPS_PRIMAL_INFEASIBLE = 1e-9
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
-@dataclass(frozen=True)
-class QPSolution:
+class QPSolution(NamedTuple):
     dv: np.ndarray  # (nv,)
     tau_nm: np.ndarray  # (na,) actuated joint torques
     forces_n: np.ndarray  # (k, 3) contact forces at the contact points, world axes
@@ -178,8 +177,9 @@ class WholeBodyQP:
         solve_us = (time.perf_counter() - start) * 1e6
         res = self._qp.results
         info = res.info
-        if info.status != _SOLVED:
-            raise QPError(info.status.name.replace("PROXQP_", ""), f"after {info.iter} iterations")
+        status = info.status
+        if status != _SOLVED:
+            raise QPError(status.name.replace("PROXQP_", ""), f"after {info.iter} iterations")
         x = res.x.copy()  # res.x is a view of the solver's memory
         if not math.isfinite(x.sum()):
             raise QPError("NON_FINITE", "solution has NaN or inf")

@@ -100,3 +100,52 @@ class Series:
             return self._data[: len(self)].copy()
         start = self._n % self._capacity
         return np.concatenate([self._data[start:], self._data[:start]])
+
+
+class SeriesTable:
+    """Several float series that grow together, one row per tick: one write per tick
+    instead of one per series. All rows, or a ring of the last `capacity`."""
+
+    def __init__(self, names: tuple[str, ...], capacity: int | None = None) -> None:
+        self.names = names
+        self._column = {name: i for i, name in enumerate(names)}
+        self._capacity = capacity
+        self._data = np.zeros((capacity if capacity is not None else INITIAL_ROWS, len(names)))
+        self._n = 0  # rows appended in all
+
+    def append(self, row: tuple[float, ...]) -> None:
+        if self._capacity is None:
+            if self._n == len(self._data):
+                self._data = np.concatenate([self._data, np.zeros_like(self._data)])
+            self._data[self._n] = row
+        else:
+            self._data[self._n % self._capacity] = row
+        self._n += 1
+
+    def __len__(self) -> int:
+        return self._n if self._capacity is None else min(self._n, self._capacity)
+
+    def values(self, name: str) -> np.ndarray:
+        """The kept samples of one series, oldest first (a copy)."""
+        col = self._data[:, self._column[name]]
+        if self._capacity is None or self._n <= self._capacity:
+            return col[: len(self)].copy()
+        start = self._n % self._capacity
+        return np.concatenate([col[start:], col[:start]])
+
+    def series(self, name: str) -> ColumnView:
+        return ColumnView(self, name)
+
+
+class ColumnView:
+    """One series of a SeriesTable, read like a Series (len, values)."""
+
+    def __init__(self, table: SeriesTable, name: str) -> None:
+        self._table = table
+        self._name = name
+
+    def __len__(self) -> int:
+        return len(self._table)
+
+    def values(self) -> np.ndarray:
+        return self._table.values(self._name)

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import dartpy as dart
 import numpy as np
-import pinocchio as pin
 
+from walking import kernels
 from walking import model as M
 from walking.errors import ModelError
 
@@ -157,9 +157,8 @@ class DartSim:
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in Pinocchio's conventions, read from DART."""
-        q_dart = self.skel.getPositions()
-        R = pin.exp3(q_dart[:3])
-        return M.q_dart_to_pin(q_dart), M.v_dart_to_pin(self.skel.getVelocities(), R)
+        return kernels.dart_to_pinocchio_state(self.skel.getPositions(),
+                                               self.skel.getVelocities())
 
     # --- stepping ---
     def push(self, force_world_n: np.ndarray, duration_s: float = TIME_STEP_S) -> None:

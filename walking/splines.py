@@ -12,15 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
-def hermite_basis_matrix(s: float) -> np.ndarray:
-    """Rows h, dh/ds, d2h/ds2 of the basis (h00, h10, h01, h11) at s, 3 x 4."""
-    s2, s3 = s * s, s * s * s
-    return np.array([
-        [2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2],
-        [6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s],
-        [12 * s - 6, 6 * s - 4, -12 * s + 6, 6 * s - 2],
-    ])
+from walking import kernels
 
 
 @dataclass(frozen=True)
@@ -37,7 +29,6 @@ class CubicHermite:
     v1: np.ndarray
     duration_s: float
     _control: np.ndarray = field(init=False, repr=False, compare=False)
-    _scale: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not self.duration_s > 0:
@@ -46,22 +37,14 @@ class CubicHermite:
         # Rows p0, m0 = v0 T, p1, m1 = v1 T: the Hermite form's control values.
         object.__setattr__(self, "_control", np.vstack([self.p0, self.v0 * T, self.p1,
                                                         self.v1 * T]))
-        object.__setattr__(self, "_scale", np.array([[1.0], [1.0 / T], [1.0 / (T * T)]]))
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, acceleration) at time t in [0, duration_s]:
-        p = H(s), p' = H'(s) / T, p'' = H''(s) / T^2 with s = t / T."""
-        T = self.duration_s
-        if t < 0.0:
-            return self.p0.copy(), np.zeros_like(self.p0), np.zeros_like(self.p0)
-        if t > T:
-            return self.p1.copy(), np.zeros_like(self.p1), np.zeros_like(self.p1)
-        pos, vel, acc = (hermite_basis_matrix(t / T) @ self._control) * self._scale
+        p = H(s), p' = H'(s) / T, p'' = H''(s) / T^2 with s = t / T (walking.kernels)."""
+        pos, vel, acc = kernels.hermite_evaluate(self._control, self.duration_s, t)
         return pos, vel, acc
 
     def positions(self, ts: np.ndarray) -> np.ndarray:
         """Positions at many times at once (for drawing), (len(ts), 3); held outside."""
-        s = np.clip(np.asarray(ts, dtype=float) / self.duration_s, 0.0, 1.0)[:, None]
-        s2, s3 = s * s, s * s * s
-        basis = np.hstack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2])
-        return basis @ self._control
+        return kernels.hermite_positions(self._control, self.duration_s,
+                                         np.asarray(ts, dtype=float))

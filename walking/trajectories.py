@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -11,8 +12,7 @@ from walking.footsteps import lateral_sign
 from walking.splines import CubicHermite
 
 
-@dataclass(frozen=True)
-class Reference:
+class Reference(NamedTuple):
     """Desired position, velocity and acceleration of a point (world frame, SI)."""
 
     position: np.ndarray

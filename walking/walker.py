@@ -26,7 +26,7 @@ from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
 from walking.params import WalkParams, live_fields, step_fields
 from walking.qp import QPSolution, WholeBodyQP
-from walking.recorder import Recorder, Series
+from walking.recorder import Recorder, Series, SeriesTable
 from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim
 from walking.splines import CubicHermite
 from walking.tasks import (
@@ -63,6 +63,10 @@ TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing
 # contact, the one-foot phase drags on for the whole wait and the stance ankle saturates
 # (measured: the method's geometry fell at every T <= 0.4 s without it).
 TOUCHDOWN_DESCENT_M_S = 0.2
+_DESCENT_M_S = np.array([0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
+_DESCENT_M_S.flags.writeable = False
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -102,9 +106,11 @@ class WalkStats:
     def __init__(self, n_joints: int, history_ticks: int | None = None) -> None:
         self.qp_solve_us = Series(history_ticks)
         self.qp_iterations = Series(history_ticks)
-        self.tick_us = Series(history_ticks)
-        # Per-stage wall time of each tick [us]; "sim_step" is world.step() alone.
-        self.stage_us = {k: Series(history_ticks) for k in STAGES}
+        # Per-stage wall time of each tick [us] ("sim_step" is world.step() alone) and the
+        # whole tick, one row per tick.
+        self.times_us = SeriesTable((*STAGES, "tick"), history_ticks)
+        self.stage_us = {k: self.times_us.series(k) for k in STAGES}
+        self.tick_us = self.times_us.series("tick")
         self.qp_failures = 0
         self.qp_cold_restarts = 0
         self.steps_completed = 0
@@ -178,6 +184,7 @@ class Walker:
         self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
         self._pending_params: WalkParams | None = None
         self._anchor: dict[str, np.ndarray] = {}
+        self._anchor_refs: dict[str, Reference] = {}
         self._com_traj: CubicHermite | None = None
         self._swing: SwingTrajectory | None = None
         self._start_phase()
@@ -258,6 +265,8 @@ class Walker:
         kin = self.kin
         for s in M.SIDES:
             self._anchor[s] = kin.position(self.robot.foot_frame_id[s]).copy()
+        # Feet that do not swing hold where the phase found them.
+        self._anchor_refs = {s: Reference(self._anchor[s], _ZERO3, _ZERO3) for s in M.SIDES}
         kind = {Phase.DSP: "dsp", Phase.STAND: "stand"}.get(spec.phase, "ssp")
         self._com_traj, self._swing = phase_trajectories(
             kind, spec.duration_s, spec.support_side, spec.phase.swing_side,
@@ -283,15 +292,14 @@ class Walker:
         if com_traj is None:
             raise WalkingError("no phase has started")  # _start_phase runs in reset()
         com_ref = Reference(*com_traj.evaluate(min(t, com_traj.duration_s)))
-        zero = np.zeros(3)
-        feet = {s: Reference(self._anchor[s], zero, zero) for s in M.SIDES}
+        feet = dict(self._anchor_refs)
         side = self.spec.phase.swing_side
         if self._swing is not None and side is not None:
             feet[side] = self._swing.evaluate(min(t, self._swing.duration_s))
             overdue = t - self._swing.duration_s
             if overdue > 0:
-                down = np.array([0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
-                feet[side] = Reference(feet[side].position + overdue * down, down, zero)
+                feet[side] = Reference(feet[side].position + overdue * _DESCENT_M_S,
+                                       _DESCENT_M_S, _ZERO3)
         return com_ref, feet
 
     def _weights(self) -> tuple[float, float, float, float, float, float]:
@@ -405,13 +413,9 @@ class Walker:
         self.sim.step(tau)
         t5 = clock()
         self.phase_time += TIME_STEP_S
-        stage = self.stats.stage_us
-        stage["state_and_kinematics"].append((t1 - t0) * 1e6)
-        stage["contacts_fsm_tasks"].append((t2 - t1) * 1e6)
-        stage["qp_build_and_solve"].append((t3 - t2) * 1e6)
-        stage["torques_and_log"].append((t4 - t3) * 1e6)
-        stage["sim_step"].append((t5 - t4) * 1e6)
-        self.stats.tick_us.append((t5 - t0) * 1e6)
+        # In STAGES order, then the whole tick.
+        self.stats.times_us.append(((t1 - t0) * 1e6, (t2 - t1) * 1e6, (t3 - t2) * 1e6,
+                                    (t4 - t3) * 1e6, (t5 - t4) * 1e6, (t5 - t0) * 1e6))
 
     # ------------------------------------------------------------------ faults
     def _declare_fault(self, reason: str) -> None:
@@ -428,13 +432,13 @@ class Walker:
         """Fall detection on the state read from DART this tick (so within one tick of
         the event): non-finite state, pelvis too low or tilted, a non-foot body at the
         ground. Declares the fall and returns True."""
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        if not math.isfinite(q.sum() + v.sum()):  # NaN and inf propagate through sums
             self._declare_fall("non-finite simulation state")
             return True
         kin = self.kin
-        T = kin.placement(self.robot.pelvis_frame_id)
-        height = T.translation[2]
-        tilt = math.acos(max(-1.0, min(1.0, T.rotation[2, 2])))
+        pelvis = self.robot.pelvis_frame_id
+        height = kin.position(pelvis)[2]
+        tilt = math.acos(max(-1.0, min(1.0, kin.rotation(pelvis)[2, 2])))
         if height < FALL_PELVIS_HEIGHT_M:
             self._declare_fall(f"pelvis height {height:.3f} m < {FALL_PELVIS_HEIGHT_M} m")
         elif tilt > FALL_TILT_RAD:
