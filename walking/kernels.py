@@ -56,28 +56,49 @@ def reduced_qp_data(J_tasks: np.ndarray, target: np.ndarray, sqrt_weight: np.nda
     -tau_max - h_a <= B x <= tau_max - h_a. Returns the sum of H, g and b: finite
     exactly when all of them are.
     """
-    nv = M.shape[0]
-    n = H.shape[0]
-    f0 = nv
-    W = J_tasks * sqrt_weight.reshape(-1, 1)
-    t = target * sqrt_weight
-    H[:, :] = 0.0
-    g[:] = 0.0
-    H[:nv, :nv] = W.T @ W
-    g[:nv] = -(W.T @ t)
+    nv, n, m = M.shape[0], H.shape[0], J_tasks.shape[0]
+    na, nf = nv - NV_BASE, n - nv
+    r = regularization
+    W = np.empty((m, nv))
+    t = np.empty(m)
+    for i in range(m):
+        w = sqrt_weight[i]
+        t[i] = target[i] * w
+        for c in range(nv):
+            W[i, c] = J_tasks[i, c] * w
+    for i in range(na):
+        for c in range(nv):
+            B[i, c] = M[NV_BASE + i, c]
+        for k in range(nf):
+            B[i, nv + k] = -Jc[k, NV_BASE + i]
+    WtW = W.T @ W
+    Wtt = W.T @ t
+    BtB = B.T @ B
+    Bth = B.T @ h[NV_BASE:]
+    total = 0.0
     for i in range(n):
-        H[i, i] += regularization
-    B[:, :nv] = M[NV_BASE:]
-    B[:, f0:] = -Jc[:, NV_BASE:].T
-    h_a = h[NV_BASE:]
-    H += regularization * (B.T @ B)
-    g += regularization * (B.T @ h_a)
-    A[:, :nv] = M[:NV_BASE]
-    A[:, f0:] = -Jc[:, :NV_BASE].T
-    b[:] = -h[:NV_BASE]
-    l_tau[:] = -tau_max - h_a
-    u_tau[:] = tau_max - h_a
-    return H.sum() + g.sum() + b.sum()
+        for j in range(n):
+            v = WtW[i, j] if i < nv and j < nv else 0.0
+            if i == j:
+                v += r
+            v += r * BtB[i, j]
+            H[i, j] = v
+            total += v
+        gi = -Wtt[i] if i < nv else 0.0
+        gi += r * Bth[i]
+        g[i] = gi
+        total += gi
+    for i in range(NV_BASE):
+        for c in range(nv):
+            A[i, c] = M[i, c]
+        for k in range(nf):
+            A[i, nv + k] = -Jc[k, i]
+        b[i] = -h[i]
+        total += b[i]
+    for i in range(na):
+        l_tau[i] = -tau_max[i] - h[NV_BASE + i]
+        u_tau[i] = tau_max[i] - h[NV_BASE + i]
+    return total
 
 
 @njit(cache=True)
@@ -301,3 +322,16 @@ def symmetrize_upper(M: np.ndarray) -> None:
     for i in range(n):
         for j in range(i):
             M[i, j] = M[j, i]
+
+
+@njit(cache=True)
+def limit_torques(tau_nm: np.ndarray, limit_nm: np.ndarray, clip: bool,
+                  peak_abs_nm: np.ndarray) -> np.ndarray:
+    """The torques to apply: clipped to +-limit_nm when `clip`; |tau| folded into the
+    running peak `peak_abs_nm` (in place)."""
+    out = tau_nm.copy()
+    for i in range(out.shape[0]):
+        if clip:
+            out[i] = min(max(out[i], -limit_nm[i]), limit_nm[i])
+        peak_abs_nm[i] = max(peak_abs_nm[i], abs(out[i]))
+    return out

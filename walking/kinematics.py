@@ -2,7 +2,7 @@
 
 All frame quantities are LOCAL_WORLD_ALIGNED: the velocity of the frame's origin and its
 angular velocity, both in world axes. Drift terms are the accelerations at dv = 0
-(J_dot v, "classical" for the linear part), from a forward pass with zero acceleration.
+(J_dot v, "classical" for the linear part), from computeAllTerms' forward pass.
 """
 
 from __future__ import annotations
@@ -27,7 +27,6 @@ class Kinematics:
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
-        self._zero_a = np.zeros(robot.nv)
         self.q = pin.neutral(robot.model)
         self.v = np.zeros(robot.nv)
         self._placements: dict[int, np.ndarray] = {}
@@ -43,8 +42,9 @@ class Kinematics:
         kernels.symmetrize_upper(self.M)  # crba fills the upper triangle only
         self.h = data.nle
         self.J_com = data.Jcom
-        # CoM drift and frame drifts: forward pass with zero acceleration.
-        pin.centerOfMass(model, data, q, v, self._zero_a)
+        # computeAllTerms' forward pass leaves the accelerations at dv = 0 in data.a (the
+        # frame drifts); the CoM's follows from them without another pass.
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         self.com = data.com[0]
         self.com_velocity = data.vcom[0]
         self.com_drift = data.acom[0]

@@ -92,7 +92,7 @@ class DartSim:
         self._ground = self._make_ground(ground_friction)
         self.world.addSkeleton(self._ground)
         self._pelvis = skel.getBodyNode(M.PELVIS_FRAME)
-        self._zeros6 = np.zeros(6)
+        self._forces = np.zeros(skel.getNumDofs())  # generalized forces: base (none), joints
         self._pending_force: np.ndarray | None = None
         self._push_steps_left = 0
 
@@ -168,7 +168,8 @@ class DartSim:
         self._push_steps_left = max(1, int(round(duration_s / TIME_STEP_S)))
 
     def step(self, tau_actuated_nm: np.ndarray) -> None:
-        self.skel.setForces(np.concatenate([self._zeros6, tau_actuated_nm]))
+        self._forces[6:] = tau_actuated_nm
+        self.skel.setForces(self._forces)
         pushing = self._push_steps_left > 0
         if pushing:
             self._pelvis.addExtForce(self._pending_force, np.zeros(3), False, True)

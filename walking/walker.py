@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from walking import kernels
 from walking import model as M
 from walking.contacts import pyramid_mu
 from walking.errors import ParameterError, QPError, WalkingError
@@ -398,9 +399,8 @@ class Walker:
             status, solve_us, iters = sol.status, sol.solve_time_us, sol.iterations
             self.stats.qp_solve_us.append(solve_us)
             self.stats.qp_iterations.append(iters)
-        if self.params.torque_limits:
-            tau = np.clip(tau, -self.robot.effort_limit_nm, self.robot.effort_limit_nm)
-        np.maximum(self.stats.peak_tau_nm, np.abs(tau), out=self.stats.peak_tau_nm)
+        tau = kernels.limit_torques(tau, self.robot.effort_limit_nm, self.params.torque_limits,
+                                    self.stats.peak_tau_nm)
         if self._log_enabled:
             # Desired and actual at the same instant; actual = DART's state (q, v read from
             # DART this tick) through forward kinematics.
