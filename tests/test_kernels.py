@@ -150,3 +150,18 @@ def test_foot_vertical_forces_match_foot_contacts():
         full = w.sim.foot_contacts(feet)
         for s in M.SIDES:
             assert fast[s] == pytest.approx(full[s].force_world_n[2], rel=1e-12, abs=1e-9)
+
+
+def test_tracked_frames_match_pinocchio(robot, rng):
+    kin = Kinematics(robot)
+    for _ in range(3):
+        q, v = random_state(robot, rng)
+        kin.update(q, v)
+        data = kin.data
+        for i, fid in enumerate(kin.tracked_frame_ids):
+            assert np.array_equal(kin.frame_placements[i], data.oMf[fid].homogeneous)
+            J = pin.getFrameJacobian(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            assert np.allclose(kin.jacobian(fid), J, atol=1e-12)
+            a = pin.getFrameClassicalAcceleration(robot.model, data, fid,
+                                                  pin.LOCAL_WORLD_ALIGNED).vector
+            assert np.allclose(kin.drift(fid), a, atol=1e-10 * max(1.0, np.abs(a).max()))

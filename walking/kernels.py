@@ -159,9 +159,9 @@ def log3(R: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def walking_task_rows(J_com, com, com_drift, feet_J, feet_position, frames_rotation,
-                      rotations_desired, frames_drift, chest_J, pelvis_J, references,
-                      q_reference_a, q_a, v, kp, kd, J_out, error_out, target_out) -> None:
+def walking_task_rows(J_com, com, com_drift, frame_jacobians, frame_placements,
+                      frame_drifts, rotations_desired, references, q_reference_a, q_a, v,
+                      kp, kd, J_out, error_out, target_out) -> None:
     """Fill the rows of walking.tasks.WalkingTasks in place.
 
     Rows: CoM (3), left foot pose (6), right foot pose (6), chest orientation (3), pelvis
@@ -170,8 +170,8 @@ def walking_task_rows(J_com, com, com_drift, feet_J, feet_position, frames_rotat
     walking.tasks.desired_acceleration.
 
     Args:
-        feet_J, feet_position: (left, right) Jacobians (6, nv) and origins.
-        frames_rotation, rotations_desired, frames_drift: (left, right, chest, pelvis).
+        frame_jacobians (4, 6, nv), frame_placements (4, 4, 4), frame_drifts (4, 6),
+            rotations_desired (4, 3, 3): of the left foot, right foot, chest and pelvis.
         references: (9, 3), position, velocity and acceleration of the CoM, the left
             foot and the right foot, in that order.
     """
@@ -187,20 +187,21 @@ def walking_task_rows(J_com, com, com_drift, feet_J, feet_position, frames_rotat
         drift[i] = com_drift[i]
     for foot in range(2):
         r0 = 3 + 6 * foot
-        J_out[r0:r0 + 6] = feet_J[foot]
+        J_out[r0:r0 + 6] = frame_jacobians[foot]
         ref = 3 + 3 * foot  # this foot's position, velocity, acceleration references
         for i in range(3):
-            e[r0 + i] = references[ref, i] - feet_position[foot][i]
+            e[r0 + i] = references[ref, i] - frame_placements[foot, i, 3]
             ref_velocity[r0 + i] = references[ref + 1, i]
             feedforward[r0 + i] = references[ref + 2, i]
-        e[r0 + 3:r0 + 6] = log3(_times_transpose(rotations_desired[foot], frames_rotation[foot]))
-        drift[r0:r0 + 6] = frames_drift[foot]
-    J_out[15:18] = chest_J[3:]
-    J_out[18:21] = pelvis_J[3:]
-    for k in range(2):
+        e[r0 + 3:r0 + 6] = log3(_times_transpose(rotations_desired[foot],
+                                                 frame_placements[foot, :3, :3]))
+        drift[r0:r0 + 6] = frame_drifts[foot]
+    for k in range(2):  # chest, pelvis: orientation only
         r0 = 15 + 3 * k
-        e[r0:r0 + 3] = log3(_times_transpose(rotations_desired[2 + k], frames_rotation[2 + k]))
-        drift[r0:r0 + 3] = frames_drift[2 + k][3:]
+        J_out[r0:r0 + 3] = frame_jacobians[2 + k, 3:]
+        e[r0:r0 + 3] = log3(_times_transpose(rotations_desired[2 + k],
+                                             frame_placements[2 + k, :3, :3]))
+        drift[r0:r0 + 3] = frame_drifts[2 + k, 3:]
     na = q_a.shape[0]
     for i in range(na):
         e[21 + i] = q_reference_a[i] - q_a[i]
@@ -335,3 +336,54 @@ def limit_torques(tau_nm: np.ndarray, limit_nm: np.ndarray, clip: bool,
             out[i] = min(max(out[i], -limit_nm[i]), limit_nm[i])
         peak_abs_nm[i] = max(peak_abs_nm[i], abs(out[i]))
     return out
+
+
+@njit(cache=True)
+def frame_jacobians_and_drifts(J_world: np.ndarray, dJ_world: np.ndarray, v: np.ndarray,
+                               placements: np.ndarray, supports: np.ndarray,
+                               J_out: np.ndarray, drift_out: np.ndarray) -> None:
+    """LOCAL_WORLD_ALIGNED Jacobians and drifts of frames, from the world-frame joint
+    Jacobian and its time derivative (Pinocchio's data.J and data.dJ).
+
+    A frame at world position p on a body whose ancestors move dofs `supports` (a 0/1
+    mask): with the body's world twist V = (v_O, omega) = J v at the world origin,
+    v_p = v_O + omega x p, so J_p = J_lin + J_ang x p (column by column) and, at dv = 0,
+    a_p = dJ_lin v + (dJ_ang v) x p + omega x v_p; the angular rows are J_ang, dJ_ang v.
+
+    Args:
+        placements: (F, 4, 4) world placements of the frames.
+        supports: (F, nv) 1 where the frame's ancestors have the dof.
+        J_out: (F, 6, nv), rows (linear, angular). drift_out: (F, 6).
+    """
+    nv = v.shape[0]
+    for f in range(placements.shape[0]):
+        px, py, pz = placements[f, 0, 3], placements[f, 1, 3], placements[f, 2, 3]
+        w = np.zeros(3)  # omega
+        vp = np.zeros(3)
+        dlin = np.zeros(3)  # dJ_lin v
+        dang = np.zeros(3)  # dJ_ang v
+        for c in range(nv):
+            if supports[f, c] == 0.0:
+                for r in range(6):
+                    J_out[f, r, c] = 0.0
+                continue
+            ax, ay, az = J_world[3, c], J_world[4, c], J_world[5, c]
+            lx = J_world[0, c] + (ay * pz - az * py)
+            ly = J_world[1, c] + (az * px - ax * pz)
+            lz = J_world[2, c] + (ax * py - ay * px)
+            J_out[f, 0, c], J_out[f, 1, c], J_out[f, 2, c] = lx, ly, lz
+            J_out[f, 3, c], J_out[f, 4, c], J_out[f, 5, c] = ax, ay, az
+            vc = v[c]
+            w[0] += ax * vc
+            w[1] += ay * vc
+            w[2] += az * vc
+            vp[0] += lx * vc
+            vp[1] += ly * vc
+            vp[2] += lz * vc
+            for r in range(3):
+                dlin[r] += dJ_world[r, c] * vc
+                dang[r] += dJ_world[3 + r, c] * vc
+        drift_out[f, 0] = dlin[0] + (dang[1] * pz - dang[2] * py) + (w[1] * vp[2] - w[2] * vp[1])
+        drift_out[f, 1] = dlin[1] + (dang[2] * px - dang[0] * pz) + (w[2] * vp[0] - w[0] * vp[2])
+        drift_out[f, 2] = dlin[2] + (dang[0] * py - dang[1] * px) + (w[0] * vp[1] - w[1] * vp[0])
+        drift_out[f, 3], drift_out[f, 4], drift_out[f, 5] = dang[0], dang[1], dang[2]

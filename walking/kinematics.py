@@ -23,12 +23,44 @@ class Kinematics:
     next `update`: copy what must outlive the tick.
     """
 
-    def __init__(self, robot: RobotModel) -> None:
+    def __init__(self, robot: RobotModel, tracked_frame_ids: tuple[int, ...] | None = None
+                 ) -> None:
+        """Args:
+            tracked_frame_ids: frames whose placement, Jacobian and drift every update
+                computes at once (kernels.frame_jacobians_and_drifts); by default the feet
+                (left, right), the chest and the pelvis, the frames of the walking tasks.
+                Other frames are computed on request.
+        """
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
+        if tracked_frame_ids is None:
+            tracked_frame_ids = (robot.foot_frame_id["left"], robot.foot_frame_id["right"],
+                                 robot.chest_frame_id, robot.pelvis_frame_id)
+        self.tracked_frame_ids = tracked_frame_ids
+        self._tracked_index = {fid: i for i, fid in enumerate(tracked_frame_ids)}
+        n_tracked, nv = len(tracked_frame_ids), robot.nv
+        self._supports = np.zeros((n_tracked, nv))
+        for i, fid in enumerate(tracked_frame_ids):
+            for j in self.model.supports[self.model.frames[fid].parentJoint]:
+                joint = self.model.joints[j]
+                if joint.nv > 0:  # the universe has none
+                    self._supports[i, joint.idx_v:joint.idx_v + joint.nv] = 1.0
+        # Tracked frames, refilled by every update: world placements (F, 4, 4),
+        # Jacobians (F, 6, nv) and drifts (F, 6).
+        self.frame_placements = np.zeros((n_tracked, 4, 4))
+        self.frame_jacobians = np.zeros((n_tracked, 6, nv))
+        self.frame_drifts = np.zeros((n_tracked, 6))
         self.q = pin.neutral(robot.model)
         self.v = np.zeros(robot.nv)
+        # Views of Pinocchio's data (its memory stays put; every update refills it).
+        data = self.data
+        self.M = data.M
+        self.h = data.nle
+        self.J_com = data.Jcom
+        self.com = data.com[0]
+        self.com_velocity = data.vcom[0]
+        self.com_drift = data.acom[0]
         self._placements: dict[int, np.ndarray] = {}
         self._jacobians: dict[int, np.ndarray] = {}
         self._velocities: dict[int, np.ndarray] = {}
@@ -38,21 +70,21 @@ class Kinematics:
         model, data = self.model, self.data
         self.q, self.v = q, v
         pin.computeAllTerms(model, data, q, v)
-        self.M = data.M
         kernels.symmetrize_upper(self.M)  # crba fills the upper triangle only
-        self.h = data.nle
-        self.J_com = data.Jcom
         # computeAllTerms' forward pass leaves the accelerations at dv = 0 in data.a (the
         # frame drifts); the CoM's follows from them without another pass.
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
-        self.com = data.com[0]
-        self.com_velocity = data.vcom[0]
-        self.com_drift = data.acom[0]
         pin.updateFramePlacements(model, data)
         self._placements.clear()
         self._jacobians.clear()
         self._velocities.clear()
         self._drifts.clear()
+        placements = self.frame_placements
+        for i, fid in enumerate(self.tracked_frame_ids):
+            placements[i] = data.oMf[fid].homogeneous
+            self._placements[fid] = placements[i]
+        kernels.frame_jacobians_and_drifts(data.J, data.dJ, v, placements, self._supports,
+                                           self.frame_jacobians, self.frame_drifts)
 
     # --- frames (each quantity computed once per update) ---
     def _homogeneous(self, frame_id: int) -> np.ndarray:
@@ -71,6 +103,9 @@ class Kinematics:
 
     def jacobian(self, frame_id: int) -> np.ndarray:
         """6 x nv, rows (linear, angular), LOCAL_WORLD_ALIGNED."""
+        i = self._tracked_index.get(frame_id)
+        if i is not None:
+            return self.frame_jacobians[i]
         J = self._jacobians.get(frame_id)
         if J is None:
             J = self._jacobians[frame_id] = pin.getFrameJacobian(self.model, self.data,
@@ -87,6 +122,9 @@ class Kinematics:
 
     def drift(self, frame_id: int) -> np.ndarray:
         """Classical acceleration at dv = 0: (linear, angular), 6, LOCAL_WORLD_ALIGNED."""
+        i = self._tracked_index.get(frame_id)
+        if i is not None:
+            return self.frame_drifts[i]
         a = self._drifts.get(frame_id)
         if a is None:
             a = self._drifts[frame_id] = pin.getFrameClassicalAcceleration(

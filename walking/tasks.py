@@ -139,12 +139,16 @@ class WalkingTasks:
     arithmetic, are the cost.
     """
 
-    def __init__(self, kin: Kinematics, foot_frame_ids: dict[str, int], chest_frame_id: int,
-                 pelvis_frame_id: int) -> None:
+    def __init__(self, kin: Kinematics) -> None:
+        """`kin` must track (in this order) the left foot, right foot, chest and pelvis
+        frames: Kinematics' default."""
         robot = kin.robot
+        frames = (robot.foot_frame_id["left"], robot.foot_frame_id["right"],
+                  robot.chest_frame_id, robot.pelvis_frame_id)
+        if kin.tracked_frame_ids[:4] != frames:
+            raise ValueError("WalkingTasks needs Kinematics tracking the feet, chest and "
+                             "pelvis first")
         self.kin = kin
-        self._frames = (foot_frame_ids["left"], foot_frame_ids["right"], chest_frame_id,
-                        pelvis_frame_id)
         m = 21 + robot.na
         self.jacobian = np.zeros((m, robot.nv))
         self.jacobian[21:] = _joint_selection(robot.na, robot.nv)
@@ -180,32 +184,26 @@ class WalkingTasks:
                 slice(21, None))
 
     def update(self, com_ref: Reference, foot_refs: dict[str, Reference],
-               foot_rotations_desired: dict[str, np.ndarray], chest_rotation_desired: np.ndarray,
-               pelvis_rotation_desired: np.ndarray, q_reference: np.ndarray,
+               rotations_desired: np.ndarray, q_reference: np.ndarray,
                gains: tuple[float, float, float, float],
                weights: tuple[float, float, float, float, float, float]) -> TaskStack:
         """Fill the stack at the state in `kin` (updated this tick).
 
         Args:
+            rotations_desired: (4, 3, 3), of the left foot, right foot, chest and pelvis.
             gains: kp of CoM, feet, orientations, posture [1/s^2].
             weights: CoM, left foot, right foot, chest, pelvis, posture.
         """
         kin = self.kin
         self._set_gains(*gains)
         self._set_weights(weights)
-        lf, rf, chest, pelvis = self._frames
         left, right = foot_refs["left"], foot_refs["right"]
         references = np.array((com_ref.position, com_ref.velocity, com_ref.acceleration,
                                left.position, left.velocity, left.acceleration,
                                right.position, right.velocity, right.acceleration))
         kernels.walking_task_rows(
-            kin.J_com, kin.com, kin.com_drift,
-            (kin.jacobian(lf), kin.jacobian(rf)), (kin.position(lf), kin.position(rf)),
-            (kin.rotation(lf), kin.rotation(rf), kin.rotation(chest), kin.rotation(pelvis)),
-            (foot_rotations_desired["left"], foot_rotations_desired["right"],
-             chest_rotation_desired, pelvis_rotation_desired),
-            (kin.drift(lf), kin.drift(rf), kin.drift(chest), kin.drift(pelvis)),
-            kin.jacobian(chest), kin.jacobian(pelvis), references,
-            q_reference[NQ_BASE:], kin.q[NQ_BASE:], kin.v, self._kp, self._kd,
-            self.jacobian, self.error, self.target)
+            kin.J_com, kin.com, kin.com_drift, kin.frame_jacobians, kin.frame_placements,
+            kin.frame_drifts, rotations_desired, references, q_reference[NQ_BASE:],
+            kin.q[NQ_BASE:], kin.v, self._kp, self._kd, self.jacobian, self.error,
+            self.target)
         return self.stack

@@ -135,8 +135,7 @@ class Walker:
         self.params = params or WalkParams()
         self._log_enabled = log
         self.kin = Kinematics(self.robot)
-        self.tasks = WalkingTasks(self.kin, self.robot.foot_frame_id, self.robot.chest_frame_id,
-                                  self.robot.pelvis_frame_id)
+        self.tasks = WalkingTasks(self.kin)
         self.controllers: dict[tuple[str, ...], WholeBodyQP] = {
             sides: WholeBodyQP(self.robot, sides, eliminate_torques)
             for sides in (("left", "right"), ("left",), ("right",))
@@ -164,6 +163,9 @@ class Walker:
         self.R_pelvis_des = self.kin.rotation(self.robot.pelvis_frame_id).copy()
         self.R_foot_des = {s: self.kin.rotation(self.robot.foot_frame_id[s]).copy()
                            for s in M.SIDES}
+        # In WalkingTasks' order: left foot, right foot, chest, pelvis.
+        self._rotations_desired = np.array([self.R_foot_des["left"], self.R_foot_des["right"],
+                                            self.R_chest_des, self.R_pelvis_des])
         feet = initial_feet(p.spread)
         self._walk_start_x = 0.0
         self._direction = 1.0
@@ -322,7 +324,7 @@ class Walker:
         """The QP's tasks at the state in `kin` (walking.tasks.WalkingTasks)."""
         p = self.params
         return self.tasks.update(
-            com_ref, foot_refs, self.R_foot_des, self.R_chest_des, self.R_pelvis_des, self.q0,
+            com_ref, foot_refs, self._rotations_desired, self.q0,
             (p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture), self._weights())
 
     def task_terms(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> list[TaskTerm]:
