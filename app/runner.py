@@ -32,14 +32,16 @@ import time
 import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from walking.errors import ParameterError, WalkingError
-from walking.params import WalkParams, clamp_value
-from walking.sim import TIME_STEP_S
-from walking.walker import Snapshot, Walker
+from walking.params import TIME_STEP_S, WalkParams, clamp_value
+from walking.snapshot import Snapshot
+
+if TYPE_CHECKING:  # the walker (DART, compiled kernels) is loaded by the sim process only
+    from walking.walker import Walker
 
 # --- pacing ---
 CHUNK_WALL_S = 0.02  # longest run of ticks before the sim loop looks for commands
@@ -185,6 +187,8 @@ class SimThreadError(RuntimeError):
 
 def build_app_walker(params: WalkParams) -> Walker:
     """The app's walker: no per-tick log, a bounded timing history."""
+    from walking.walker import Walker  # in the sim process (see TYPE_CHECKING above)
+
     return Walker(params, log=False, history_ticks=APP_HISTORY_TICKS)
 
 

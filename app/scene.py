@@ -18,7 +18,7 @@ from app.robot_meshes import MeshPoses, RobotMeshes
 from walking import model as M
 from walking.contacts import cone_edges_world
 from walking.footsteps import Footstep
-from walking.walker import Snapshot
+from walking.snapshot import Snapshot
 
 # --- colours (RGB) ---
 LEFT_RGB = (40, 110, 230)

@@ -44,9 +44,14 @@ from app.runner import (
 )
 from app.scene import FORCE_SCALE_M_PER_N, SceneRenderer
 from walking.errors import ParameterError
-from walking.params import WalkParams, clamp_value, fields_applying, param_fields
+from walking.params import (
+    PUSH_DURATION_S,
+    WalkParams,
+    clamp_value,
+    fields_applying,
+    param_fields,
+)
 from walking.presets import PRESETS
-from walking.walker import PUSH_DURATION_S
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080

@@ -15,6 +15,9 @@ from typing import Any
 
 from walking.errors import ParameterError
 
+TIME_STEP_S = 0.001  # control and physics period [s] (1 kHz)
+PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long [s]
+
 SWING_RULES = ("finite-difference", "continuous-acceleration")
 CONE_CHOICES = ("inner", "outer")
 

@@ -27,8 +27,8 @@ import numpy as np
 from walking import kernels
 from walking import model as M
 from walking.errors import ModelError
+from walking.params import TIME_STEP_S
 
-TIME_STEP_S = 0.001
 GROUND_SIZE_M = (20.0, 20.0, 0.1)
 GRAVITY_M_S2 = 9.81
 # Bodies whose origins near the ground mean a non-foot contact (a fall; the walker checks).

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,17 +17,17 @@ from walking.contacts import pyramid_mu
 from walking.errors import ParameterError, QPError, WalkingError
 from walking.footsteps import (
     FIRST_SWING_SIDE,
-    Footstep,
     generate_footsteps,
     initial_feet,
     plan_footsteps,
 )
 from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
-from walking.params import WalkParams, live_fields, step_fields
+from walking.params import PUSH_DURATION_S, TIME_STEP_S, WalkParams, live_fields, step_fields
 from walking.qp import QPSolution, WholeBodyQP
 from walking.recorder import Recorder, Series, SeriesTable
-from walking.sim import NON_FOOT_BODIES, TIME_STEP_S, DartSim
+from walking.sim import NON_FOOT_BODIES, DartSim
+from walking.snapshot import Snapshot
 from walking.splines import CubicHermite
 from walking.tasks import (
     TaskStack,
@@ -49,8 +48,6 @@ NON_FOOT_CONTACT_M = 0.05  # a NON_FOOT_BODIES origin this close to the ground
 # 20 ms); height, tilt and finiteness every tick.
 NON_FOOT_CHECK_EVERY_TICKS = 10
 GROUND_CONTACT_TOLERANCE_M = 1e-3  # a foot this close to the ground at t = 0 stands on it
-# --- pushes ---
-PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long
 # --- end of a walk ---
 FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finished
 # --- faults ---
@@ -68,32 +65,6 @@ _DESCENT_M_S = np.array([0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
 _DESCENT_M_S.flags.writeable = False
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    """An immutable picture of the walk for renderers (the app) and tests."""
-
-    t: float
-    phase: str
-    q: np.ndarray  # Pinocchio configuration, from DART
-    com: np.ndarray
-    com_des: np.ndarray
-    footsteps: tuple[Footstep, ...]
-    next_footstep_index: int  # index in footsteps of the next (or current) landing
-    feet_in_contact: tuple[str, ...]
-    foot_corners: dict[str, np.ndarray]  # (4, 3) world corners of each foot's sole
-    contact_points: np.ndarray  # (k, 3) DART contact points
-    contact_forces: np.ndarray  # (k, 3) DART contact forces
-    mu_tilde: float
-    com_plan: np.ndarray  # (n, 3) samples of the current CoM trajectory
-    swing_plan: np.ndarray  # (n, 3) samples of the current swing trajectory (or empty)
-    fell: bool
-    fall_reason: str
-    fault: str  # non-empty when the controller stopped the walk (QP unusable)
-    finished: bool
-    message: str
-    params: WalkParams
 
 
 STAGES = ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",

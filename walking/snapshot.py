@@ -1,0 +1,40 @@
+"""What a renderer sees of the walk: an immutable Snapshot (numpy and dataclasses only).
+
+Kept apart from walking.walker so that the app's server process, which only draws
+snapshots, does not load the simulation (DART) or the compiled kernels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from walking.footsteps import Footstep
+from walking.params import WalkParams
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """An immutable picture of the walk for renderers (the app) and tests."""
+
+    t: float
+    phase: str
+    q: np.ndarray  # Pinocchio configuration, from DART
+    com: np.ndarray
+    com_des: np.ndarray
+    footsteps: tuple[Footstep, ...]
+    next_footstep_index: int  # index in footsteps of the next (or current) landing
+    feet_in_contact: tuple[str, ...]
+    foot_corners: dict[str, np.ndarray]  # (4, 3) world corners of each foot's sole
+    contact_points: np.ndarray  # (k, 3) DART contact points
+    contact_forces: np.ndarray  # (k, 3) DART contact forces
+    mu_tilde: float
+    com_plan: np.ndarray  # (n, 3) samples of the current CoM trajectory
+    swing_plan: np.ndarray  # (n, 3) samples of the current swing trajectory (or empty)
+    fell: bool
+    fall_reason: str
+    fault: str  # non-empty when the controller stopped the walk (QP unusable)
+    finished: bool
+    message: str
+    params: WalkParams
