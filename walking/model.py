@@ -89,7 +89,6 @@ class RobotModel:
     """Pinocchio model of iCub with the frame ids the controller uses."""
 
     model: pin.Model
-    visual_model: pin.GeometryModel
     sole_frame_id: dict[str, int]
     foot_frame_id: dict[str, int]  # FOOT_CENTRE_FRAME ids
     chest_frame_id: int
@@ -115,10 +114,12 @@ class RobotModel:
 
 @functools.lru_cache(maxsize=1)
 def load_robot_model() -> RobotModel:
-    """Load the iCub reduced URDF into Pinocchio with a free-flyer root joint."""
-    share = share_dir()
-    model, _collision, visual = pin.buildModelsFromUrdf(
-        str(urdf_path()), package_dirs=[str(share.parent)], root_joint=pin.JointModelFreeFlyer())
+    """Load the iCub reduced URDF into Pinocchio with a free-flyer root joint.
+
+    The kinematic and inertial model only: the geometry models would load every mesh
+    (about 40 MB) and the backend uses none (the app's renderer loads its own).
+    """
+    model = pin.buildModelFromUrdf(str(urdf_path()), pin.JointModelFreeFlyer())
     for name in (*SOLE_FRAME.values(), CHEST_FRAME, PELVIS_FRAME):
         if not model.existFrame(name):
             raise ModelError(f"frame {name!r} missing from {urdf_path()}")
@@ -130,7 +131,6 @@ def load_robot_model() -> RobotModel:
                                  pin.FrameType.OP_FRAME))
     return RobotModel(
         model=model,
-        visual_model=visual,
         sole_frame_id={side: model.getFrameId(SOLE_FRAME[side]) for side in SIDES},
         foot_frame_id={side: model.getFrameId(FOOT_CENTRE_FRAME[side]) for side in SIDES},
         chest_frame_id=model.getFrameId(CHEST_FRAME),
