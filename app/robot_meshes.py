@@ -9,11 +9,12 @@ Rotating every vertex by Rx(+90 deg) before the URDF visual origin puts it right
 (the URDF scale applies to the mesh as its file means it, that is after the up-axis fix).
 
 The renderer owns its own Pinocchio model and data (built here from the same URDF as the
-backend), so drawing never shares a Pinocchio object with the simulation thread.
+backend), so drawing never shares a Pinocchio object with the simulation process.
 """
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,26 +59,38 @@ class RobotMeshes:
     """
 
     def __init__(self, urdf: str | None = None) -> None:
-        share = share_dir()
-        self.model, _collision, self.visual_model = pin.buildModelsFromUrdf(
-            str(urdf or urdf_path()), package_dirs=[str(share.parent)],
-            root_joint=pin.JointModelFreeFlyer())
+        path = str(urdf or urdf_path())
+        self.model = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
         self._data = self.model.createData()
-        self._visual_data = pin.GeometryData(self.visual_model)
-        self.meshes: tuple[LinkMesh, ...] = tuple(
-            _load_mesh(g) for g in self.visual_model.geometryObjects)
+        visual = pin.buildGeomFromUrdf(self.model, path, pin.GeometryType.VISUAL,
+                                       package_dirs=[str(share_dir().parent)])
+        geometries = visual.geometryObjects
+        self.meshes: tuple[LinkMesh, ...] = tuple(_load_mesh(g) for g in geometries)
+        # Drawing needs each mesh's joint and placement only; the geometry model itself
+        # (with a collision tree built from every mesh, about 20 MB) is dropped here.
+        self._joints = [g.parentJoint for g in geometries]
+        self._placements = [pin.SE3(g.placement) for g in geometries]
+        del visual, geometries
+        _return_freed_memory()
 
     def poses(self, q: np.ndarray) -> MeshPoses:
         """World pose of each mesh's geometry frame at Pinocchio configuration `q`."""
         pin.forwardKinematics(self.model, self._data, q)
-        pin.updateGeometryPlacements(self.model, self._data, self.visual_model,
-                                     self._visual_data)
-        placements = self._visual_data.oMg
-        positions = np.array([placements[i].translation for i in range(len(self.meshes))])
+        oMi = self._data.oMi
+        placements = [oMi[j] * p for j, p in zip(self._joints, self._placements, strict=True)]
+        positions = np.array([T.translation for T in placements])
         # pin.Quaternion.coeffs() is (x, y, z, w); viser wants (w, x, y, z).
-        xyzw = np.array([pin.Quaternion(placements[i].rotation).coeffs()
-                         for i in range(len(self.meshes))])
+        xyzw = np.array([pin.Quaternion(T.rotation).coeffs() for T in placements])
         return MeshPoses(positions, np.roll(xyzw, 1, axis=1))
+
+
+def _return_freed_memory() -> None:
+    """Give the heap freed after loading (the parsed .dae files, the dropped geometry
+    model; about 20 MB) back to the OS, where the C library can (glibc's malloc_trim)."""
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):
+        pass  # not glibc: the memory stays reusable by this process
 
 
 def _load_mesh(geometry: pin.GeometryObject) -> LinkMesh:
