@@ -55,15 +55,33 @@ def _cpu_model() -> str:
     return "unknown"
 
 
+# Every this many ticks the walk's DART state and torques are kept for the step-alone
+# baseline (replayed after the walk: world.step() alone, same robot, same contacts).
+STEP_ALONE_EVERY_TICKS = 5
+
+
 def bench_walk(name: str, max_time_s: float | None) -> dict:
     w = Walker(PRESETS[name])
+    kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    step = w.sim.step
+    skel = w.sim.skel
+
+    def keeping_step(tau: np.ndarray) -> None:
+        if len(w.stats.tick_us) % STEP_ALONE_EVERY_TICKS == 0:
+            kept.append((skel.getPositions(), skel.getVelocities(), tau.copy()))
+        step(tau)
+
+    w.sim.step = keeping_step  # type: ignore[method-assign]
     start = time.perf_counter()
     w.run(max_time_s)
     wall = time.perf_counter() - start
+    w.sim.step = step  # type: ignore[method-assign]
+    sim_time_s = w.time_s  # before the replay below steps the world further
+    step_alone = step_alone_us(w, kept)
     st = w.stats
     stages = {k: {"median_us": pct(v.values(), 50), "p99_us": pct(v.values(), 99)}
               for k, v in st.stage_us.items()}
-    step = st.stage_us["sim_step"].values()
+    step = st.stage_us["sim_step"].values()  # world.step() inside the loop
     tick = st.tick_us.values()
     solve = st.qp_solve_us.values()
     iterations = st.qp_iterations.values()
@@ -71,16 +89,18 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
     return {
         "preset": name,
         "fell": w.fell,
-        "sim_time_s": w.time_s,
+        "sim_time_s": sim_time_s,
         "wall_time_s": wall,
-        "real_time_factor": w.time_s / wall,
+        "real_time_factor": sim_time_s / wall,
         "tick_median_us": pct(tick, 50),
         "tick_p99_us": pct(tick, 99),
         "all_but_step_median_us": pct(not_step, 50),
         "all_but_step_p99_us": pct(not_step, 99),
         "sim_step_median_us": pct(step, 50),
-        "loop_over_step_ratio": float(np.median(tick) / np.median(step)),
-        "sim_step_alone_rtf": 1000.0 / pct(step, 50),
+        "sim_step_alone_median_us": pct(step_alone, 50),
+        "sim_step_alone_p99_us": pct(step_alone, 99),
+        "sim_step_alone_rtf": 1000.0 / pct(step_alone, 50),
+        "loop_over_step_alone_ratio": float(np.median(tick) / np.median(step_alone)),
         "qp_solve_median_us": pct(solve, 50),
         "qp_solve_p99_us": pct(solve, 99),
         "qp_iterations_median": pct(iterations, 50),
@@ -89,6 +109,20 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
         "qp_cold_restarts": st.qp_cold_restarts,
         "stages": stages,
     }
+
+
+def step_alone_us(w: Walker, kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+                  ) -> np.ndarray:
+    """world.step() alone [us] from the walk's own states and torques, one after another
+    (no controller in between: the physics' own cost, caches warm)."""
+    skel, times = w.sim.skel, []
+    for q, v, tau in kept:
+        skel.setPositions(q)
+        skel.setVelocities(v)
+        t0 = time.perf_counter()
+        w.sim.step(tau)
+        times.append((time.perf_counter() - t0) * 1e6)
+    return np.array(times)
 
 
 def contact_point_sets() -> dict[str, np.ndarray]:
@@ -143,9 +177,10 @@ def main() -> int:
         print(f"  tick median {r['tick_median_us']:.0f} us (p99 {r['tick_p99_us']:.0f}); "
               f"all but world.step {r['all_but_step_median_us']:.0f} us "
               f"(p99 {r['all_but_step_p99_us']:.0f})")
-        print(f"  world.step alone {r['sim_step_median_us']:.0f} us "
+        print(f"  world.step in the loop {r['sim_step_median_us']:.0f} us; alone (the walk's "
+              f"states replayed) {r['sim_step_alone_median_us']:.0f} us "
               f"(= {r['sim_step_alone_rtf']:.1f}x real time); "
-              f"full loop / step = {r['loop_over_step_ratio']:.2f}")
+              f"full loop / step alone = {r['loop_over_step_alone_ratio']:.2f}")
         print(f"  QP solve median {r['qp_solve_median_us']:.0f} us "
               f"(p99 {r['qp_solve_p99_us']:.0f}), iterations median "
               f"{r['qp_iterations_median']:.0f} max {r['qp_iterations_max']}, "
