@@ -162,6 +162,17 @@ def bench_contact_points(ticks: int) -> dict:
     return out
 
 
+# Ticks of an untimed walk before the measurements: the first calls compile the kernels
+# (numba, once per machine) or load them from the cache; none of that is the loop's cost.
+WARM_UP_TICKS = 1500
+
+
+def warm_up() -> None:
+    w = Walker(PRESETS["classroom"])
+    for _ in range(WARM_UP_TICKS):
+        w.tick()
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="short runs (CI smoke check)")
@@ -169,6 +180,7 @@ def main() -> int:
     max_time = 3.0 if args.quick else None
     results = {"machine": machine(), "quick": args.quick, "walks": [], "contact_points": {}}
     print(f"machine: {results['machine']['cpu_model']}, {results['machine']['cores']} cores")
+    warm_up()
     for name in WALK_PRESETS:
         r = bench_walk(name, max_time)
         results["walks"].append(r)

@@ -165,3 +165,23 @@ def test_tracked_frames_match_pinocchio(robot, rng):
             a = pin.getFrameClassicalAcceleration(robot.model, data, fid,
                                                   pin.LOCAL_WORLD_ALIGNED).vector
             assert np.allclose(kin.drift(fid), a, atol=1e-10 * max(1.0, np.abs(a).max()))
+
+
+def test_log_row_kernel_follows_the_recorder_layout(rng):
+    from walking.fsm import Phase
+    from walking.recorder import Recorder
+
+    log = Recorder(3)
+    v = {k: rng.normal(size=3) for k in ("com_des", "com", "left_des", "left", "right_des",
+                                         "right")}
+    tau = rng.normal(size=3)
+    log.append(0.25, Phase.DSP, v["com_des"], v["com"], {"left": v["left_des"],
+               "right": v["right_des"]}, {"left": v["left"], "right": v["right"]},
+               {"left": 12.5, "right": 3.25}, 87.5, "HELD", 4, tau)
+    a = log.arrays()
+    for k, x in v.items():
+        assert np.array_equal(a[k][0], x)
+    assert a["t"][0] == 0.25 and a["phase"][0] == Phase.DSP.value
+    assert a["f_left_z"][0] == 12.5 and a["f_right_z"][0] == 3.25
+    assert a["qp_solve_us"][0] == 87.5 and a["qp_status"][0] == "HELD"
+    assert a["qp_iterations"][0] == 4 and np.array_equal(a["tau"][0], tau)

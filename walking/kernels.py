@@ -387,3 +387,27 @@ def frame_jacobians_and_drifts(J_world: np.ndarray, dJ_world: np.ndarray, v: np.
         drift_out[f, 1] = dlin[1] + (dang[2] * px - dang[0] * pz) + (w[2] * vp[0] - w[0] * vp[2])
         drift_out[f, 2] = dlin[2] + (dang[0] * py - dang[1] * px) + (w[0] * vp[1] - w[1] * vp[0])
         drift_out[f, 3], drift_out[f, 4], drift_out[f, 5] = dang[0], dang[1], dang[2]
+
+
+@njit(cache=True)
+def fill_log_row(row: np.ndarray, t_s: float, phase_code: float, com_des: np.ndarray,
+                 com: np.ndarray, left_des: np.ndarray, left: np.ndarray,
+                 right_des: np.ndarray, right: np.ndarray, force_left_z_n: float,
+                 force_right_z_n: float, qp_solve_us: float, qp_status_code: float,
+                 qp_iterations: float) -> None:
+    """One row of walking.recorder's layout (t, phase, com_des, com, left_des, left,
+    right_des, right, f_left_z, f_right_z, qp_solve_us, qp_status, qp_iterations)."""
+    row[0] = t_s
+    row[1] = phase_code
+    for i in range(3):
+        row[2 + i] = com_des[i]
+        row[5 + i] = com[i]
+        row[8 + i] = left_des[i]
+        row[11 + i] = left[i]
+        row[14 + i] = right_des[i]
+        row[17 + i] = right[i]
+    row[20] = force_left_z_n
+    row[21] = force_right_z_n
+    row[22] = qp_solve_us
+    row[23] = qp_status_code
+    row[24] = qp_iterations

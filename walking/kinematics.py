@@ -74,14 +74,13 @@ class Kinematics:
         # computeAllTerms' forward pass leaves the accelerations at dv = 0 in data.a (the
         # frame drifts); the CoM's follows from them without another pass.
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
-        pin.updateFramePlacements(model, data)
         self._placements.clear()
         self._jacobians.clear()
         self._velocities.clear()
         self._drifts.clear()
         placements = self.frame_placements
         for i, fid in enumerate(self.tracked_frame_ids):
-            placements[i] = data.oMf[fid].homogeneous
+            placements[i] = pin.updateFramePlacement(model, data, fid).homogeneous
             self._placements[fid] = placements[i]
         kernels.frame_jacobians_and_drifts(data.J, data.dJ, v, placements, self._supports,
                                            self.frame_jacobians, self.frame_drifts)
@@ -90,7 +89,9 @@ class Kinematics:
     def _homogeneous(self, frame_id: int) -> np.ndarray:
         T = self._placements.get(frame_id)
         if T is None:
-            T = self._placements[frame_id] = self.data.oMf[frame_id].homogeneous
+            # Frames are placed on request (all of them would cost more than the few used).
+            T = self._placements[frame_id] = pin.updateFramePlacement(
+                self.model, self.data, frame_id).homogeneous
         return T
 
     def position(self, frame_id: int) -> np.ndarray:
@@ -148,5 +149,5 @@ class Kinematics:
         return cross.reshape(3 * len(r), J.shape[1])
 
     def points_world(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
-        oMf = self.data.oMf[frame_id]
-        return points_local_m @ oMf.rotation.T + oMf.translation
+        T = self._homogeneous(frame_id)
+        return points_local_m @ T[:3, :3].T + T[:3, 3]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from walking import kernels
 from walking.fsm import Phase
 
 PHASES = tuple(Phase)
@@ -45,20 +46,10 @@ class Recorder:
         if self.n == len(self._rows):
             self._rows = np.concatenate([self._rows, np.zeros_like(self._rows)])
             self._tau = np.concatenate([self._tau, np.zeros_like(self._tau)])
-        row = self._rows[self.n]
-        row[0] = t
-        row[1] = PHASE_CODE[phase]
-        row[2:5] = com_des
-        row[5:8] = com
-        row[8:11] = foot_des["left"]
-        row[11:14] = foot["left"]
-        row[14:17] = foot_des["right"]
-        row[17:20] = foot["right"]
-        row[20] = force_z["left"]
-        row[21] = force_z["right"]
-        row[22] = qp_solve_us
-        row[23] = STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"])
-        row[24] = qp_iterations
+        kernels.fill_log_row(self._rows[self.n], t, PHASE_CODE[phase], com_des, com,
+                             foot_des["left"], foot["left"], foot_des["right"], foot["right"],
+                             force_z["left"], force_z["right"], qp_solve_us,
+                             STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"]), qp_iterations)
         self._tau[self.n] = tau
         self.n += 1
 
