@@ -64,65 +64,65 @@ class Recorder:
 
 
 
-class Series:
-    """Float samples appended once per tick: all of them, or a ring of the last `capacity`
-    (for long runs, where an unbounded history would grow without limit)."""
+class _Ring:
+    """Samples (scalars, or rows of a fixed width) appended once per tick: all of them, or
+    a ring of the last `capacity` (long runs stay bounded in memory)."""
 
-    def __init__(self, capacity: int | None = None) -> None:
+    def __init__(self, capacity: int | None, width: int | None) -> None:
         self._capacity = capacity
-        self._data = np.zeros(capacity if capacity is not None else INITIAL_ROWS)
+        rows = capacity if capacity is not None else INITIAL_ROWS
+        self._data = np.zeros(rows if width is None else (rows, width))
         self._n = 0  # samples appended in all
 
-    def append(self, value: float) -> None:
+    def _append(self, sample: float | tuple[float, ...]) -> None:
         if self._capacity is None:
             if self._n == len(self._data):
                 self._data = np.concatenate([self._data, np.zeros_like(self._data)])
-            self._data[self._n] = value
+            self._data[self._n] = sample
         else:
-            self._data[self._n % self._capacity] = value
+            self._data[self._n % self._capacity] = sample
         self._n += 1
 
     def __len__(self) -> int:
         return self._n if self._capacity is None else min(self._n, self._capacity)
+
+    def _oldest_first(self, data: np.ndarray) -> np.ndarray:
+        """The kept samples of `data` (this ring's array or a column of it), a copy."""
+        if self._capacity is None or self._n <= self._capacity:
+            return data[: len(self)].copy()
+        start = self._n % self._capacity
+        return np.concatenate([data[start:], data[:start]])
+
+
+class Series(_Ring):
+    """One float per tick."""
+
+    def __init__(self, capacity: int | None = None) -> None:
+        super().__init__(capacity, None)
+
+    def append(self, value: float) -> None:
+        self._append(value)
 
     def values(self) -> np.ndarray:
         """The kept samples, oldest first (a copy)."""
-        if self._capacity is None or self._n <= self._capacity:
-            return self._data[: len(self)].copy()
-        start = self._n % self._capacity
-        return np.concatenate([self._data[start:], self._data[:start]])
+        return self._oldest_first(self._data)
 
 
-class SeriesTable:
+class SeriesTable(_Ring):
     """Several float series that grow together, one row per tick: one write per tick
-    instead of one per series. All rows, or a ring of the last `capacity`."""
+    instead of one per series."""
 
     def __init__(self, names: tuple[str, ...], capacity: int | None = None) -> None:
+        super().__init__(capacity, len(names))
         self.names = names
         self._column = {name: i for i, name in enumerate(names)}
-        self._capacity = capacity
-        self._data = np.zeros((capacity if capacity is not None else INITIAL_ROWS, len(names)))
-        self._n = 0  # rows appended in all
 
     def append(self, row: tuple[float, ...]) -> None:
-        if self._capacity is None:
-            if self._n == len(self._data):
-                self._data = np.concatenate([self._data, np.zeros_like(self._data)])
-            self._data[self._n] = row
-        else:
-            self._data[self._n % self._capacity] = row
-        self._n += 1
-
-    def __len__(self) -> int:
-        return self._n if self._capacity is None else min(self._n, self._capacity)
+        self._append(row)
 
     def values(self, name: str) -> np.ndarray:
         """The kept samples of one series, oldest first (a copy)."""
-        col = self._data[:, self._column[name]]
-        if self._capacity is None or self._n <= self._capacity:
-            return col[: len(self)].copy()
-        start = self._n % self._capacity
-        return np.concatenate([col[start:], col[:start]])
+        return self._oldest_first(self._data[:, self._column[name]])
 
     def series(self, name: str) -> ColumnView:
         return ColumnView(self, name)
