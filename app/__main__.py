@@ -11,11 +11,22 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
+import signal
 import sys
 import time
 
-from app.server import DEFAULT_HOST, DEFAULT_PORT, DEFAULT_PRESET, PortInUseError, TeachingApp
-from walking.presets import PRESETS
+# Ctrl+C while the imports below load (about half a second) ends the program quietly;
+# main() turns it back into KeyboardInterrupt, which it handles.
+signal.signal(signal.SIGINT, lambda _signum, _frame: sys.exit(0))
+
+from app.server import (  # noqa: E402
+    DEFAULT_HOST,
+    DEFAULT_PORT,
+    DEFAULT_PRESET,
+    PortInUseError,
+    TeachingApp,
+)
+from walking.presets import PRESETS  # noqa: E402
 
 EXIT_PORT_IN_USE = 2
 EXIT_CANNOT_LISTEN = 2
@@ -54,6 +65,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     args = parse_args(argv)
     host = args.host if args.host is not None else (LAN_HOST if args.lan else DEFAULT_HOST)
     if not is_loopback(host):
@@ -73,17 +85,24 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:  # an unknown host name, an address not on this machine
         print(f"error: cannot listen on {host}:{args.port}: {err}", file=sys.stderr)
         return EXIT_CANNOT_LISTEN
+    except KeyboardInterrupt:  # Ctrl+C before the app exists: nothing to stop yet
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        print("stopping", flush=True)
+        return 0
     print("loading the robot and the simulation...", flush=True)
-    app.start()
-    if app.teacher_url:
-        print(f"teacher mode: the first client to connect controls, the others watch. "
-              f"Teacher link (keep it private): {app.teacher_url}", flush=True)
-    print(f"iCub walking app ready: open {app.url} (Ctrl+C to stop)", flush=True)
-    try:
+    try:  # Ctrl+C while loading stops the app as cleanly as later
+        app.start()
+        if app.teacher_url:
+            print(f"teacher mode: the first client to connect controls, the others watch. "
+                  f"Teacher link (keep it private): {app.teacher_url}", flush=True)
+        print(f"iCub walking app ready: open {app.url} (Ctrl+C to stop)", flush=True)
         while True:
             time.sleep(MAIN_LOOP_SLEEP_S)
     except KeyboardInterrupt:
-        print("stopping")
+        # A second Ctrl+C must not cut the shutdown short (it is bounded: the sim process
+        # is stopped, then terminated).
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        print("stopping", flush=True)
     finally:
         app.stop()
     return 0

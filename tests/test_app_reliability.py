@@ -575,3 +575,32 @@ def test_oversized_and_mistyped_values_never_reach_viser_state(app):
     assert any("200000-character text" in t for t in texts)
     assert any("'0.5' is not a number" in t for t in texts)
     client.close()
+
+
+@pytest.mark.parametrize("when", ["loading", "ready"])
+def test_ctrl_c_twice_stops_the_app_cleanly(when):
+    """Ctrl+C stops the app and its sim process, while it loads or once it is ready; a
+    second one during the shutdown does not turn it into a traceback."""
+    import signal
+
+    port = free_port()
+    process = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)], cwd=REPO,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: listening_addresses(port) or process.poll() is not None,
+                 timeout_s=60.0, what="the app to listen")
+        if when == "ready":
+            assert process.stdout is not None
+            while "ready" not in process.stdout.readline():
+                assert process.poll() is None, "the app exited before it was ready"
+        process.send_signal(signal.SIGINT)
+        time.sleep(0.05)
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, stderr
+    assert "stopping" in stdout and "Traceback" not in stderr
+    wait_for(lambda: listening_addresses(port) == set(), timeout_s=10.0,
+             what="the port to be free")
