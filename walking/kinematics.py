@@ -2,7 +2,8 @@
 
 All frame quantities are LOCAL_WORLD_ALIGNED: the velocity of the frame's origin and its
 angular velocity, both in world axes. Drift terms are the accelerations at dv = 0
-(J_dot v, "classical" for the linear part), from computeAllTerms' forward pass.
+(J_dot v, "classical" for the linear part): the tracked frames' from data.J and data.dJ,
+the CoM's and any other frame's from data.a, all three filled by computeAllTerms.
 """
 
 from __future__ import annotations
@@ -71,8 +72,8 @@ class Kinematics:
         self.q, self.v = q, v
         pin.computeAllTerms(model, data, q, v)
         kernels.symmetrize_upper(self.M)  # crba fills the upper triangle only
-        # computeAllTerms' forward pass leaves the accelerations at dv = 0 in data.a (the
-        # frame drifts); the CoM's follows from them without another pass.
+        # computeAllTerms' forward pass leaves the body accelerations at dv = 0 in data.a;
+        # the CoM's drift follows from them without another pass.
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         self._placements.clear()
         self._jacobians.clear()
