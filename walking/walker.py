@@ -159,6 +159,8 @@ class Walker:
         self._pending_params: WalkParams | None = None
         self._anchor: dict[str, np.ndarray] = {}
         self._anchor_refs: dict[str, Reference] = {}
+        self._mu_key: tuple[float, str] | None = None  # (mu, cone) of _mu_tilde
+        self._mu_tilde = 0.0
         self._com_traj: CubicHermite | None = None
         self._swing: SwingTrajectory | None = None
         self._start_phase()
@@ -237,6 +239,7 @@ class Walker:
     def _start_phase(self) -> None:
         spec = self.spec
         kin = self.kin
+        self._qp_now = self.controllers[spec.phase.support_sides]  # this phase's controller
         for s in M.SIDES:
             self._anchor[s] = kin.position(self.robot.foot_frame_id[s]).copy()
         # Feet that do not swing hold where the phase found them.
@@ -316,8 +319,11 @@ class Walker:
 
     def _solve(self, tasks: TaskStack) -> QPSolution | None:
         p = self.params
-        qp = self.controllers[self.spec.phase.support_sides]
-        mu_tilde = pyramid_mu(p.mu, p.cone)
+        qp = self._qp_now
+        if self._mu_key != (p.mu, p.cone):
+            self._mu_key = (p.mu, p.cone)
+            self._mu_tilde = pyramid_mu(p.mu, p.cone)
+        mu_tilde = self._mu_tilde
         try:
             return qp.solve(self.kin, tasks, mu_tilde, p.regularization, p.torque_limits)
         except QPError:
@@ -380,8 +386,8 @@ class Walker:
             kin = self.kin
             self.log.append(
                 self.sim.time_s, self.spec.phase, com_ref.position, kin.com,
-                {s: foot_refs[s].position for s in M.SIDES}, feet, force_z,
-                solve_us, status, iters, tau)
+                {"left": foot_refs["left"].position, "right": foot_refs["right"].position},
+                feet, force_z, solve_us, status, iters, tau)
         t4 = clock()
         self.sim.step(tau)
         t5 = clock()
