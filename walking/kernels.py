@@ -1,13 +1,17 @@
-"""Compiled per-tick kernels (numba): the QP's data and the task targets.
+"""Compiled per-tick kernels (numba): the control loop's numeric glue.
 
-At 1 kHz the loop's cost was not arithmetic but the number of numpy calls: each costs a
-microsecond or more once the physics step has run in between (cold caches), and
-assembling the QP took about 25 of them. Each kernel here replaces such a sequence with
-one call. The readable numpy definitions stay where they are (walking.tasks'
-TaskTerm functions, walking.qp's full QP), and tests check that the kernels compute the
-same numbers.
+The task rows, the walking frames' Jacobians and drifts, the contact Jacobian, the
+reduced QP's data and torques, the DART-to-Pinocchio state, spline evaluation, torque
+limiting and the log row. At 1 kHz the loop's cost was not arithmetic but the number of
+numpy calls: each costs a microsecond or more once the physics step has run in between
+(cold caches), and assembling the QP alone took about 25 of them. Each kernel replaces
+such a sequence with one call. The readable definitions stay where they are
+(walking.tasks' TaskTerm functions, Kinematics.point_jacobians, walking.model's state
+conversion, walking.qp's full QP), and tests/test_kernels.py checks that the kernels
+compute the same numbers.
 
-Compiled once per machine and cached next to this file (numba's `cache=True`).
+Compiled on first use, once per machine (a few seconds), and cached next to this file
+(numba's `cache=True`).
 """
 
 from __future__ import annotations
