@@ -185,3 +185,14 @@ def test_log_row_kernel_follows_the_recorder_layout(rng):
     assert a["f_left_z"][0] == 12.5 and a["f_right_z"][0] == 3.25
     assert a["qp_solve_us"][0] == 87.5 and a["qp_status"][0] == "HELD"
     assert a["qp_iterations"][0] == 4 and np.array_equal(a["tau"][0], tau)
+
+
+def test_contact_jacobian_same_with_or_without_tracked_frames(robot, rng):
+    q, v = random_state(robot, rng)
+    tracked, untracked = Kinematics(robot), Kinematics(robot, tracked_frame_ids=())
+    tracked.update(q, v)
+    untracked.update(q, v)
+    for sides in (("left", "right"), ("right",)):
+        qp = WholeBodyQP(robot, sides)
+        assert np.allclose(qp.contact_jacobian(tracked), qp.contact_jacobian(untracked),
+                           atol=1e-12)

@@ -182,10 +182,8 @@ def base_rotation_from_q_pin(q_pin: np.ndarray) -> np.ndarray:
 
 def v_dart_to_pin(v_dart: np.ndarray, rotation_base_to_world: np.ndarray) -> np.ndarray:
     """DART [omega_world, v_world, joints] -> Pinocchio [v_local, omega_local, joints]."""
-    v = v_dart.copy()
-    # rows (omega, v) @ R = rows (R^T omega, R^T v), then swapped to (v, omega).
-    v[:NV_BASE] = (v_dart[:NV_BASE].reshape(2, 3) @ rotation_base_to_world)[::-1].ravel()
-    return v
+    R = rotation_base_to_world
+    return np.concatenate([R.T @ v_dart[3:6], R.T @ v_dart[0:3], v_dart[6:]])
 
 
 def v_pin_to_dart(v_pin: np.ndarray, rotation_base_to_world: np.ndarray) -> np.ndarray:

@@ -124,19 +124,9 @@ class WholeBodyQP:
 
     def _fill_contact_jacobian(self, kin: Kinematics) -> np.ndarray:
         """The contact Jacobian in this QP's buffer (overwritten at the next call)."""
-        frames = self._foot_frames
-        if not frames:
+        if not self._foot_frames:
             return self._Jc
-        first = kin.tracked_frame_ids.index(frames[0]) if frames[0] in kin.tracked_frame_ids \
-            else -1
-        if first >= 0 and kin.tracked_frame_ids[first:first + len(frames)] == frames:
-            # The feet are tracked side by side: views of this tick's arrays.
-            feet = slice(first, first + len(frames))
-            J_feet = kin.frame_jacobians[feet]
-            R_feet = kin.frame_placements[feet, :3, :3]
-        else:
-            J_feet = np.array([kin.jacobian(f) for f in frames])
-            R_feet = np.array([kin.rotation(f) for f in frames])
+        J_feet, R_feet = kin.frames_jacobians_and_rotations(self._foot_frames)
         kernels.contact_jacobian(J_feet, R_feet, self.points_local, self._Jc)
         return self._Jc
 
