@@ -382,3 +382,14 @@ def test_apply_note_lists_every_field_from_the_params_metadata():
 
     for name in fields_applying("tick") + fields_applying("step") + RESET_FIELDS:
         assert name.replace("_", " ") in APPLY_NOTE
+
+
+def test_server_process_loads_neither_dart_nor_the_kernels():
+    """The app's server process draws snapshots only; DART and numba (about 150 MB) belong
+    to the sim process (README, Performance: the app's memory)."""
+    code = ("import sys, app.__main__, app.server, app.scene, app.runner; "
+            "print(sorted(m for m in ('dartpy', 'numba', 'walking.walker', 'walking.kernels') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True, cwd=pathlib.Path(__file__).parent.parent)
+    assert out.stdout.strip() == "[]"
