@@ -64,3 +64,23 @@ def test_standing_configuration(robot):
     assert np.allclose(pin.centerOfMass(robot.model, data, q), [0, 0, 0.47], atol=1e-5)
     knee = q[7 + M.joint_index(robot, "l_knee")]
     assert knee < -0.3  # bent, not hyperextended
+
+
+def test_removing_frame_leaves_leaves_the_dynamics_bit_identical(robot, rng):
+    full = DartSim(remove_frame_leaves=False)
+    lean = DartSim()
+    assert lean.removed_bodies and lean.skel.getNumBodyNodes() < full.skel.getNumBodyNodes()
+    assert lean.skel.getNumDofs() == full.skel.getNumDofs()
+    q = M.standing_configuration(robot, 0.06, 0.47)  # feet on the ground: contacts
+    for sim in (full, lean):
+        sim.set_state(q)
+    steps_in_contact = 0
+    for _ in range(200):
+        tau = rng.normal(scale=0.5, size=robot.na)  # [N m]
+        full.step(tau)
+        lean.step(tau)
+        steps_in_contact += len(full.world.getLastCollisionResult().getContacts()) >= 4
+    assert steps_in_contact >= 150  # the contact solver was part of the comparison
+    assert np.array_equal(lean.skel.getPositions(), full.skel.getPositions())
+    assert np.array_equal(lean.skel.getVelocities(), full.skel.getVelocities())
+    assert np.array_equal(lean.com_world_m(), full.com_world_m())

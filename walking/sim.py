@@ -10,6 +10,11 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
   the 4 contact points of the method. The ground is a welded box with its top at z = 0.
   Non-foot contact with the ground is detected kinematically by the walker (origins of
   NON_FOOT_BODIES near the ground).
+- The URDF's 13 massless frame links that end a branch (dh frames, grippers, IMU, ...)
+  are removed from the DART skeleton; the soles stay (they are read by name). They carry
+  no mass, shape or moving joint, so the dynamics is unchanged (tests/test_model.py
+  checks that steps are bit-identical; the classroom walk's log was too), and each step
+  updates 43 bodies instead of 56 (measured: about 14 us less per step in the walk).
 - URDF joint damping (1 N m s/rad in the URDF) is replaced by `joint_damping`.
 - Position limits are not enforced by DART (the QP posture task keeps joints away).
 """
@@ -34,6 +39,9 @@ GRAVITY_M_S2 = 9.81
 # Bodies whose origins near the ground mean a non-foot contact (a fall; the walker checks).
 NON_FOOT_BODIES = ("l_hand", "r_hand", "l_lower_leg", "r_lower_leg", "root_link", "head",
                    "l_forearm", "r_forearm", "chest")
+# Bodies kept even when they are massless leaves (read by name: foot_centre_world_m,
+# body_transform).
+KEPT_FRAME_BODIES = tuple(M.SOLE_FRAME.values())
 
 
 @contextlib.contextmanager
@@ -49,6 +57,22 @@ def _stderr_silenced():
         os.dup2(saved, 2)
         os.close(saved)
         os.close(devnull)
+
+
+def _remove_frame_leaves(skel: dart.dynamics.Skeleton, keep: tuple[str, ...]) -> list[str]:
+    """Remove, repeatedly, every welded, massless, shapeless body without children (URDF
+    frame links) except those in `keep`. Returns the removed bodies' names."""
+    removed: list[str] = []
+    while True:
+        leaves = [b for b in (skel.getBodyNode(i) for i in range(skel.getNumBodyNodes()))
+                  if b.getNumChildBodyNodes() == 0 and b.getMass() == 0.0
+                  and b.getNumShapeNodes() == 0 and b.getName() not in keep
+                  and b.getParentJoint().getType() == "WeldJoint"]
+        if not leaves:
+            return removed
+        for body in leaves:
+            removed.append(body.getName())
+            body.remove()
 
 
 @dataclass(frozen=True)
@@ -67,7 +91,12 @@ class FootContact:
 class DartSim:
     """dartpy world with iCub and a ground box. The only object that touches dartpy."""
 
-    def __init__(self, ground_friction: float = 1.0, joint_damping: float = 0.0) -> None:
+    def __init__(self, ground_friction: float = 1.0, joint_damping: float = 0.0,
+                 remove_frame_leaves: bool = True) -> None:
+        """Args:
+            remove_frame_leaves: drop the massless leaf frame links (see the module
+                docstring); False keeps the skeleton as parsed (tests compare the two).
+        """
         self.world = dart.simulation.World()
         self.world.setTimeStep(TIME_STEP_S)
         self.world.setGravity([0.0, 0.0, -GRAVITY_M_S2])
@@ -83,6 +112,8 @@ class DartSim:
         if skel.getNumDofs() != 35:
             raise ModelError(f"expected 35 DOFs in DART, got {skel.getNumDofs()}")
         self._setup_collision(ground_friction)
+        self.removed_bodies = (_remove_frame_leaves(skel, KEPT_FRAME_BODIES)
+                               if remove_frame_leaves else [])
         for i in range(skel.getNumJoints()):
             joint = skel.getJoint(i)
             for k in range(joint.getNumDofs()):
