@@ -12,7 +12,7 @@ from walking.kinematics import Kinematics
 from walking.presets import PRESETS
 from walking.qp import WholeBodyQP
 from walking.tasks import stack_terms
-from walking.walker import Walker
+from walking.walker import TOUCHDOWN_DESCENT_M_S, Walker
 
 
 def random_rotation(rng, angle_rad):
@@ -196,3 +196,30 @@ def test_contact_jacobian_same_with_or_without_tracked_frames(robot, rng):
         qp = WholeBodyQP(robot, sides)
         assert np.allclose(qp.contact_jacobian(tracked), qp.contact_jacobian(untracked),
                            atol=1e-12)
+
+
+def test_reference_rows_match_references():
+    """The walker's per-tick references (kernels.walking_references) are _references'
+    numbers exactly, in every phase kind and while a swing waits for touchdown."""
+    w = Walker(PRESETS["classroom"], log=False)
+    kinds = set()
+
+    def check():
+        com_ref, foot_refs = w._references()
+        rows = w._fill_reference_rows()
+        expected = np.vstack([com_ref, foot_refs["left"], foot_refs["right"]])
+        assert np.array_equal(rows, expected), (w.spec.phase, w.phase_time)
+
+    for _ in range(2600):  # stand, DSPs and both swings
+        w.tick()
+        check()
+        kinds.add(w.spec.phase.value)
+    assert {"stand", "dsp", "ssp_left", "ssp_right"} <= kinds
+    while w.spec.phase.swing_side is None:
+        w.tick()
+    for t in (0.0, 0.5 * w.spec.duration_s, w.spec.duration_s, w.spec.duration_s + 0.03):
+        w.phase_time = t  # the last one: overdue, descending toward touchdown
+        check()
+    velocity_row = (3 if w.spec.phase.swing_side == "left" else 6) + 1
+    assert np.array_equal(w._fill_reference_rows()[velocity_row],
+                          [0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])

@@ -1,11 +1,12 @@
 """The walker's fault handling, reset, pushes and live parameter changes."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from walking.errors import QPError
 from walking.presets import PRESETS
-from walking.walker import QP_HOLD_MAX_TICKS, Walker
+from walking.walker import NON_FOOT_CHECK_EVERY_TICKS, QP_HOLD_MAX_TICKS, Walker
 
 
 @pytest.fixture(scope="module")
@@ -110,3 +111,29 @@ def test_reset_forgets_the_previous_contacts(walker):
     walker.reset()
     snap = walker.snapshot()
     assert len(snap.contact_points) == 0 and snap.feet_in_contact == ("left", "right")
+
+
+@pytest.mark.parametrize("fault", ["height", "tilt", "body"])
+def test_each_fall_test_triggers(walker, monkeypatch, fault):
+    """Each of _check_fall's tests ends the walk from tick() (whose pre-check lets it run
+    only when one could trigger)."""
+    walker.reset()
+    walker.tick()
+    q = walker.sim.skel.getPositions()  # DART: [rotation vector, position, joints]
+    if fault == "height":
+        q[5] = 0.2  # the pelvis below FALL_PELVIS_HEIGHT_M
+    elif fault == "tilt":
+        # Tipped 1 rad about the world x axis (more than FALL_TILT_RAD), in the air.
+        q[:3] = pin.log3(pin.exp3(np.array([1.0, 0.0, 0.0])) @ pin.exp3(q[:3]))
+        q[5] += 0.5
+    else:
+        # A foot counted as a non-foot body: it is at the ground, the body test's case.
+        monkeypatch.setattr(walker, "_non_foot_frames", [walker.robot.foot_frame_id["left"]])
+    walker.sim.skel.setPositions(q)
+    assert not walker.fell
+    for _ in range(NON_FOOT_CHECK_EVERY_TICKS + 1):
+        walker.tick()
+        if walker.fell:
+            break
+    expected = {"height": "pelvis height", "tilt": "pelvis tilt", "body": "non-foot body"}
+    assert walker.fell and expected[fault] in walker.fall_reason, walker.fall_reason

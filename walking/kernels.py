@@ -258,6 +258,39 @@ def _hermite_at(control: np.ndarray, duration_s: float, t: float, out: np.ndarra
 
 
 @njit(cache=True)
+def walking_references(com_control: np.ndarray, com_duration_s: float,
+                       swing_first: np.ndarray, swing_second: np.ndarray,
+                       swing_half_s: float, swing_row: int, t: float,
+                       descent_m_s: float, out: np.ndarray) -> None:
+    """The walker's references at phase time t into `out` (9, 3), the rows of
+    walking.tasks.WalkingTasks: position, velocity, acceleration of the CoM, the left foot
+    and the right foot. As Walker._references computes them:
+
+    - the CoM spline at min(t, T);
+    - the swing foot (rows swing_row..+3; -1 when no foot swings) on its two segments at
+      min(t, 2 half), then, once overdue, descending at `descent_m_s` from there;
+    - the other foot's rows are left as they are (the phase's anchor, set at its start).
+    """
+    _hermite_at(com_control, com_duration_s, min(t, com_duration_s), out[0:3])
+    if swing_row < 0:
+        return
+    duration = swing_half_s + swing_half_s
+    ts = min(t, duration)
+    rows = out[swing_row:swing_row + 3]
+    if ts <= swing_half_s:
+        _hermite_at(swing_first, swing_half_s, ts, rows)
+    else:
+        _hermite_at(swing_second, swing_half_s, ts - swing_half_s, rows)
+    overdue = t - duration
+    if overdue > 0:
+        rows[0, 2] += overdue * -descent_m_s
+        for j in range(3):
+            rows[1, j] = 0.0
+            rows[2, j] = 0.0
+        rows[1, 2] = -descent_m_s
+
+
+@njit(cache=True)
 def hermite_evaluate(control: np.ndarray, duration_s: float, t: float) -> np.ndarray:
     """(3, d): position, velocity and acceleration at t (see _hermite_at)."""
     out = np.empty((3, control.shape[1]))

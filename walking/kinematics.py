@@ -40,8 +40,9 @@ class Kinematics:
                                  robot.chest_frame_id, robot.pelvis_frame_id)
         self.tracked_frame_ids = tracked_frame_ids
         self._tracked_index = {fid: i for i, fid in enumerate(tracked_frame_ids)}
-        # frame ids -> the slice of the tracked arrays holding them, or False
-        self._tracked_runs: dict[tuple[int, ...], slice | bool] = {}
+        # frame ids -> views of the tracked arrays holding them (Jacobians, rotations), or
+        # False when they are not tracked side by side
+        self._tracked_runs: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray] | bool] = {}
         n_tracked, nv = len(tracked_frame_ids), robot.nv
         self._supports = np.zeros((n_tracked, nv))
         for i, fid in enumerate(tracked_frame_ids):
@@ -137,19 +138,22 @@ class Kinematics:
 
     def frames_jacobians_and_rotations(self, frame_ids: tuple[int, ...]
                                        ) -> tuple[np.ndarray, np.ndarray]:
-        """Jacobians (k, 6, nv) and rotations (k, 3, 3) of several frames: views of this
-        update's arrays when the frames are tracked side by side, else new arrays."""
-        feet = self._tracked_runs.get(frame_ids)
-        if feet is None:
+        """Jacobians (k, 6, nv) and rotations (k, 3, 3) of several frames: views of the
+        tracked arrays (refilled by every update) when the frames are tracked side by
+        side, else new arrays."""
+        views = self._tracked_runs.get(frame_ids)
+        if views is None:
             ids = self.tracked_frame_ids
             first = ids.index(frame_ids[0]) if frame_ids and frame_ids[0] in ids else -1
             run = first >= 0 and ids[first:first + len(frame_ids)] == frame_ids
-            feet = self._tracked_runs[frame_ids] = (slice(first, first + len(frame_ids))
-                                                    if run else False)
-        if feet is False:
+            run_slice = slice(first, first + len(frame_ids))
+            views = self._tracked_runs[frame_ids] = (
+                (self.frame_jacobians[run_slice], self.frame_placements[run_slice, :3, :3])
+                if run else False)
+        if views is False:
             return (np.array([self.jacobian(f) for f in frame_ids]),
                     np.array([self.rotation(f) for f in frame_ids]))
-        return self.frame_jacobians[feet], self.frame_placements[feet, :3, :3]
+        return views
 
     def point_jacobians(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
         """Linear Jacobians of points fixed in a frame, stacked: (3k) x nv.

@@ -43,13 +43,24 @@ class Recorder:
                foot_des: dict[str, np.ndarray], foot: dict[str, np.ndarray],
                force_z: dict[str, float], qp_solve_us: float, qp_status: str,
                qp_iterations: int, tau: np.ndarray) -> None:
+        self.append_row(t, PHASE_CODE[phase], com_des, com, foot_des["left"], foot["left"],
+                        foot_des["right"], foot["right"], force_z["left"], force_z["right"],
+                        qp_solve_us, STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"]),
+                        qp_iterations, tau)
+
+    def append_row(self, t: float, phase_code: int, com_des: np.ndarray, com: np.ndarray,
+                   left_des: np.ndarray, left: np.ndarray, right_des: np.ndarray,
+                   right: np.ndarray, force_left_z_n: float, force_right_z_n: float,
+                   qp_solve_us: float, qp_status_code: int, qp_iterations: int,
+                   tau: np.ndarray) -> None:
+        """`append` with the phase and status as codes (PHASE_CODE, STATUS_CODE) and the
+        feet as arrays: the walker's per-tick form."""
         if self.n == len(self._rows):
             self._rows = np.concatenate([self._rows, np.zeros_like(self._rows)])
             self._tau = np.concatenate([self._tau, np.zeros_like(self._tau)])
-        kernels.fill_log_row(self._rows[self.n], t, PHASE_CODE[phase], com_des, com,
-                             foot_des["left"], foot["left"], foot_des["right"], foot["right"],
-                             force_z["left"], force_z["right"], qp_solve_us,
-                             STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"]), qp_iterations)
+        kernels.fill_log_row(self._rows[self.n], t, phase_code, com_des, com, left_des, left,
+                             right_des, right, force_left_z_n, force_right_z_n, qp_solve_us,
+                             qp_status_code, qp_iterations)
         self._tau[self.n] = tau
         self.n += 1
 

@@ -239,17 +239,24 @@ class DartSim:
         """The vertical contact force on each foot in the last step [N]: the per-tick
         reading of `foot_contacts` (same assignment of contacts to feet), without the
         per-point arrays."""
-        lx, ly = foot_centres_world_m["left"][:2].tolist()
-        rx, ry = foot_centres_world_m["right"][:2].tolist()
+        left, right = foot_centres_world_m["left"], foot_centres_world_m["right"]
+        f_left, f_right = self.vertical_forces_n(left[0], left[1], right[0], right[1])
+        return {"left": f_left, "right": f_right}
+
+    def vertical_forces_n(self, left_x_m: float, left_y_m: float, right_x_m: float,
+                          right_y_m: float) -> tuple[float, float]:
+        """`foot_vertical_forces_n` with the foot centres' x, y given: (left, right) [N]."""
         left = right = 0.0
         for c in self.world.getLastCollisionResult().getContacts():
-            px, py, _ = c.point.tolist()
+            p = c.point
             fz = abs(c.force[2])
-            if (px - lx) ** 2 + (py - ly) ** 2 <= (px - rx) ** 2 + (py - ry) ** 2:
+            px, py = p[0], p[1]
+            if ((px - left_x_m) ** 2 + (py - left_y_m) ** 2
+                    <= (px - right_x_m) ** 2 + (py - right_y_m) ** 2):
                 left += fz
             else:
                 right += fz
-        return {"left": left, "right": right}
+        return float(left), float(right)
 
     def com_world_m(self) -> np.ndarray:
         """Whole-body CoM from DART."""

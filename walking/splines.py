@@ -38,6 +38,11 @@ class CubicHermite:
         object.__setattr__(self, "_control", np.vstack([self.p0, self.v0 * T, self.p1,
                                                         self.v1 * T]))
 
+    @property
+    def control(self) -> np.ndarray:
+        """(4, d): rows p0, v0 T, p1, v1 T (what walking.kernels evaluates)."""
+        return self._control
+
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, acceleration) at time t in [0, duration_s]:
         p = H(s), p' = H'(s) / T, p'' = H''(s) / T^2 with s = t / T (walking.kernels)."""

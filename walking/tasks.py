@@ -194,13 +194,20 @@ class WalkingTasks:
             gains: kp of CoM, feet, orientations, posture [1/s^2].
             weights: CoM, left foot, right foot, chest, pelvis, posture.
         """
-        kin = self.kin
-        self._set_gains(*gains)
-        self._set_weights(weights)
         left, right = foot_refs["left"], foot_refs["right"]
         references = np.array((com_ref.position, com_ref.velocity, com_ref.acceleration,
                                left.position, left.velocity, left.acceleration,
                                right.position, right.velocity, right.acceleration))
+        return self.update_rows(references, rotations_desired, q_reference, gains, weights)
+
+    def update_rows(self, references: np.ndarray, rotations_desired: np.ndarray,
+                    q_reference: np.ndarray, gains: tuple[float, float, float, float],
+                    weights: tuple[float, float, float, float, float, float]) -> TaskStack:
+        """`update` with the references as rows (9, 3): position, velocity and
+        acceleration of the CoM, the left foot and the right foot (the walker's form)."""
+        kin = self.kin
+        self._set_gains(*gains)
+        self._set_weights(weights)
         kernels.walking_task_rows(
             kin.J_com, kin.com, kin.com_drift, kin.frame_jacobians, kin.frame_placements,
             kin.frame_drifts, rotations_desired, references, q_reference[NQ_BASE:],

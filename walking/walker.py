@@ -25,7 +25,7 @@ from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
 from walking.params import PUSH_DURATION_S, TIME_STEP_S, WalkParams, live_fields, step_fields
 from walking.qp import QPSolution, WholeBodyQP
-from walking.recorder import Recorder, Series, SeriesTable
+from walking.recorder import PHASE_CODE, STATUS_CODE, Recorder, Series, SeriesTable
 from walking.sim import NON_FOOT_BODIES, DartSim
 from walking.snapshot import Snapshot
 from walking.splines import CubicHermite
@@ -65,6 +65,13 @@ _DESCENT_M_S = np.array([0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
 _DESCENT_M_S.flags.writeable = False
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
+_NO_SPLINE = np.zeros((4, 3))  # stands in for the swing splines when no foot swings
+_NO_SPLINE.flags.writeable = False
+# Fall pre-check: a pelvis z-axis component above this is surely within FALL_TILT_RAD (the
+# margin keeps the pre-check on the safe side of acos' rounding; _check_fall decides).
+_TILT_PRECHECK_COS = math.cos(FALL_TILT_RAD) + 1e-9
+_SOLVED_CODE = STATUS_CODE["SOLVED"]
+_HELD_CODE = STATUS_CODE["HELD"]
 
 
 STAGES = ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",
@@ -163,6 +170,8 @@ class Walker:
         self._mu_tilde = 0.0
         self._com_traj: CubicHermite | None = None
         self._swing: SwingTrajectory | None = None
+        # Rows of WalkingTasks' references (CoM, left foot, right foot; p, v, a each).
+        self._reference_rows = np.zeros((9, 3))
         self._start_phase()
 
     @property
@@ -250,6 +259,22 @@ class Walker:
             spec.footstep.position_world_m if spec.footstep is not None else None,
             kin.com.copy(), self._com_traj.p1 if self._com_traj is not None else None,
             self._anchor, self.params)
+        # What tick() needs of this phase, looked up once: the reference rows (the feet's
+        # anchors now; kernels.walking_references refills the CoM and swing rows), the
+        # splines' control values and the log's phase code.
+        refs = self._reference_rows
+        for k, s in enumerate(M.SIDES):
+            refs[3 + 3 * k] = self._anchor[s]
+            refs[4 + 3 * k: 6 + 3 * k] = 0.0
+        swing, side = self._swing, spec.phase.swing_side
+        if swing is not None and side is not None:
+            if swing.second.duration_s != swing.first.duration_s:
+                raise WalkingError("the swing's two segments must last equally long")
+            self._swing_splines = (swing.first.control, swing.second.control,
+                                   swing.first.duration_s, 3 + 3 * M.SIDES.index(side))
+        else:
+            self._swing_splines = (_NO_SPLINE, _NO_SPLINE, 1.0, -1)
+        self._phase_code = PHASE_CODE[spec.phase]
 
     def _advance_phase(self) -> None:
         spec = self.spec
@@ -278,6 +303,19 @@ class Walker:
                 feet[side] = Reference(feet[side].position + overdue * _DESCENT_M_S,
                                        _DESCENT_M_S, _ZERO3)
         return com_ref, feet
+
+    def _fill_reference_rows(self) -> np.ndarray:
+        """`_references` as the rows WalkingTasks.update_rows takes (9, 3): CoM, left
+        foot, right foot (position, velocity, acceleration each); a view, refilled at
+        every call."""
+        com_traj = self._com_traj
+        if com_traj is None:
+            raise WalkingError("no phase has started")  # _start_phase runs in reset()
+        first, second, half_s, swing_row = self._swing_splines
+        kernels.walking_references(com_traj.control, com_traj.duration_s, first, second,
+                                   half_s, swing_row, self.phase_time,
+                                   TOUCHDOWN_DESCENT_M_S, self._reference_rows)
+        return self._reference_rows
 
     def _weights(self) -> tuple[float, float, float, float, float, float]:
         """Task weights of this phase: CoM, left foot, right foot, chest, pelvis, posture."""
@@ -338,31 +376,54 @@ class Walker:
 
     def tick(self) -> None:
         """One control tick and one 1 ms physics step. After the walk the robot keeps
-        standing under control; after a fall or a fault nothing happens."""
+        standing under control; after a fall or a fault nothing happens.
+
+        The readable pieces (`_references`, `task_stack`, `_check_fall`, Recorder.append)
+        have per-tick forms here that compute the same numbers with fewer Python steps
+        (tests/test_kernels.py and tests/test_walker.py check that they agree): at 1 kHz,
+        right after the physics step has evicted the caches, each Python-level step costs
+        about a microsecond.
+        """
         if self.fell or self.fault:
             return
         clock = time.perf_counter
         t0 = clock()
-        q, v = self.sim.state()
-        self.kin.update(q, v)
+        sim, kin = self.sim, self.kin
+        q, v = sim.state()
+        kin.update(q, v)
         t1 = clock()
-        feet = {s: self.kin.position(self.robot.foot_frame_id[s]) for s in M.SIDES}
-        force_z = self.sim.foot_vertical_forces_n(feet)  # of the last physics step
-        if self._check_fall(q, v):
-            return
+        placements = kin.frame_placements  # left foot, right foot, chest, pelvis
+        # The vertical contact force on each foot in the last physics step.
+        force_left, force_right = sim.vertical_forces_n(
+            placements[0, 0, 3], placements[0, 1, 3], placements[1, 0, 3],
+            placements[1, 1, 3])
+        # Fall detection: _check_fall decides whenever one of its tests could trigger.
+        if (not math.isfinite(q.sum() + v.sum())
+                or placements[3, 2, 3] < FALL_PELVIS_HEIGHT_M
+                or placements[3, 2, 2] < _TILT_PRECHECK_COS
+                or self._ticks_since_body_check >= NON_FOOT_CHECK_EVERY_TICKS):
+            if self._check_fall(q, v):
+                return
+        else:
+            self._ticks_since_body_check += 1
         spec = self.spec
         # Phase transitions (time-based; a swing waits for touchdown up to a bound).
         if self.phase_time >= spec.duration_s - 1e-9:
             side = spec.phase.swing_side
             overdue = self.phase_time - spec.duration_s
-            landed = side is not None and force_z[side] > TOUCHDOWN_FORCE_N
+            landed = side is not None and (force_left if side == "left" else force_right
+                                           ) > TOUCHDOWN_FORCE_N
             if side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
                 self._advance_phase()
-        com_ref, foot_refs = self._references()
-        tasks = self.task_stack(com_ref, foot_refs)
+        refs = self._fill_reference_rows()
+        p = self.params
+        tasks = self.tasks.update_rows(
+            refs, self._rotations_desired, self.q0,
+            (p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture), self._weights())
         t2 = clock()
         sol = self._solve(tasks)
         t3 = clock()
+        stats = self.stats
         if sol is None:
             self._hold_ticks += 1
             if self._last_solution is None or self._hold_ticks > QP_HOLD_MAX_TICKS:
@@ -370,31 +431,30 @@ class Walker:
                                     f"({self.message}); walk stopped")
                 return
             tau = self._last_solution.tau_nm
-            status, solve_us, iters = "HELD", float("nan"), 0
+            status, solve_us, iters = _HELD_CODE, float("nan"), 0
         else:
             self._hold_ticks = 0
             self._last_solution = sol
             tau = sol.tau_nm
-            status, solve_us, iters = sol.status, sol.solve_time_us, sol.iterations
-            self.stats.qp_solve_us.append(solve_us)
-            self.stats.qp_iterations.append(iters)
-        tau = kernels.limit_torques(tau, self.robot.effort_limit_nm, self.params.torque_limits,
-                                    self.stats.peak_tau_nm)
+            status, solve_us, iters = _SOLVED_CODE, sol.solve_time_us, sol.iterations
+            stats.qp_solve_us.append(solve_us)
+            stats.qp_iterations.append(iters)
+        tau = kernels.limit_torques(tau, self.robot.effort_limit_nm, p.torque_limits,
+                                    stats.peak_tau_nm)
         if self._log_enabled:
             # Desired and actual at the same instant; actual = DART's state (q, v read from
             # DART this tick) through forward kinematics.
-            kin = self.kin
-            self.log.append(
-                self.sim.time_s, self.spec.phase, com_ref.position, kin.com,
-                {"left": foot_refs["left"].position, "right": foot_refs["right"].position},
-                feet, force_z, solve_us, status, iters, tau)
+            self.log.append_row(
+                sim.time_s, self._phase_code, refs[0], kin.com, refs[3], placements[0, :3, 3],
+                refs[6], placements[1, :3, 3], force_left, force_right, solve_us, status,
+                iters, tau)
         t4 = clock()
-        self.sim.step(tau)
+        sim.step(tau)
         t5 = clock()
         self.phase_time += TIME_STEP_S
         # In STAGES order, then the whole tick.
-        self.stats.times_us.append(((t1 - t0) * 1e6, (t2 - t1) * 1e6, (t3 - t2) * 1e6,
-                                    (t4 - t3) * 1e6, (t5 - t4) * 1e6, (t5 - t0) * 1e6))
+        stats.times_us.append(((t1 - t0) * 1e6, (t2 - t1) * 1e6, (t3 - t2) * 1e6,
+                               (t4 - t3) * 1e6, (t5 - t4) * 1e6, (t5 - t0) * 1e6))
 
     # ------------------------------------------------------------------ faults
     def _declare_fault(self, reason: str) -> None:
