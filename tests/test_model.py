@@ -1,5 +1,6 @@
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from tests.conftest import random_state
 from walking import model as M
@@ -66,21 +67,26 @@ def test_standing_configuration(robot):
     assert knee < -0.3  # bent, not hyperextended
 
 
-def test_removing_frame_leaves_leaves_the_dynamics_bit_identical(robot, rng):
-    full = DartSim(remove_frame_leaves=False)
-    lean = DartSim()
-    assert lean.removed_bodies and lean.skel.getNumBodyNodes() < full.skel.getNumBodyNodes()
-    assert lean.skel.getNumDofs() == full.skel.getNumDofs()
+def test_merged_fixed_links_simulate_the_same_robot(robot, rng):
+    full = DartSim(merge_fixed_links=False)
+    merged = DartSim()
+    assert merged.skel.getNumBodyNodes() < full.skel.getNumBodyNodes()
+    assert merged.skel.getNumDofs() == full.skel.getNumDofs()
+    assert merged.skel.getMass() == pytest.approx(full.skel.getMass(), rel=1e-14)
     q = M.standing_configuration(robot, 0.06, 0.47)  # feet on the ground: contacts
-    for sim in (full, lean):
+    for sim in (full, merged):
         sim.set_state(q)
+    assert np.allclose(merged.com_world_m(), full.com_world_m(), atol=1e-14)
     steps_in_contact = 0
     for _ in range(200):
         tau = rng.normal(scale=0.5, size=robot.na)  # [N m]
         full.step(tau)
-        lean.step(tau)
+        merged.step(tau)
         steps_in_contact += len(full.world.getLastCollisionResult().getContacts()) >= 4
     assert steps_in_contact >= 150  # the contact solver was part of the comparison
-    assert np.array_equal(lean.skel.getPositions(), full.skel.getPositions())
-    assert np.array_equal(lean.skel.getVelocities(), full.skel.getVelocities())
-    assert np.array_equal(lean.com_world_m(), full.com_world_m())
+    # The same motion up to rounding (the robot falls over meanwhile).
+    assert np.allclose(merged.skel.getPositions(), full.skel.getPositions(), atol=1e-11)
+    assert np.allclose(merged.skel.getVelocities(), full.skel.getVelocities(), atol=1e-9)
+    for side in M.SIDES:
+        assert np.allclose(merged.foot_centre_world_m(side), full.foot_centre_world_m(side),
+                           atol=1e-10)

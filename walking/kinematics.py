@@ -41,8 +41,8 @@ class Kinematics:
         self.tracked_frame_ids = tracked_frame_ids
         self._tracked_index = {fid: i for i, fid in enumerate(tracked_frame_ids)}
         # frame ids -> views of the tracked arrays holding them (Jacobians, rotations), or
-        # False when they are not tracked side by side
-        self._tracked_runs: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray] | bool] = {}
+        # None when they are not tracked side by side
+        self._tracked_runs: dict[tuple[int, ...], tuple[np.ndarray, np.ndarray] | None] = {}
         n_tracked, nv = len(tracked_frame_ids), robot.nv
         self._supports = np.zeros((n_tracked, nv))
         for i, fid in enumerate(tracked_frame_ids):
@@ -141,16 +141,16 @@ class Kinematics:
         """Jacobians (k, 6, nv) and rotations (k, 3, 3) of several frames: views of the
         tracked arrays (refilled by every update) when the frames are tracked side by
         side, else new arrays."""
-        views = self._tracked_runs.get(frame_ids)
-        if views is None:
+        if frame_ids not in self._tracked_runs:
             ids = self.tracked_frame_ids
             first = ids.index(frame_ids[0]) if frame_ids and frame_ids[0] in ids else -1
             run = first >= 0 and ids[first:first + len(frame_ids)] == frame_ids
             run_slice = slice(first, first + len(frame_ids))
-            views = self._tracked_runs[frame_ids] = (
+            self._tracked_runs[frame_ids] = (
                 (self.frame_jacobians[run_slice], self.frame_placements[run_slice, :3, :3])
-                if run else False)
-        if views is False:
+                if run else None)
+        views = self._tracked_runs[frame_ids]
+        if views is None:
             return (np.array([self.jacobian(f) for f in frame_ids]),
                     np.array([self.rotation(f) for f in frame_ids]))
         return views

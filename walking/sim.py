@@ -10,11 +10,12 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
   the 4 contact points of the method. The ground is a welded box with its top at z = 0.
   Non-foot contact with the ground is detected kinematically by the walker (origins of
   NON_FOOT_BODIES near the ground).
-- The URDF's 13 massless frame links that end a branch (dh frames, grippers, IMU, ...)
-  are removed from the DART skeleton; the soles stay (they are read by name). They carry
-  no mass, shape or moving joint, so the dynamics is unchanged (tests/test_model.py
-  checks that steps are bit-identical; the classroom walk's log was too), and each step
-  updates 43 bodies instead of 56 (measured: about 14 us less per step in the walk).
+- Links welded by fixed joints are merged into one DART body each (walking.urdf): 33
+  bodies for the 35 dofs instead of the URDF's 56 links, with the same masses, centres of
+  mass and inertias; the pelvis (root_link) and the soles stay separate, as they are read
+  by name. Each step then updates 33 bodies instead of 56 (measured: about 20 us less per
+  step in the walk); only rounding differs (tests/test_model.py; the classroom walk's
+  CoM stays within 2e-15 m of the unmerged one's).
 - URDF joint damping (1 N m s/rad in the URDF) is replaced by `joint_damping`.
 - Position limits are not enforced by DART (the QP posture task keeps joints away).
 """
@@ -29,7 +30,7 @@ from dataclasses import dataclass
 import dartpy as dart
 import numpy as np
 
-from walking import kernels
+from walking import kernels, urdf
 from walking import model as M
 from walking.errors import ModelError
 from walking.params import TIME_STEP_S
@@ -39,9 +40,9 @@ GRAVITY_M_S2 = 9.81
 # Bodies whose origins near the ground mean a non-foot contact (a fall; the walker checks).
 NON_FOOT_BODIES = ("l_hand", "r_hand", "l_lower_leg", "r_lower_leg", "root_link", "head",
                    "l_forearm", "r_forearm", "chest")
-# Bodies kept even when they are massless leaves (read by name: foot_centre_world_m,
-# body_transform).
-KEPT_FRAME_BODIES = tuple(M.SOLE_FRAME.values())
+# Links kept as bodies of their own although welded to their parents: read by name (the
+# pelvis for pushes, the soles for foot_centre_world_m and body_transform).
+KEPT_LINKS = (M.PELVIS_FRAME, *M.SOLE_FRAME.values())
 
 
 @contextlib.contextmanager
@@ -57,22 +58,6 @@ def _stderr_silenced():
         os.dup2(saved, 2)
         os.close(saved)
         os.close(devnull)
-
-
-def _remove_frame_leaves(skel: dart.dynamics.Skeleton, keep: tuple[str, ...]) -> list[str]:
-    """Remove, repeatedly, every welded, massless, shapeless body without children (URDF
-    frame links) except those in `keep`. Returns the removed bodies' names."""
-    removed: list[str] = []
-    while True:
-        leaves = [b for b in (skel.getBodyNode(i) for i in range(skel.getNumBodyNodes()))
-                  if b.getNumChildBodyNodes() == 0 and b.getMass() == 0.0
-                  and b.getNumShapeNodes() == 0 and b.getName() not in keep
-                  and b.getParentJoint().getType() == "WeldJoint"]
-        if not leaves:
-            return removed
-        for body in leaves:
-            removed.append(body.getName())
-            body.remove()
 
 
 @dataclass(frozen=True)
@@ -92,10 +77,10 @@ class DartSim:
     """dartpy world with iCub and a ground box. The only object that touches dartpy."""
 
     def __init__(self, ground_friction: float = 1.0, joint_damping: float = 0.0,
-                 remove_frame_leaves: bool = True) -> None:
+                 merge_fixed_links: bool = True) -> None:
         """Args:
-            remove_frame_leaves: drop the massless leaf frame links (see the module
-                docstring); False keeps the skeleton as parsed (tests compare the two).
+            merge_fixed_links: one body per rigid group of links (see the module
+                docstring); False keeps one body per URDF link (tests compare the two).
         """
         self.world = dart.simulation.World()
         self.world.setTimeStep(TIME_STEP_S)
@@ -105,15 +90,20 @@ class DartSim:
         with _stderr_silenced():
             # DART warns once per massless URDF frame link (l_sole, *_dh_frame, ...); they
             # carry no inertia in Pinocchio either.
-            skel = loader.parseSkeleton(str(M.urdf_path()))
+            if merge_fixed_links:
+                text, self.merged_links = urdf.merge_fixed_links(
+                    M.urdf_path().read_text(), KEPT_LINKS)
+                skel = loader.parseSkeletonString(
+                    text, dart.common.Uri.createFromPath(str(M.urdf_path())))
+            else:
+                self.merged_links = []
+                skel = loader.parseSkeleton(str(M.urdf_path()))
         if skel is None:
             raise ModelError(f"DART could not parse {M.urdf_path()}")
         self.skel = skel
         if skel.getNumDofs() != 35:
             raise ModelError(f"expected 35 DOFs in DART, got {skel.getNumDofs()}")
         self._setup_collision(ground_friction)
-        self.removed_bodies = (_remove_frame_leaves(skel, KEPT_FRAME_BODIES)
-                               if remove_frame_leaves else [])
         for i in range(skel.getNumJoints()):
             joint = skel.getJoint(i)
             for k in range(joint.getNumDofs()):
@@ -145,7 +135,7 @@ class DartSim:
             sole = skel.getBodyNode(sole_name)
             # The sole link is welded to the foot; put the box on the foot body itself so
             # contacts are reported on the foot.
-            foot = skel.getBodyNode(sole_name.replace("sole", "foot"))
+            foot = sole.getParentBodyNode() if sole is not None else None
             if sole is None or foot is None:
                 raise ModelError(f"foot bodies for {side} missing in DART")
             sole_in_foot = sole.getTransform(foot)
