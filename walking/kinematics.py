@@ -65,7 +65,11 @@ class Kinematics:
         self.com = data.com[0]
         self.com_velocity = data.vcom[0]
         self.com_drift = data.acom[0]
-        self._placements: dict[int, np.ndarray] = {}
+        # The tracked frames' rows of frame_placements by frame id (views, refilled in
+        # place); the placements of other frames are added on request.
+        self._tracked_placements = {fid: self.frame_placements[i]
+                                    for i, fid in enumerate(tracked_frame_ids)}
+        self._placements: dict[int, np.ndarray] = dict(self._tracked_placements)
         self._jacobians: dict[int, np.ndarray] = {}
         self._velocities: dict[int, np.ndarray] = {}
         self._drifts: dict[int, np.ndarray] = {}
@@ -78,14 +82,14 @@ class Kinematics:
         # computeAllTerms' forward pass leaves the body accelerations at dv = 0 in data.a;
         # the CoM's drift follows from them without another pass.
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
-        self._placements.clear()
-        self._jacobians.clear()
-        self._velocities.clear()
-        self._drifts.clear()
+        if len(self._placements) > len(self._tracked_placements):
+            self._placements = dict(self._tracked_placements)
+        for cache in (self._jacobians, self._velocities, self._drifts):
+            if cache:
+                cache.clear()
         placements = self.frame_placements
         for i, fid in enumerate(self.tracked_frame_ids):
             placements[i] = pin.updateFramePlacement(model, data, fid).homogeneous
-            self._placements[fid] = placements[i]
         kernels.frame_jacobians_and_drifts(data.J, data.dJ, v, placements, self._supports,
                                            self.frame_jacobians, self.frame_drifts)
 

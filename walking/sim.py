@@ -236,17 +236,17 @@ class DartSim:
     def vertical_forces_n(self, left_x_m: float, left_y_m: float, right_x_m: float,
                           right_y_m: float) -> tuple[float, float]:
         """`foot_vertical_forces_n` with the foot centres' x, y given: (left, right) [N]."""
+        # Python floats throughout (numpy scalars' arithmetic costs several times more).
+        lx, ly, rx, ry = float(left_x_m), float(left_y_m), float(right_x_m), float(right_y_m)
         left = right = 0.0
         for c in self.world.getLastCollisionResult().getContacts():
-            p = c.point
-            fz = abs(c.force[2])
-            px, py = p[0], p[1]
-            if ((px - left_x_m) ** 2 + (py - left_y_m) ** 2
-                    <= (px - right_x_m) ** 2 + (py - right_y_m) ** 2):
+            px, py, _ = c.point.tolist()
+            fz = abs(c.force.tolist()[2])
+            if (px - lx) ** 2 + (py - ly) ** 2 <= (px - rx) ** 2 + (py - ry) ** 2:
                 left += fz
             else:
                 right += fz
-        return float(left), float(right)
+        return left, right
 
     def com_world_m(self) -> np.ndarray:
         """Whole-body CoM from DART."""
