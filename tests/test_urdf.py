@@ -8,7 +8,7 @@ import pytest
 
 from walking import model as M
 from walking.sim import KEPT_LINKS
-from walking.urdf import combined_inertia, merge_fixed_links
+from walking.urdf import combined_inertia, merge_fixed_links, without_geometry
 
 
 def test_combined_inertia_of_two_point_masses():
@@ -82,3 +82,14 @@ def test_a_merged_link_is_gone_and_its_children_reattached():
     assert i["ixx"] == pytest.approx(2.5) and i["iyy"] == pytest.approx(2.5)
     assert i["izz"] == pytest.approx(1.0)
     assert i["ixy"] == i["ixz"] == i["iyz"] == 0.0
+
+
+def test_without_geometry_keeps_links_and_joints_only():
+    text = M.urdf_path().read_text()
+    original, stripped = ET.fromstring(text), ET.fromstring(without_geometry(text))
+    assert original.findall(".//visual") and original.findall(".//collision")
+    assert not stripped.findall(".//visual") and not stripped.findall(".//collision")
+    assert [e.get("name") for e in stripped.findall("link")] == \
+        [e.get("name") for e in original.findall("link")]
+    assert len(stripped.findall(".//inertial")) == len(original.findall(".//inertial"))
+    assert len(stripped.findall("joint")) == len(original.findall("joint"))

@@ -123,3 +123,14 @@ def merge_fixed_links(urdf_text: str, keep: tuple[str, ...]) -> tuple[str, list[
         root.remove(joint)
         root.remove(child)
         merged.append(child_name)
+
+
+def without_geometry(urdf_text: str) -> str:
+    """The URDF without its visual and collision elements (the simulation draws nothing
+    and collides through boxes of its own)."""
+    root = ET.fromstring(urdf_text)
+    for link in root.findall("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
+    return ET.tostring(root, encoding="unicode")
