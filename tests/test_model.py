@@ -43,7 +43,7 @@ def test_dart_and_pinocchio_agree_on_poses_and_velocities(robot, rng):
             fid = robot.model.getFrameId(name)
             T_dart = sim.body_transform(name)
             assert np.allclose(T_dart, data.oMf[fid].homogeneous, atol=1e-9), name
-            body = sim.skel.getBodyNode(name)
+            body = sim.link_frame(name)  # a body, or a frame on the body it was merged into
             v_pin = pin.getFrameVelocity(robot.model, data, fid,
                                          pin.LOCAL_WORLD_ALIGNED).vector
             assert np.allclose(body.getLinearVelocity(), v_pin[:3], atol=1e-9), name

@@ -7,7 +7,6 @@ import pinocchio as pin
 import pytest
 
 from walking import model as M
-from walking.sim import KEPT_LINKS
 from walking.urdf import combined_inertia, merge_fixed_links, without_geometry
 
 
@@ -24,15 +23,15 @@ def test_combined_inertia_of_two_point_masses():
 @pytest.fixture(scope="module")
 def models():
     text = M.urdf_path().read_text()
-    merged_text, merged = merge_fixed_links(text, KEPT_LINKS)
+    merged_text, merged = merge_fixed_links(text)
     flyer = pin.JointModelFreeFlyer()
     return (pin.buildModelFromXML(text, flyer), pin.buildModelFromXML(merged_text, flyer),
             merged)
 
 
-def test_merging_keeps_every_joint_inertia_and_kept_frame(models, rng):
-    original, merged, names = models
-    assert names and not set(names) & set(KEPT_LINKS)
+def test_merging_keeps_every_joint_inertia_and_link_placement(models):
+    original, merged, placements = models
+    assert "l_sole" in placements and "root_link" in placements
     assert [j.shortname() for j in merged.joints] == [j.shortname() for j in original.joints]
     assert list(merged.names) == list(original.names)
     # Pinocchio folds fixed links into their joint's body itself: each joint's body must
@@ -41,15 +40,16 @@ def test_merging_keeps_every_joint_inertia_and_kept_frame(models, rng):
         assert a.mass == pytest.approx(b.mass, rel=1e-12, abs=1e-15)
         assert np.allclose(a.lever, b.lever, atol=1e-12)
         assert np.allclose(a.inertia, b.inertia, atol=1e-12)
+    # Every merged link is where it was: its host link's placement times the returned one.
     data_a, data_b = original.createData(), merged.createData()
     for _ in range(3):
         q = pin.randomConfiguration(original, -np.ones(original.nq), np.ones(original.nq))
         pin.framesForwardKinematics(original, data_a, q)
         pin.framesForwardKinematics(merged, data_b, q)
-        for name in KEPT_LINKS:
-            Ta = data_a.oMf[original.getFrameId(name)].homogeneous
-            Tb = data_b.oMf[merged.getFrameId(name)].homogeneous
-            assert np.allclose(Ta, Tb, atol=1e-12), name
+        for name, (host, T) in placements.items():
+            expected = data_a.oMf[original.getFrameId(name)].homogeneous
+            got = data_b.oMf[merged.getFrameId(host)].homogeneous @ T
+            assert np.allclose(got, expected, atol=1e-12), name
 
 
 def test_a_merged_link_is_gone_and_its_children_reattached():
@@ -65,8 +65,9 @@ def test_a_merged_link_is_gone_and_its_children_reattached():
         <origin xyz="1 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
         <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
     </robot>"""
-    text, merged = merge_fixed_links(urdf, keep=())
-    assert merged == ["b"]
+    text, merged = merge_fixed_links(urdf)
+    assert list(merged) == ["b"]
+    assert merged["b"][0] == "a" and np.allclose(merged["b"][1][:3, 3], [0.0, 0.0, 1.5])
     root = ET.fromstring(text)
     assert [link.get("name") for link in root.findall("link")] == ["a", "c"]
     (joint,) = root.findall("joint")

@@ -11,12 +11,13 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
   plane), giving 4 contacts per foot, like the 4 contact points of the method. The ground
   is a welded box with its top at z = 0. Non-foot contact with the ground is detected
   kinematically by the walker (origins of NON_FOOT_BODIES near the ground).
-- Links welded by fixed joints are merged into one DART body each (walking.urdf): 33
-  bodies for the 35 dofs instead of the URDF's 56 links, with the same masses, centres of
-  mass and inertias; the pelvis (root_link) and the soles stay separate, as they are read
-  by name. Each step then updates 33 bodies instead of 56 (measured: about 20 us less per
-  step in the walk); only rounding differs (tests/test_model.py; the classroom walk's
-  CoM stays within 2e-15 m of the unmerged one's).
+- Links welded by fixed joints are merged into one DART body each (walking.urdf): 30
+  bodies for the 35 dofs (base and 29 joints) instead of the URDF's 56 links, with the
+  same masses, centres of mass and inertias; a merged link read by name (the pelvis, the
+  soles) is a frame fixed on its body (`link_frame`). Each step then updates 30 bodies
+  instead of 56 (measured: about 25 us less per step in the walk); only rounding differs
+  (tests/test_model.py; the classroom walk's CoM stays within 2e-15 m of the unmerged
+  one's).
 - URDF joint damping (1 N m s/rad in the URDF) is replaced by `joint_damping`.
 - Position limits are not enforced by DART (the QP posture task keeps joints away).
 """
@@ -41,9 +42,6 @@ GRAVITY_M_S2 = 9.81
 # Bodies whose origins near the ground mean a non-foot contact (a fall; the walker checks).
 NON_FOOT_BODIES = ("l_hand", "r_hand", "l_lower_leg", "r_lower_leg", "root_link", "head",
                    "l_forearm", "r_forearm", "chest")
-# Links kept as bodies of their own although welded to their parents: read by name (the
-# pelvis for pushes, the soles for foot_centre_world_m and body_transform).
-KEPT_LINKS = (M.PELVIS_FRAME, *M.SOLE_FRAME.values())
 
 
 @contextlib.contextmanager
@@ -93,15 +91,16 @@ class DartSim:
             # carry no inertia in Pinocchio either.
             if merge_fixed_links:
                 text, self.merged_links = urdf.merge_fixed_links(
-                    urdf.without_geometry(M.urdf_path().read_text()), KEPT_LINKS)
+                    urdf.without_geometry(M.urdf_path().read_text()))
                 skel = loader.parseSkeletonString(
                     text, dart.common.Uri.createFromPath(str(M.urdf_path())))
             else:
-                self.merged_links = []
+                self.merged_links = {}
                 skel = loader.parseSkeleton(str(M.urdf_path()))
         if skel is None:
             raise ModelError(f"DART could not parse {M.urdf_path()}")
         self.skel = skel
+        self._link_frames: dict[str, dart.dynamics.Frame] = {}
         if skel.getNumDofs() != 35:
             raise ModelError(f"expected 35 DOFs in DART, got {skel.getNumDofs()}")
         self._setup_collision(ground_friction)
@@ -113,7 +112,11 @@ class DartSim:
         self.world.addSkeleton(skel)
         self._ground = self._make_ground(ground_friction)
         self.world.addSkeleton(self._ground)
-        self._pelvis = skel.getBodyNode(M.PELVIS_FRAME)
+        pelvis = self.link_frame(M.PELVIS_FRAME)
+        self._pelvis = pelvis if isinstance(pelvis, dart.dynamics.BodyNode) \
+            else pelvis.getParentFrame()
+        # Pushes act at the pelvis origin: where it is in its body (body axes).
+        self._pelvis_offset_m = np.array(pelvis.getTransform(self._pelvis).translation())
         self._forces = np.zeros(skel.getNumDofs())  # generalized forces: base (none), joints
         self._pending_force: np.ndarray | None = None
         self._push_steps_left = 0
@@ -132,13 +135,12 @@ class DartSim:
         # The box sits on the sole plane (sole-frame z in [0, height]).
         centre = M.foot_box_center_in_sole() + np.array([0, 0, M.FOOT_BOX_HEIGHT_M / 2])
         for side in M.SIDES:
-            sole_name = M.SOLE_FRAME[side]
-            sole = skel.getBodyNode(sole_name)
-            # The sole link is welded to the foot; put the box on the foot body itself so
+            sole = self.link_frame(M.SOLE_FRAME[side])
+            # The sole is welded to the foot; the box goes on the foot's body itself so
             # contacts are reported on the foot.
-            foot = sole.getParentBodyNode() if sole is not None else None
-            if sole is None or foot is None:
-                raise ModelError(f"foot bodies for {side} missing in DART")
+            foot = sole.getParentFrame()
+            if not isinstance(foot, dart.dynamics.BodyNode):
+                raise ModelError(f"the {side} sole's parent is not a DART body")
             sole_in_foot = sole.getTransform(foot)
             tf = dart.math.Isometry3()
             tf.set_translation(sole_in_foot.multiply(centre))
@@ -194,7 +196,7 @@ class DartSim:
         self.skel.setForces(self._forces)
         pushing = self._push_steps_left > 0
         if pushing:
-            self._pelvis.addExtForce(self._pending_force, np.zeros(3), False, True)
+            self._pelvis.addExtForce(self._pending_force, self._pelvis_offset_m, False, True)
         self.world.step()
         if pushing:
             self._pelvis.clearExternalForces()
@@ -253,11 +255,30 @@ class DartSim:
         """Whole-body CoM from DART."""
         return np.array(self.skel.getCOM())
 
-    def body_transform(self, body_name: str) -> np.ndarray:
-        """4x4 world transform of a DART body."""
-        return self.skel.getBodyNode(body_name).getWorldTransform().matrix()
+    def link_frame(self, link_name: str) -> dart.dynamics.Frame:
+        """The DART frame of a URDF link: its body, or for a link merged into another
+        body a frame fixed on that body where the link was."""
+        frame = self._link_frames.get(link_name)
+        if frame is None:
+            body = self.skel.getBodyNode(link_name)
+            if body is not None:
+                frame = body
+            elif link_name in self.merged_links:
+                host, T = self.merged_links[link_name]
+                tf = dart.math.Isometry3()
+                tf.set_translation(T[:3, 3])
+                tf.set_rotation(T[:3, :3])
+                frame = dart.dynamics.SimpleFrame(self.skel.getBodyNode(host), link_name, tf)
+            else:
+                raise ModelError(f"no link {link_name!r} in the simulated robot")
+            self._link_frames[link_name] = frame
+        return frame
+
+    def body_transform(self, link_name: str) -> np.ndarray:
+        """4x4 world transform of a URDF link (see link_frame)."""
+        return self.link_frame(link_name).getWorldTransform().matrix()
 
     def foot_centre_world_m(self, side: str) -> np.ndarray:
         """World position of the centre of a foot's support rectangle, from DART."""
-        sole = self.skel.getBodyNode(M.SOLE_FRAME[side])
+        sole = self.link_frame(M.SOLE_FRAME[side])
         return np.array(sole.getWorldTransform().multiply(M.foot_box_center_in_sole()))

@@ -2,10 +2,11 @@
 
 A fixed joint makes its child link part of its parent rigid body; DART still builds one
 body per link and updates each of them at every step. `merge_fixed_links` rewrites a URDF
-so that every fixed-joint child (except the links named in `keep`) becomes part of its
-parent: the masses and inertias are combined (the parallel-axis theorem), visual and
-collision elements and child joints are re-attached with their origins composed. The
-rigid-body system is the same; only the floating-point rounding of its dynamics differs.
+so that every fixed-joint child becomes part of its parent: the masses and inertias are
+combined (the parallel-axis theorem), visual and collision elements and child joints are
+re-attached with their origins composed, and each merged link's place in its new body is
+returned (to find it by name). The rigid-body system is the same; only the
+floating-point rounding of its dynamics differs.
 """
 
 from __future__ import annotations
@@ -92,18 +93,21 @@ def combined_inertia(parts: list[tuple[float, np.ndarray, np.ndarray]]
     return mass, com, inertia
 
 
-def merge_fixed_links(urdf_text: str, keep: tuple[str, ...]) -> tuple[str, list[str]]:
-    """The URDF with every fixed-joint child link merged into its parent, except the
-    links in `keep`. Returns the new URDF text and the merged links' names."""
+def merge_fixed_links(urdf_text: str) -> tuple[str, dict[str, tuple[str, np.ndarray]]]:
+    """The URDF with every fixed-joint child link merged into its parent.
+
+    Returns the new URDF text and, for each merged link, the link it became part of and
+    its placement there (4x4, that link <- the merged link).
+    """
     root = ET.fromstring(urdf_text)
     links = {_attr(link, "name"): link for link in root.findall("link")}
-    merged: list[str] = []
+    merged: dict[str, tuple[str, np.ndarray]] = {}
     while True:
-        joint = next((j for j in root.findall("joint") if j.get("type") == "fixed"
-                      and _attr(_find(j, "child"), "link") not in keep), None)
+        joint = next((j for j in root.findall("joint") if j.get("type") == "fixed"), None)
         if joint is None:
             return ET.tostring(root, encoding="unicode"), merged
         parent = links[_attr(_find(joint, "parent"), "link")]
+        parent_name = _attr(parent, "name")
         child_name = _attr(_find(joint, "child"), "link")
         child = links.pop(child_name)
         T = _origin(joint)  # parent <- child
@@ -118,11 +122,15 @@ def merge_fixed_links(urdf_text: str, keep: tuple[str, ...]) -> tuple[str, list[
                 parent.append(element)
         for other in root.findall("joint"):
             if _attr(_find(other, "parent"), "link") == child_name:
-                _find(other, "parent").set("link", _attr(parent, "name"))
+                _find(other, "parent").set("link", parent_name)
                 _set_origin(other, T @ _origin(other))
+        # Links merged into the child before now sit in the parent.
+        for name, (host, T_host) in merged.items():
+            if host == child_name:
+                merged[name] = (parent_name, T @ T_host)
+        merged[child_name] = (parent_name, T)
         root.remove(joint)
         root.remove(child)
-        merged.append(child_name)
 
 
 def without_geometry(urdf_text: str) -> str:
