@@ -56,8 +56,10 @@ def _cpu_model() -> str:
 
 
 # Every this many ticks the walk's DART state and torques are kept for the step-alone
-# baseline (replayed after the walk: world.step() alone, same robot, same contacts).
-STEP_ALONE_EVERY_TICKS = 5
+# baseline (replayed after the walk: world.step() alone, same robot, same contacts); a
+# few hundred samples per walk, at a cost to the timed loop of a fraction of a
+# microsecond per tick.
+STEP_ALONE_EVERY_TICKS = 20
 
 
 def bench_walk(name: str, max_time_s: float | None) -> dict:
@@ -66,9 +68,13 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
     step = w.sim.step
     skel = w.sim.skel
 
+    countdown = [0]
+
     def keeping_step(tau: np.ndarray) -> None:
-        if len(w.stats.tick_us) % STEP_ALONE_EVERY_TICKS == 0:
+        if countdown[0] == 0:
+            countdown[0] = STEP_ALONE_EVERY_TICKS
             kept.append((skel.getPositions(), skel.getVelocities(), tau.copy()))
+        countdown[0] -= 1
         step(tau)
 
     w.sim.step = keeping_step  # type: ignore[method-assign]
