@@ -90,6 +90,7 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
     step = st.stage_us["sim_step"].values()  # world.step() inside the loop
     tick = st.tick_us.values()
     solve = st.qp_solve_us.values()
+    update = st.qp_update_us.values()
     iterations = st.qp_iterations.values()
     not_step = tick - step
     return {
@@ -109,6 +110,8 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
         "loop_over_step_alone_ratio": float(np.median(tick) / np.median(step_alone)),
         "qp_solve_median_us": pct(solve, 50),
         "qp_solve_p99_us": pct(solve, 99),
+        "qp_update_median_us": pct(update, 50),
+        "qp_solve_only_median_us": pct(solve - update, 50),
         "qp_iterations_median": pct(iterations, 50),
         "qp_iterations_max": int(iterations.max()) if len(iterations) else 0,
         "qp_unsolved_ticks": st.qp_failures,
@@ -200,7 +203,8 @@ def main() -> int:
               f"(= {r['sim_step_alone_rtf']:.1f}x real time); "
               f"full loop / step alone = {r['loop_over_step_alone_ratio']:.2f}")
         print(f"  QP solve median {r['qp_solve_median_us']:.0f} us "
-              f"(p99 {r['qp_solve_p99_us']:.0f}), iterations median "
+              f"(p99 {r['qp_solve_p99_us']:.0f}; update {r['qp_update_median_us']:.0f} + "
+              f"solve() {r['qp_solve_only_median_us']:.0f}), iterations median "
               f"{r['qp_iterations_median']:.0f} max {r['qp_iterations_max']}, "
               f"unsolved ticks {r['qp_unsolved_ticks']}, cold restarts {r['qp_cold_restarts']}")
         for k, v in r["stages"].items():

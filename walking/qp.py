@@ -58,7 +58,8 @@ class QPSolution(NamedTuple):
     forces_n: np.ndarray  # (k, 3) contact forces at the contact points, world axes
     status: str
     iterations: int
-    solve_time_us: float
+    solve_time_us: float  # proxsuite's update (or init) and solve
+    update_time_us: float  # of which update (or init): the data copied in and rescaled
 
 
 class WholeBodyQP:
@@ -171,6 +172,7 @@ class WholeBodyQP:
             self._initialized = True
         else:
             self._qp.update(H, g, A, b, self._C, self._l, self._u, **box)
+        updated = time.perf_counter()
         self._qp.solve()
         solve_us = (time.perf_counter() - start) * 1e6
         res = self._qp.results
@@ -187,7 +189,8 @@ class WholeBodyQP:
             tau = kernels.reduced_qp_torques(M, h, Jc, dv, f)
         else:
             tau = x[nv:nv + na].copy()
-        return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(info.iter), solve_us)
+        return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(info.iter), solve_us,
+                          (updated - start) * 1e6)
 
     def reset_warm_start(self) -> None:
         """Forget the previous solution (the next solve starts cold)."""

@@ -83,7 +83,8 @@ class WalkStats:
     series keep only the last that many ticks (long runs stay bounded in memory)."""
 
     def __init__(self, n_joints: int, history_ticks: int | None = None) -> None:
-        self.qp_solve_us = Series(history_ticks)
+        self.qp_solve_us = Series(history_ticks)  # proxsuite's update and solve
+        self.qp_update_us = Series(history_ticks)  # of which update
         self.qp_iterations = Series(history_ticks)
         # Per-stage wall time of each tick [us] ("sim_step" is world.step() alone) and the
         # whole tick, one row per tick.
@@ -438,6 +439,7 @@ class Walker:
             tau = sol.tau_nm
             status, solve_us, iters = _SOLVED_CODE, sol.solve_time_us, sol.iterations
             stats.qp_solve_us.append(solve_us)
+            stats.qp_update_us.append(sol.update_time_us)
             stats.qp_iterations.append(iters)
         tau = kernels.limit_torques(tau, self.robot.effort_limit_nm, p.torque_limits,
                                     stats.peak_tau_nm)
