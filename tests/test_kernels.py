@@ -146,7 +146,9 @@ def test_foot_vertical_forces_match_foot_contacts():
     for _ in range(300):
         w.tick()
         feet = {s: w.kin.position(w.robot.foot_frame_id[s]) for s in M.SIDES}
-        fast = w.sim.foot_vertical_forces_n(feet)
+        fast = dict(zip(M.SIDES, w.sim.vertical_forces_n(
+            feet["left"][0], feet["left"][1], feet["right"][0], feet["right"][1]),
+            strict=True))
         full = w.sim.foot_contacts(feet)
         for s in M.SIDES:
             assert fast[s] == pytest.approx(full[s].force_world_n[2], rel=1e-12, abs=1e-9)

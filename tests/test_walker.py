@@ -115,8 +115,8 @@ def test_reset_forgets_the_previous_contacts(walker):
 
 @pytest.mark.parametrize("fault", ["height", "tilt", "body"])
 def test_each_fall_test_triggers(walker, monkeypatch, fault):
-    """Each of _check_fall's tests ends the walk from tick() (whose pre-check lets it run
-    only when one could trigger)."""
+    """Each of _check_fall's tests ends the walk from tick() (the tilt's acos runs only
+    when the pelvis is not clearly upright)."""
     walker.reset()
     walker.tick()
     q = walker.sim.skel.getPositions()  # DART: [rotation vector, position, joints]

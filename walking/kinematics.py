@@ -17,6 +17,13 @@ from walking.model import RobotModel
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
+def walking_frame_ids(robot: RobotModel) -> tuple[int, int, int, int]:
+    """The walking tasks' frames, in the order Kinematics tracks them by default: left
+    foot, right foot, chest, pelvis."""
+    return (robot.foot_frame_id["left"], robot.foot_frame_id["right"], robot.chest_frame_id,
+            robot.pelvis_frame_id)
+
+
 class Kinematics:
     """Mass matrix, nonlinear terms, CoM and frame quantities at (q, v).
 
@@ -28,16 +35,15 @@ class Kinematics:
                  ) -> None:
         """Args:
             tracked_frame_ids: frames whose placement, Jacobian and drift every update
-                computes at once (kernels.frame_jacobians_and_drifts); by default the feet
-                (left, right), the chest and the pelvis, the frames of the walking tasks.
+                computes at once (kernels.frame_jacobians_and_drifts); by default
+                `walking_frame_ids`, the frames of the walking tasks.
                 Other frames are computed on request.
         """
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
         if tracked_frame_ids is None:
-            tracked_frame_ids = (robot.foot_frame_id["left"], robot.foot_frame_id["right"],
-                                 robot.chest_frame_id, robot.pelvis_frame_id)
+            tracked_frame_ids = walking_frame_ids(robot)
         self.tracked_frame_ids = tracked_frame_ids
         self._tracked_index = {fid: i for i, fid in enumerate(tracked_frame_ids)}
         # frame ids -> views of the tracked arrays holding them (Jacobians, rotations), or

@@ -74,7 +74,6 @@ class Recorder:
         return out
 
 
-
 class _Ring:
     """Samples (scalars, or rows of a fixed width) appended once per tick: all of them, or
     a ring of the last `capacity` (long runs stay bounded in memory)."""

@@ -227,18 +227,11 @@ class DartSim:
             out[s] = FootContact(f.sum(axis=0), points[mask], f)
         return out
 
-    def foot_vertical_forces_n(self, foot_centres_world_m: dict[str, np.ndarray]
-                               ) -> dict[str, float]:
-        """The vertical contact force on each foot in the last step [N]: the per-tick
-        reading of `foot_contacts` (same assignment of contacts to feet), without the
-        per-point arrays."""
-        left, right = foot_centres_world_m["left"], foot_centres_world_m["right"]
-        f_left, f_right = self.vertical_forces_n(left[0], left[1], right[0], right[1])
-        return {"left": f_left, "right": f_right}
-
     def vertical_forces_n(self, left_x_m: float, left_y_m: float, right_x_m: float,
                           right_y_m: float) -> tuple[float, float]:
-        """`foot_vertical_forces_n` with the foot centres' x, y given: (left, right) [N]."""
+        """The vertical contact force on each foot in the last step, (left, right) [N],
+        given the foot centres' x, y: the per-tick reading of `foot_contacts` (same
+        assignment of contacts to feet), without the per-point arrays."""
         # Python floats throughout (numpy scalars' arithmetic costs several times more).
         lx, ly, rx, ry = float(left_x_m), float(left_y_m), float(right_x_m), float(right_y_m)
         left = right = 0.0

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from walking import kernels
-from walking.kinematics import Kinematics
+from walking.kinematics import Kinematics, walking_frame_ids
 from walking.model import NQ_BASE, NV_BASE
 from walking.trajectories import Reference
 
@@ -143,9 +143,7 @@ class WalkingTasks:
         """`kin` must track (in this order) the left foot, right foot, chest and pelvis
         frames: Kinematics' default."""
         robot = kin.robot
-        frames = (robot.foot_frame_id["left"], robot.foot_frame_id["right"],
-                  robot.chest_frame_id, robot.pelvis_frame_id)
-        if kin.tracked_frame_ids[:4] != frames:
+        if kin.tracked_frame_ids[:4] != walking_frame_ids(robot):
             raise ValueError("WalkingTasks needs Kinematics tracking the feet, chest and "
                              "pelvis first")
         self.kin = kin

@@ -67,9 +67,9 @@ _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
 _NO_SPLINE = np.zeros((4, 3))  # stands in for the swing splines when no foot swings
 _NO_SPLINE.flags.writeable = False
-# Fall pre-check: a pelvis z-axis component above this is surely within FALL_TILT_RAD (the
-# margin keeps the pre-check on the safe side of acos' rounding; _check_fall decides).
-_TILT_PRECHECK_COS = math.cos(FALL_TILT_RAD) + 1e-9
+# A pelvis z-axis component above this is surely within FALL_TILT_RAD (the margin keeps
+# the shortcut on the safe side of acos' rounding).
+_UPRIGHT_COS = math.cos(FALL_TILT_RAD) + 1e-9
 _SOLVED_CODE = STATUS_CODE["SOLVED"]
 _HELD_CODE = STATUS_CODE["HELD"]
 
@@ -335,10 +335,13 @@ class Walker:
 
     def task_stack(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> TaskStack:
         """The QP's tasks at the state in `kin` (walking.tasks.WalkingTasks)."""
+        return self.tasks.update(com_ref, foot_refs, self._rotations_desired, self.q0,
+                                 self._gains(), self._weights())
+
+    def _gains(self) -> tuple[float, float, float, float]:
+        """Task stiffnesses: CoM, feet, orientations, posture [1/s^2]."""
         p = self.params
-        return self.tasks.update(
-            com_ref, foot_refs, self._rotations_desired, self.q0,
-            (p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture), self._weights())
+        return p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture
 
     def task_terms(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> list[TaskTerm]:
         """The same tasks as `task_stack`, one readable TaskTerm each (tests compare them)."""
@@ -379,7 +382,7 @@ class Walker:
         """One control tick and one 1 ms physics step. After the walk the robot keeps
         standing under control; after a fall or a fault nothing happens.
 
-        The readable pieces (`_references`, `task_stack`, `_check_fall`, Recorder.append)
+        The readable pieces (`_references`, `task_stack`, Recorder.append)
         have per-tick forms here that compute the same numbers with fewer Python steps
         (tests/test_kernels.py and tests/test_walker.py check that they agree): at 1 kHz,
         right after the physics step has evicted the caches, each Python-level step costs
@@ -398,15 +401,8 @@ class Walker:
         force_left, force_right = sim.vertical_forces_n(
             placements[0, 0, 3], placements[0, 1, 3], placements[1, 0, 3],
             placements[1, 1, 3])
-        # Fall detection: _check_fall decides whenever one of its tests could trigger.
-        if (not math.isfinite(q.sum() + v.sum())
-                or placements[3, 2, 3] < FALL_PELVIS_HEIGHT_M
-                or placements[3, 2, 2] < _TILT_PRECHECK_COS
-                or self._ticks_since_body_check >= NON_FOOT_CHECK_EVERY_TICKS):
-            if self._check_fall(q, v):
-                return
-        else:
-            self._ticks_since_body_check += 1
+        if self._check_fall(q, v):
+            return
         spec = self.spec
         # Phase transitions (time-based; a swing waits for touchdown up to a bound).
         if self.phase_time >= spec.duration_s - 1e-9:
@@ -417,10 +413,8 @@ class Walker:
             if side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
                 self._advance_phase()
         refs = self._fill_reference_rows()
-        p = self.params
-        tasks = self.tasks.update_rows(
-            refs, self._rotations_desired, self.q0,
-            (p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture), self._weights())
+        tasks = self.tasks.update_rows(refs, self._rotations_desired, self.q0, self._gains(),
+                                       self._weights())
         t2 = clock()
         sol = self._solve(tasks)
         t3 = clock()
@@ -441,7 +435,7 @@ class Walker:
             stats.qp_solve_us.append(solve_us)
             stats.qp_update_us.append(sol.update_time_us)
             stats.qp_iterations.append(iters)
-        tau = kernels.limit_torques(tau, self.robot.effort_limit_nm, p.torque_limits,
+        tau = kernels.limit_torques(tau, self.robot.effort_limit_nm, self.params.torque_limits,
                                     stats.peak_tau_nm)
         if self._log_enabled:
             # Desired and actual at the same instant; actual = DART's state (q, v read from
@@ -479,7 +473,10 @@ class Walker:
         kin = self.kin
         pelvis = self.robot.pelvis_frame_id
         height = kin.position(pelvis)[2]
-        tilt = math.acos(max(-1.0, min(1.0, kin.rotation(pelvis)[2, 2])))
+        cos_tilt = kin.rotation(pelvis)[2, 2]
+        # The tilt angle (an acos) only when the pelvis z axis is not clearly upright.
+        tilt = (math.acos(max(-1.0, min(1.0, cos_tilt))) if cos_tilt < _UPRIGHT_COS
+                else 0.0)
         if height < FALL_PELVIS_HEIGHT_M:
             self._declare_fall(f"pelvis height {height:.3f} m < {FALL_PELVIS_HEIGHT_M} m")
         elif tilt > FALL_TILT_RAD:
