@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from walking import model as M  # noqa: E402
 from walking.contacts import pyramid_mu  # noqa: E402
+from walking.fsm import Phase  # noqa: E402
 from walking.presets import PRESETS  # noqa: E402
 from walking.qp import WholeBodyQP  # noqa: E402
 from walking.walker import Walker  # noqa: E402
@@ -77,22 +78,24 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
         countdown[0] -= 1
         step(tau)
 
-    w.sim.step = keeping_step  # type: ignore[method-assign]
+    w.sim.step = keeping_step  # type: ignore[method-assign,assignment]
     start = time.perf_counter()
     w.run(max_time_s)
     wall = time.perf_counter() - start
     w.sim.step = step  # type: ignore[method-assign]
     sim_time_s = w.time_s  # before the replay below steps the world further
     step_alone = step_alone_us(w, kept)
+    reads = library_reads_us(w, kept)
     st = w.stats
     stages = {k: {"median_us": pct(v.values(), 50), "p99_us": pct(v.values(), 99)}
               for k, v in st.stage_us.items()}
-    step = st.stage_us["sim_step"].values()  # world.step() inside the loop
+    step_us = st.stage_us["sim_step"].values()  # world.step() inside the loop
     tick = st.tick_us.values()
     solve = st.qp_solve_us.values()
     update = st.qp_update_us.values()
     iterations = st.qp_iterations.values()
-    not_step = tick - step
+    not_step = tick - step_us
+    floor = pct(solve, 50) + pct(reads, 50)
     return {
         "preset": name,
         "fell": w.fell,
@@ -103,7 +106,7 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
         "tick_p99_us": pct(tick, 99),
         "all_but_step_median_us": pct(not_step, 50),
         "all_but_step_p99_us": pct(not_step, 99),
-        "sim_step_median_us": pct(step, 50),
+        "sim_step_median_us": pct(step_us, 50),
         "sim_step_alone_median_us": pct(step_alone, 50),
         "sim_step_alone_p99_us": pct(step_alone, 99),
         "sim_step_alone_rtf": 1000.0 / pct(step_alone, 50),
@@ -114,6 +117,9 @@ def bench_walk(name: str, max_time_s: float | None) -> dict:
         "qp_solve_only_median_us": pct(solve - update, 50),
         "qp_iterations_median": pct(iterations, 50),
         "qp_iterations_max": int(iterations.max()) if len(iterations) else 0,
+        "qp_by_iterations": qp_by_iterations(w),
+        "library_reads_median_us": pct(reads, 50),
+        "all_but_step_floor_us": floor,
         "qp_unsolved_ticks": st.qp_failures,
         "qp_cold_restarts": st.qp_cold_restarts,
         "stages": stages,
@@ -132,6 +138,46 @@ def step_alone_us(w: Walker, kept: list[tuple[np.ndarray, np.ndarray, np.ndarray
         w.sim.step(tau)
         times.append((time.perf_counter() - t0) * 1e6)
     return np.array(times)
+
+
+def library_reads_us(w: Walker, kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+                     ) -> np.ndarray:
+    """What every tick asks of DART and Pinocchio besides the QP [us]: the state read and
+    converted, Pinocchio's kinematics and dynamics with the walking frames
+    (Kinematics.update, which includes our frame kernel of about 3 us), the contact forces
+    read. At the walk's own states, each right after a physics step as in the loop."""
+    sim, kin, times = w.sim, w.kin, []
+    placements = kin.frame_placements
+    for q, v, tau in kept:
+        sim.skel.setPositions(q)
+        sim.skel.setVelocities(v)
+        sim.step(tau)
+        t0 = time.perf_counter()
+        kin.update(*sim.state())
+        sim.vertical_forces_n(placements[0, 0, 3], placements[0, 1, 3], placements[1, 0, 3],
+                              placements[1, 1, 3])
+        times.append((time.perf_counter() - t0) * 1e6)
+    return np.array(times)
+
+
+def qp_by_iterations(w: Walker) -> dict:
+    """QP update + solve time [us] by contact set and by the iterations the solve took
+    (from the walk's log): even a solve that ends after one iteration has refactorized the
+    changed problem, so these medians are proxsuite's cost at this size on this machine."""
+    log = w.log.arrays()
+    solved = log["qp_status"] == "SOLVED"
+    both_feet = np.isin(log["phase"], (Phase.DSP.value, Phase.STAND.value))
+    iterations, solve_us = log["qp_iterations"], log["qp_solve_us"]
+    out = {}
+    for support, on in (("both feet", both_feet), ("one foot", ~both_feet)):
+        rows = {}
+        for label, taken in (("1", iterations == 1), ("2", iterations == 2),
+                             ("3", iterations == 3), ("4+", iterations >= 4)):
+            mask = solved & on & taken
+            rows[label] = {"share": float(mask.sum() / max(1, (solved & on).sum())),
+                           "median_us": pct(solve_us[mask], 50)}
+        out[support] = rows
+    return out
 
 
 def contact_point_sets() -> dict[str, np.ndarray]:
@@ -207,6 +253,13 @@ def main() -> int:
               f"solve() {r['qp_solve_only_median_us']:.0f}), iterations median "
               f"{r['qp_iterations_median']:.0f} max {r['qp_iterations_max']}, "
               f"unsolved ticks {r['qp_unsolved_ticks']}, cold restarts {r['qp_cold_restarts']}")
+        for support, rows in r["qp_by_iterations"].items():
+            by_it = ", ".join(f"{k}: {v['median_us']:.0f} us ({100 * v['share']:.0f}%)"
+                              for k, v in rows.items())
+            print(f"  QP solve, {support}, by iterations taken: {by_it}")
+        print(f"  the libraries' share besides world.step: QP {r['qp_solve_median_us']:.0f} us"
+              f" + DART reads and Pinocchio {r['library_reads_median_us']:.0f} us = "
+              f"{r['all_but_step_floor_us']:.0f} us")
         for k, v in r["stages"].items():
             print(f"    {k:22s} {v['median_us']:7.1f} us median {v['p99_us']:8.1f} us p99")
     results["contact_points"] = bench_contact_points(200 if args.quick else 1000)
