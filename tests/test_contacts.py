@@ -22,12 +22,21 @@ def test_inner_pyramid_inside_cone_outer_contains_it(rng):
             assert inside(C_out, lo_out, hi_out, f)
 
 
-def test_no_pulling_force():
-    C, lo, hi = friction_pyramid(0.5, 4)
-    f = np.zeros(12)
-    f[2] = -1.0
-    assert not inside(C, lo, hi, f)
-    assert C.shape == (20, 12)
+def test_no_pulling_force(rng):
+    """The faces alone refuse every pulling force (f_z < 0), however small mu~ is."""
+    for mu_tilde in (0.5, 0.1 / np.sqrt(2), 1e-3):
+        C, lo, hi = friction_pyramid(mu_tilde, 4)
+        assert C.shape == (16, 12)
+        for _ in range(500):
+            f = rng.uniform(-1, 1, 12)
+            f[3 * rng.integers(4) + 2] = -rng.uniform(1e-6, 1)
+            assert not inside(C, lo, hi, f)
+
+
+def test_pyramid_needs_positive_mu():
+    for bad in (0.0, -0.5, float("nan"), float("inf")):
+        with pytest.raises(ValueError):
+            friction_pyramid(bad, 1)
 
 
 def test_cone_choice():

@@ -99,7 +99,7 @@ def test_extreme_weights_still_finite_or_raise(robot, standing):
 
 
 def test_contradictory_constraints_raise(robot, standing, monkeypatch):
-    """Bounds that cannot hold together (a normal force both >= 1 kN and <= 0 N) give a
+    """Bounds that cannot hold together (a friction face both >= 1 kN and <= 0 N) give a
     QPError within the bounded iterations, never a solution."""
     import time
 
@@ -109,8 +109,8 @@ def test_contradictory_constraints_raise(robot, standing, monkeypatch):
         C, lower, upper = friction_pyramid_original(mu_tilde, n_points)
         lower = lower.copy()
         upper = upper.copy()
-        lower[4::5] = 1000.0  # f_z >= 1000 N ...
-        upper[4::5] = 0.0  # ... and f_z <= 0 N
+        lower[0::4] = 1000.0  # f_x - mu f_z >= 1000 N ...
+        upper[0::4] = 0.0  # ... and <= 0 N
         return C, lower, upper
 
     friction_pyramid_original = contacts.friction_pyramid

@@ -4,7 +4,12 @@ Each foot in contact has 4 contact points at the corners of its support rectangl
 with a force f = (f_x, f_y, f_z) in world axes on a horizontal ground (normal +z).
 The Coulomb cone ||f_t|| <= mu f_n is replaced by the pyramid |f_x| <= mu~ f_z,
 |f_y| <= mu~ f_z, with mu~ = mu (outer pyramid, circumscribes the cone) or mu / sqrt 2
-(inner pyramid, inscribed in it); f_z >= 0 (the ground pushes, never pulls).
+(inner pyramid, inscribed in it). Its four faces are the only rows: f_z >= 0 (the ground
+pushes, never pulls) follows from them for mu~ > 0 (the two x faces add up to
+-2 mu~ f_z <= 0), so a row of its own would be redundant. It is not harmless: at a corner
+that carries no force all rows of the point are active, and proxsuite factorizes one
+more row per such corner (measured: without the f_z rows the double-support QPs solve
+about 12% faster, the same solutions to the solver's tolerance; benchmarks/qp_floor.py).
 """
 
 from __future__ import annotations
@@ -16,10 +21,7 @@ import numpy as np
 from walking import model as M
 
 POINTS_PER_FOOT = 4
-ROWS_PER_POINT = 5  # 4 pyramid faces + unilateral normal force
-# Upper bound on one point's normal force [N]: several times the robot's weight, only
-# there to keep the QP bounded if the tasks ask for something absurd.
-MAX_NORMAL_FORCE_N = 2000.0
+ROWS_PER_POINT = 4  # the pyramid's faces
 
 
 def pyramid_mu(mu: float, cone: str) -> float:
@@ -34,21 +36,22 @@ def friction_pyramid(mu_tilde: float, n_points: int) -> tuple[np.ndarray, np.nda
                                                                np.ndarray]:
     """Rows (C, l, u) with l <= C f <= u for `n_points` stacked forces f (3 n_points).
 
-    Per point: f_x - mu f_z <= 0, -f_x - mu f_z <= 0, f_y - mu f_z <= 0, -f_y - mu f_z <= 0,
-    0 <= f_z <= MAX_NORMAL_FORCE_N.
+    Per point: f_x - mu f_z <= 0, -f_x - mu f_z <= 0, f_y - mu f_z <= 0, -f_y - mu f_z <= 0
+    (which imply f_z >= 0 for mu > 0; see the module docstring).
     """
+    if not (math.isfinite(mu_tilde) and mu_tilde > 0.0):
+        raise ValueError(f"pyramid coefficient {mu_tilde!r}: must be finite and > 0 (the "
+                         "faces alone keep f_z >= 0 only then)")
     block = np.array([
         [1.0, 0.0, -mu_tilde],
         [-1.0, 0.0, -mu_tilde],
         [0.0, 1.0, -mu_tilde],
         [0.0, -1.0, -mu_tilde],
-        [0.0, 0.0, 1.0],
     ])
     C = np.kron(np.eye(n_points), block)
-    lower = np.tile([-np.inf, -np.inf, -np.inf, -np.inf, 0.0], n_points)
-    upper = np.tile([0.0, 0.0, 0.0, 0.0, MAX_NORMAL_FORCE_N], n_points)
-    # proxsuite wants finite-ish bounds; 1e20 behaves as infinity.
-    lower[np.isinf(lower)] = -1e20
+    # proxsuite wants finite-ish bounds; -1e20 behaves as minus infinity.
+    lower = np.full(ROWS_PER_POINT * n_points, -1e20)
+    upper = np.zeros(ROWS_PER_POINT * n_points)
     return C, lower, upper
 
 
