@@ -225,3 +225,55 @@ def test_reference_rows_match_references():
     velocity_row = (3 if w.spec.phase.swing_side == "left" else 6) + 1
     assert np.array_equal(w._fill_reference_rows()[velocity_row],
                           [0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
+
+
+def test_qp_subproblem_and_expansion_match_numpy(rng):
+    n, n_eq, n_in, first_force = 11, 2, 9, 5
+    H, A, C = rng.normal(size=(n, n)), rng.normal(size=(n_eq, n)), rng.normal(size=(n_in, n))
+    g, lower, upper = rng.normal(size=n), rng.normal(size=n_in), rng.normal(size=n_in)
+    variables = np.array([0, 1, 2, 3, 4, 8, 9, 10])
+    rows = np.array([1, 2, 7, 8])
+    out = [np.zeros((8, 8)), np.zeros(8), np.zeros((n_eq, 8)), np.zeros((4, 8)),
+           np.zeros(4), np.zeros(4)]
+    kernels.qp_subproblem(H, g, A, C, lower, upper, variables, rows, *out)
+    expected = [H[np.ix_(variables, variables)], g[variables], A[:, variables],
+                C[np.ix_(rows, variables)], lower[rows], upper[rows]]
+    for got, want in zip(out, expected, strict=True):
+        assert np.array_equal(got, want)
+    x_sub = rng.normal(size=8)
+    x_sub[-1] = 0.5  # point 1's f_z (x[10])
+    x, carrying = np.full(n, 9.0), np.zeros(2, dtype=bool)
+    total = kernels.expand_solution(x_sub, variables, first_force, 1e-3, x, carrying)
+    want = np.zeros(n)
+    want[variables] = x_sub
+    assert np.array_equal(x, want) and total == pytest.approx(x_sub.sum())
+    assert carrying.tolist() == [False, True]  # point 0 (x[5:8]) was left out: 0 N
+
+
+def test_unloaded_point_check_matches_numpy(rng):
+    """The kernel's optimality test at held points against the same test in numpy, on
+    random data where some points pass and some fail."""
+    n, n_eq, first_force, mu = 12, 3, 3, 0.5
+    rays = np.array([[mu, mu, 1.0], [-mu, mu, 1.0], [-mu, -mu, 1.0], [mu, -mu, 1.0]])
+    outcomes = set()
+    for _ in range(200):
+        H, A = rng.normal(size=(n, n)), rng.normal(size=(n_eq, n))
+        C = rng.normal(size=(10, n))
+        g, x, y = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n_eq)
+        rows = np.array([0, 3, 4, 9])
+        z_sub = rng.normal(size=4)
+        unloaded = np.array([0, 2])
+        x[first_force + 3 * unloaded[:, None] + np.arange(3)] = 0.0
+        loaded = np.zeros(3, dtype=bool)
+        count = kernels.unloaded_points_violating(H, g, A, C, x, y, z_sub, rows, first_force,
+                                                  unloaded, rays, 1e-6, loaded)
+        z = np.zeros(10)
+        z[rows] = z_sub
+        grad = H @ x + g + A.T @ y + C.T @ z
+        for p in unloaded:
+            gp = grad[first_force + 3 * p: first_force + 3 * p + 3]
+            fails = bool((rays @ gp < -1e-6 * np.abs(rays).sum(1)).any())
+            assert loaded[p] == fails
+            outcomes.add(fails)
+        assert count == loaded.sum()
+    assert outcomes == {True, False}

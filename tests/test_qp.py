@@ -122,3 +122,53 @@ def test_contradictory_constraints_raise(robot, standing, monkeypatch):
         qp.solve(kin, tasks_for(robot, kin, q0), MU, 1e-6, True)
     assert err.value.status != "SOLVED"
     assert time.perf_counter() - start < 1.0  # bounded: max_iter, not minutes
+
+
+def test_unloaded_points_left_out_give_the_whole_qps_solution():
+    """Along a walk, the QP that leaves out the unloaded corners ends at the whole QP's
+    optimum: both are compared with the whole QP solved to 1e-10 (the walk's solves stop
+    at 1e-6) on states where corners were left out."""
+    from walking.presets import PRESETS
+    from walking.walker import Walker
+
+    w = Walker(PRESETS["classroom"], log=False)
+    p = w.params
+    mu = pyramid_mu(p.mu, p.cone)
+    left_out = 0
+    for tick in range(2500):
+        w.tick()
+        if tick % 50:
+            continue
+        tasks = w.task_stack(*w._references())
+        sides = w.spec.phase.support_sides
+        exact_qp = WholeBodyQP(w.robot, sides, drop_unloaded_points=False)
+        exact_qp._qp.settings.eps_abs = 1e-10
+        exact = exact_qp.solve(w.kin, tasks, mu, p.regularization, p.torque_limits)
+        qp = WholeBodyQP(w.robot, sides)
+        qp.solve(w.kin, tasks, mu, p.regularization, p.torque_limits)  # predicts the loads
+        sol = qp.solve(w.kin, tasks, mu, p.regularization, p.torque_limits)
+        left_out += len(qp._last.unloaded)
+        assert np.abs(sol.dv - exact.dv).max() < 1e-4
+        assert np.abs(sol.tau_nm - exact.tau_nm).max() < 0.2
+        assert np.abs(sol.forces_n - exact.forces_n).max() < 2.0
+    assert left_out >= 20  # the comparison covered solves with corners left out
+
+
+def test_a_loaded_point_wrongly_left_out_is_put_back(robot, standing):
+    """Standing on both feet every corner carries weight; a solve told to leave out the
+    left foot's corners must find that out and end at the whole QP's optimum (compared
+    with it solved to 1e-10, within what the walk's 1e-6 solves reach: the split of the
+    weight among the corners is set only by the 1e-6 regularization)."""
+    q0, kin = standing
+    terms = tasks_for(robot, kin, q0)
+    exact_qp = WholeBodyQP(robot, ("left", "right"), drop_unloaded_points=False)
+    exact_qp._qp.settings.eps_abs = 1e-10
+    exact = exact_qp.solve(kin, terms, MU, 1e-6, True)
+    assert (exact.forces_n[:4, 2] > 1.0).all()
+    qp = WholeBodyQP(robot, ("left", "right"))
+    qp._loaded[:4] = False  # the left foot's corners
+    sol = qp.solve(kin, terms, MU, 1e-6, True)
+    assert len(qp._last.unloaded) == 0  # all back in
+    assert np.abs(sol.dv - exact.dv).max() < 1e-5
+    assert np.abs(sol.tau_nm - exact.tau_nm).max() < 0.2
+    assert np.abs(sol.forces_n - exact.forces_n).max() < 2.0

@@ -122,6 +122,88 @@ def reduced_qp_torques(M: np.ndarray, h: np.ndarray, Jc: np.ndarray, dv: np.ndar
     return tau
 
 
+@njit(cache=True)
+def qp_subproblem(H: np.ndarray, g: np.ndarray, A: np.ndarray, C: np.ndarray,
+                  lower: np.ndarray, upper: np.ndarray, variables: np.ndarray,
+                  rows: np.ndarray, H_sub: np.ndarray, g_sub: np.ndarray,
+                  A_sub: np.ndarray, C_sub: np.ndarray, lower_sub: np.ndarray,
+                  upper_sub: np.ndarray) -> None:
+    """The QP restricted to some variables (the others held at 0) and some inequality
+    rows: H[v, v], g[v], A[:, v], C[r, v], l[r], u[r] into the *_sub buffers."""
+    nv, nr = variables.shape[0], rows.shape[0]
+    for i in range(nv):
+        vi = variables[i]
+        g_sub[i] = g[vi]
+        for j in range(nv):
+            H_sub[i, j] = H[vi, variables[j]]
+    for e in range(A.shape[0]):
+        for j in range(nv):
+            A_sub[e, j] = A[e, variables[j]]
+    for i in range(nr):
+        ri = rows[i]
+        lower_sub[i] = lower[ri]
+        upper_sub[i] = upper[ri]
+        for j in range(nv):
+            C_sub[i, j] = C[ri, variables[j]]
+
+
+@njit(cache=True)
+def expand_solution(x_sub: np.ndarray, variables: np.ndarray, first_force: int,
+                    loaded_force_n: float, x: np.ndarray, carrying: np.ndarray) -> float:
+    """A subproblem's solution into the whole QP's x (the left-out forces 0), and
+    carrying[p] = whether point p's normal force exceeds `loaded_force_n`. Returns the
+    sum of x (finite exactly when x is)."""
+    x[:] = 0.0
+    total = 0.0
+    for i in range(variables.shape[0]):
+        x[variables[i]] = x_sub[i]
+        total += x_sub[i]
+    for p in range(carrying.shape[0]):
+        carrying[p] = x[first_force + 3 * p + 2] > loaded_force_n
+    return total
+
+
+@njit(cache=True)
+def unloaded_points_violating(H: np.ndarray, g: np.ndarray, A: np.ndarray, C: np.ndarray,
+                              x: np.ndarray, y: np.ndarray, z_sub: np.ndarray,
+                              rows: np.ndarray, first_force: int, unloaded: np.ndarray,
+                              rays: np.ndarray, tolerance: float, loaded: np.ndarray) -> int:
+    """Whether the points held at zero force (`unloaded`, point indices) are optimal
+    there in the whole QP, given its solution x (those forces 0), y and the multipliers
+    z_sub of the inequality rows `rows` that were in the solve.
+
+    The gradient of the Lagrangian of the whole QP along a held point's force,
+    grad = (H x + g + A^T y + C^T z)_f, must make every feasible force worse: grad . d >= 0
+    for each edge ray d of the point's friction pyramid. With a slack of `tolerance` times
+    |d|_1 that is proxsuite's own dual-residual test (|residual|_inf <= tolerance) for
+    some nonnegative multipliers of the point's faces. Sets loaded[p] for each held point
+    p that fails (it goes back into the solve); returns how many fail.
+    """
+    n = x.shape[0]
+    count = 0
+    grad = np.zeros(3)
+    for k in range(unloaded.shape[0]):
+        base = first_force + 3 * unloaded[k]
+        for c in range(3):
+            j = base + c
+            s = g[j]
+            for i in range(n):
+                s += H[j, i] * x[i]
+            for e in range(A.shape[0]):
+                s += A[e, j] * y[e]
+            for r in range(rows.shape[0]):
+                s += C[rows[r], j] * z_sub[r]
+            grad[c] = s
+        for d in range(rays.shape[0]):
+            dot = grad[0] * rays[d, 0] + grad[1] * rays[d, 1] + grad[2] * rays[d, 2]
+            slack = tolerance * (abs(rays[d, 0]) + abs(rays[d, 1]) + abs(rays[d, 2]))
+            if dot < -slack:
+                loaded[unloaded[k]] = True
+                count += 1
+                break
+    return count
+
+
 # Below this rotation angle [rad] log3 uses the series of theta / (2 sin theta).
 _LOG3_SMALL_RAD = 1e-4
 # Above pi minus this [rad] the axis comes from the symmetric part of R (sin theta ~ 0).

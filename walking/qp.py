@@ -17,6 +17,16 @@ rows on (dv, f), and the regularization r ||u||^2 becomes r ||M_a dv + h_a - J_a
 The minimizer is the same as the full QP's (tests/test_qp.py checks it), at about half the
 cost. Three instances exist, one per contact set (both feet, left, right), as in the
 method's controller, controllerL and controllerR.
+
+Unloaded points (`drop_unloaded_points=True`, the default with the reduced form): a
+contact point that carried no force at the last solve is held at zero force and left out
+of the next QP (its 3 force variables and its 4 pyramid rows), then the whole QP's
+optimality conditions are checked at the points left out (kernels.unloaded_points_
+violating: no feasible force at such a point would lower the Lagrangian, to proxsuite's
+own tolerance). A point that fails is put back and the QP solved again. So the solution
+is the whole QP's; what changes is the size of the system proxsuite factorizes: at an
+unloaded corner all four faces are active, and in double support most corners are
+unloaded (measured: seed-feasible 78% of its double-support ticks, 5.5 of 8 corners).
 """
 
 from __future__ import annotations
@@ -29,7 +39,12 @@ import numpy as np
 import proxsuite
 
 from walking import kernels
-from walking.contacts import ROWS_PER_POINT, contact_points_local, friction_pyramid
+from walking.contacts import (
+    ROWS_PER_POINT,
+    cone_edges_world,
+    contact_points_local,
+    friction_pyramid,
+)
 from walking.errors import QPError
 from walking.kinematics import Kinematics
 from walking.model import NV_BASE, RobotModel
@@ -50,6 +65,14 @@ QP_BIG = 1e20  # proxsuite's "no bound"
 # about 20 (measured on seed-feasible); at 1e-9 neither happened.
 QP_EPS_PRIMAL_INFEASIBLE = 1e-9
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_WARM_START_PREVIOUS = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+# Solvers kept per contact set, one per pattern of loaded points seen (a walk meets a
+# few dozen); past this many they are dropped and rebuilt on demand.
+MAX_SUBPROBLEMS = 64
+# A point whose normal force in a solution is at most this [N] is held at zero and left
+# out of the next solve (then checked; see the module docstring). A millinewton: far
+# below what the solver resolves along the forces' weakly regularized directions.
+UNLOADED_FORCE_N = 1e-3
 
 
 class QPSolution(NamedTuple):
@@ -67,12 +90,15 @@ class WholeBodyQP:
 
     def __init__(self, robot: RobotModel, contact_sides: tuple[str, ...],
                  eliminate_torques: bool = True,
-                 points_local_m: np.ndarray | None = None) -> None:
+                 points_local_m: np.ndarray | None = None,
+                 drop_unloaded_points: bool = True) -> None:
         """Args:
             contact_sides: the feet in contact.
             eliminate_torques: solve the equivalent reduced QP (see the module docstring).
             points_local_m: contact points in each foot's centre frame, (k, 3); the
                 method's 4 sole corners by default.
+            drop_unloaded_points: leave points that carry no force out of the solve,
+                checked (the module docstring); only with eliminate_torques.
         """
         self.robot = robot
         self.contact_sides = contact_sides
@@ -89,9 +115,16 @@ class WholeBodyQP:
         self.n_in = self.n_friction + (na if eliminate_torques else 0)
         self._f0 = self.n - nf  # first force column
         self._foot_frames = tuple(robot.foot_frame_id[s] for s in contact_sides)
+        self.drop_unloaded_points = drop_unloaded_points and eliminate_torques
         self._qp = self._new_solver()
         self._initialized = False
         self._mu_tilde: float | None = None
+        self._rays = np.zeros((4, 3))  # the pyramid's edges, for the unloaded-point check
+        self._subproblems: dict[bytes, _Subproblem] = {}
+        self._loaded = np.ones(self.n_points, dtype=bool)  # predicted for the next solve
+        self._carrying = np.ones(self.n_points, dtype=bool)  # in the last solution
+        self._last: _Subproblem | None = None  # the subproblem solved last
+        self._x = np.zeros(self.n)  # the last solution, whole-QP sized
         # QP data, preallocated and refilled every tick.
         self._C = np.zeros((self.n_in, self.n))
         self._l = np.zeros(self.n_in)
@@ -117,6 +150,7 @@ class WholeBodyQP:
         self._C[: self.n_friction, self._f0:] = C_f
         self._l[: self.n_friction] = l_f
         self._u[: self.n_friction] = u_f
+        self._rays = cone_edges_world(mu_tilde)
         self._mu_tilde = mu_tilde
 
     def contact_jacobian(self, kin: Kinematics) -> np.ndarray:
@@ -166,6 +200,8 @@ class WholeBodyQP:
         # A NaN or inf anywhere in the data makes the sum non-finite.
         if not math.isfinite(total):
             raise QPError("NON_FINITE", "non-finite QP data (state or task targets)")
+        if self.drop_unloaded_points:
+            return self._solve_loaded_points(M, h, Jc)
         start = time.perf_counter()
         if not self._initialized:
             self._qp.init(H, g, A, b, self._C, self._l, self._u, **box)
@@ -192,13 +228,115 @@ class WholeBodyQP:
         return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(info.iter), solve_us,
                           (updated - start) * 1e6)
 
+    def _solve_loaded_points(self, M: np.ndarray, h: np.ndarray, Jc: np.ndarray
+                             ) -> QPSolution:
+        """The whole QP (data filled in) solved over the points predicted loaded, points
+        put back until the check passes (see the module docstring)."""
+        start = time.perf_counter()
+        iterations = 0
+        x = self._x
+        # Each failed check puts at least one point back: at most n_points + 1 solves.
+        for _ in range(self.n_points + 1):
+            sub = self._subproblem(self._loaded.tobytes())
+            if not sub.whole:
+                kernels.qp_subproblem(self._H, self._g, self._A, self._C, self._l,
+                                      self._u, sub.variables, sub.rows, sub.H, sub.g,
+                                      sub.A, sub.C, sub.lower, sub.upper)
+            updated = self._solve_subproblem(sub)
+            res = sub.qp.results
+            info = res.info
+            iterations += int(info.iter)
+            if info.status != _SOLVED:
+                raise QPError(info.status.name.replace("PROXQP_", ""),
+                              f"after {info.iter} iterations")
+            self._last = sub
+            total = kernels.expand_solution(res.x, sub.variables, self._f0,
+                                            UNLOADED_FORCE_N, x, self._carrying)
+            if not math.isfinite(total):
+                raise QPError("NON_FINITE", "solution has NaN or inf")
+            # A point that fails the check joins the loaded ones (never leaves them), so
+            # the patterns only grow and the whole QP, which needs no check, ends it.
+            if sub.whole or kernels.unloaded_points_violating(
+                    self._H, self._g, self._A, self._C, x, res.y, res.z, sub.rows,
+                    self._f0, sub.unloaded, self._rays, QP_EPS_ABS, self._loaded) == 0:
+                break
+        # The next solve leaves out the points that carry nothing now.
+        self._loaded[:] = self._carrying
+        solve_us = (time.perf_counter() - start) * 1e6
+        dv = x[: self.nv].copy()
+        f = x[self._f0:].copy()
+        tau = kernels.reduced_qp_torques(M, h, Jc, dv, f)
+        return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", iterations, solve_us,
+                          (updated - start) * 1e6)
+
+    def _subproblem(self, key: bytes) -> _Subproblem:
+        """The subproblem of one pattern of loaded points (`key`: the bool mask's bytes)."""
+        sub = self._subproblems.get(key)
+        if sub is None:
+            if len(self._subproblems) >= MAX_SUBPROBLEMS:
+                self._subproblems.clear()  # rare patterns; rebuilt on demand
+            loaded = np.frombuffer(key, dtype=bool)
+            points = np.flatnonzero(loaded)
+            variables = np.concatenate([np.arange(self._f0),
+                                        (self._f0 + 3 * points[:, None]
+                                         + np.arange(3)).ravel()]).astype(np.int64)
+            rows = np.concatenate([(ROWS_PER_POINT * points[:, None]
+                                    + np.arange(ROWS_PER_POINT)).ravel(),
+                                   np.arange(self.n_friction, self.n_in)]).astype(np.int64)
+            n, n_in = len(variables), len(rows)
+            unloaded = np.flatnonzero(~loaded).astype(np.int64)
+            if len(unloaded) == 0:  # the whole QP: its own buffers, no copy
+                sub = _Subproblem(variables, rows, unloaded, self._new_solver(),
+                                  self._H, self._g, self._A, self._C, self._l, self._u)
+            else:
+                sub = _Subproblem(variables, rows, unloaded, self._new_solver(n, n_in),
+                                  np.zeros((n, n)), np.zeros(n), np.zeros((self.n_eq, n)),
+                                  np.zeros((n_in, n)), np.zeros(n_in), np.zeros(n_in))
+            self._subproblems[key] = sub
+        return sub
+
+    def _solve_subproblem(self, sub: _Subproblem) -> float:
+        """Update (or init) and solve one subproblem; returns the time after the update.
+        Warm start: its own previous result when it was also the last one solved, else
+        the last solution (of another subproblem) carried over to its variables and
+        rows."""
+        qp = sub.qp
+        if not sub.initialized:
+            qp.init(sub.H, sub.g, sub.A, self._b, sub.C, sub.lower, sub.upper)
+            sub.initialized = True
+        else:
+            qp.update(sub.H, sub.g, sub.A, self._b, sub.C, sub.lower, sub.upper)
+        updated = time.perf_counter()
+        last = self._last
+        if last is not None and last is not sub:
+            # self._x holds the last solution, whole-QP sized; its multipliers come
+            # from the solver that found it.
+            z = np.zeros(self.n_in)
+            z[last.rows] = last.qp.results.z
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
+            qp.solve(self._x[sub.variables], last.qp.results.y, z[sub.rows])
+            qp.settings.initial_guess = _WARM_START_PREVIOUS
+        else:
+            qp.solve()
+        return updated
+
+    def _reset_loaded(self) -> None:
+        self._subproblems.clear()
+        self._loaded[:] = True
+        self._last = None
+
     def reset_warm_start(self) -> None:
         """Forget the previous solution (the next solve starts cold)."""
         self._initialized = False
         self._qp = self._new_solver()
+        self._reset_loaded()
 
-    def _new_solver(self) -> proxsuite.proxqp.dense.QP:
-        qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in,
+    def _new_solver(self, n: int | None = None, n_in: int | None = None
+                    ) -> proxsuite.proxqp.dense.QP:
+        """A proxsuite solver with this QP's settings, for n unknowns and n_in inequality
+        rows (this QP's own by default)."""
+        qp = proxsuite.proxqp.dense.QP(self.n if n is None else n, self.n_eq,
+                                       self.n_in if n_in is None else n_in,
                                        box_constraints=not self.eliminate_torques)
         s = qp.settings
         s.eps_abs = QP_EPS_ABS
@@ -206,6 +344,22 @@ class WholeBodyQP:
         s.max_iter = QP_MAX_ITER
         s.eps_primal_inf = QP_EPS_PRIMAL_INFEASIBLE
         s.max_iter_in = QP_MAX_ITER_IN
-        s.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        s.initial_guess = _WARM_START_PREVIOUS
         s.verbose = False
         return qp
+
+
+class _Subproblem:
+    """The QP over one pattern of loaded points: index maps, buffers, its solver."""
+
+    def __init__(self, variables: np.ndarray, rows: np.ndarray, unloaded: np.ndarray,
+                 qp: proxsuite.proxqp.dense.QP, H: np.ndarray, g: np.ndarray,
+                 A: np.ndarray, C: np.ndarray, lower: np.ndarray, upper: np.ndarray
+                 ) -> None:
+        self.variables = variables  # of the whole QP's x, kept
+        self.rows = rows  # of the whole QP's inequality rows, kept
+        self.unloaded = unloaded  # points held at zero force
+        self.qp = qp
+        self.H, self.g, self.A, self.C, self.lower, self.upper = H, g, A, C, lower, upper
+        self.whole = len(unloaded) == 0  # every point in: the buffers are the whole QP's
+        self.initialized = False
