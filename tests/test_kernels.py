@@ -228,7 +228,7 @@ def test_reference_rows_match_references():
 
 
 def test_qp_subproblem_and_expansion_match_numpy(rng):
-    n, n_eq, n_in, first_force = 11, 2, 9, 5
+    n, n_eq, n_in = 11, 2, 9
     H, A, C = rng.normal(size=(n, n)), rng.normal(size=(n_eq, n)), rng.normal(size=(n_in, n))
     g, lower, upper = rng.normal(size=n), rng.normal(size=n_in), rng.normal(size=n_in)
     variables = np.array([0, 1, 2, 3, 4, 8, 9, 10])
@@ -242,12 +242,23 @@ def test_qp_subproblem_and_expansion_match_numpy(rng):
         assert np.array_equal(got, want)
     x_sub = rng.normal(size=8)
     x_sub[-1] = 0.5  # point 1's f_z (x[10])
-    x, carrying = np.full(n, 9.0), np.zeros(2, dtype=bool)
-    total = kernels.expand_solution(x_sub, variables, first_force, 1e-3, x, carrying)
+    x = np.full(n, 9.0)
+    total = kernels.expand_solution(x_sub, variables, x)
     want = np.zeros(n)
     want[variables] = x_sub
     assert np.array_equal(x, want) and total == pytest.approx(x_sub.sum())
-    assert carrying.tolist() == [False, True]  # point 0 (x[5:8]) was left out: 0 N
+
+
+def test_points_to_keep_holds_rejoined_points_in():
+    x = np.zeros(9)  # first_force 3: point 0 at x[3:6], point 1 at x[6:9]
+    x[5] = 2e-3  # point 0 carries 2 mN; point 1 nothing
+    held_in, keep = np.array([0, 2]), np.zeros(2, dtype=bool)
+    seen = []
+    for _ in range(3):
+        kernels.points_to_keep(x, 3, 1e-3, held_in, keep)
+        seen.append((held_in.tolist(), keep.tolist()))
+    assert seen == [([0, 1], [True, True]), ([0, 0], [True, True]),
+                    ([0, 0], [True, False])]
 
 
 def test_unloaded_point_check_matches_numpy(rng):
@@ -265,8 +276,9 @@ def test_unloaded_point_check_matches_numpy(rng):
         unloaded = np.array([0, 2])
         x[first_force + 3 * unloaded[:, None] + np.arange(3)] = 0.0
         loaded = np.zeros(3, dtype=bool)
+        held_in = np.zeros(3, dtype=np.int64)
         count = kernels.unloaded_points_violating(H, g, A, C, x, y, z_sub, rows, first_force,
-                                                  unloaded, rays, 1e-6, loaded)
+                                                  unloaded, rays, 1e-6, loaded, held_in, 5)
         z = np.zeros(10)
         z[rows] = z_sub
         grad = H @ x + g + A.T @ y + C.T @ z
@@ -274,6 +286,7 @@ def test_unloaded_point_check_matches_numpy(rng):
             gp = grad[first_force + 3 * p: first_force + 3 * p + 3]
             fails = bool((rays @ gp < -1e-6 * np.abs(rays).sum(1)).any())
             assert loaded[p] == fails
+            assert held_in[p] == (5 if fails else 0)  # a failed point is held in
             outcomes.add(fails)
         assert count == loaded.sum()
     assert outcomes == {True, False}

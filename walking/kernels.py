@@ -148,26 +148,37 @@ def qp_subproblem(H: np.ndarray, g: np.ndarray, A: np.ndarray, C: np.ndarray,
 
 
 @njit(cache=True)
-def expand_solution(x_sub: np.ndarray, variables: np.ndarray, first_force: int,
-                    loaded_force_n: float, x: np.ndarray, carrying: np.ndarray) -> float:
-    """A subproblem's solution into the whole QP's x (the left-out forces 0), and
-    carrying[p] = whether point p's normal force exceeds `loaded_force_n`. Returns the
+def expand_solution(x_sub: np.ndarray, variables: np.ndarray, x: np.ndarray) -> float:
+    """A subproblem's solution into the whole QP's x (the left-out forces 0). Returns the
     sum of x (finite exactly when x is)."""
     x[:] = 0.0
     total = 0.0
     for i in range(variables.shape[0]):
         x[variables[i]] = x_sub[i]
         total += x_sub[i]
-    for p in range(carrying.shape[0]):
-        carrying[p] = x[first_force + 3 * p + 2] > loaded_force_n
     return total
+
+
+@njit(cache=True)
+def points_to_keep(x: np.ndarray, first_force: int, loaded_force_n: float,
+                   held_in: np.ndarray, keep: np.ndarray) -> None:
+    """After a solve, which points the next one keeps: keep[p] = point p's normal force
+    exceeds `loaded_force_n`, or held_in[p] > 0 (solves it stays in regardless; counted
+    down here)."""
+    for p in range(keep.shape[0]):
+        if held_in[p] > 0:
+            held_in[p] -= 1
+            keep[p] = True
+        else:
+            keep[p] = x[first_force + 3 * p + 2] > loaded_force_n
 
 
 @njit(cache=True)
 def unloaded_points_violating(H: np.ndarray, g: np.ndarray, A: np.ndarray, C: np.ndarray,
                               x: np.ndarray, y: np.ndarray, z_sub: np.ndarray,
                               rows: np.ndarray, first_force: int, unloaded: np.ndarray,
-                              rays: np.ndarray, tolerance: float, loaded: np.ndarray) -> int:
+                              rays: np.ndarray, tolerance: float, loaded: np.ndarray,
+                              held_in: np.ndarray, hold_solves: int) -> int:
     """Whether the points held at zero force (`unloaded`, point indices) are optimal
     there in the whole QP, given its solution x (those forces 0), y and the multipliers
     z_sub of the inequality rows `rows` that were in the solve.
@@ -176,8 +187,9 @@ def unloaded_points_violating(H: np.ndarray, g: np.ndarray, A: np.ndarray, C: np
     grad = (H x + g + A^T y + C^T z)_f, must make every feasible force worse: grad . d >= 0
     for each edge ray d of the point's friction pyramid. With a slack of `tolerance` times
     |d|_1 that is proxsuite's own dual-residual test (|residual|_inf <= tolerance) for
-    some nonnegative multipliers of the point's faces. Sets loaded[p] for each held point
-    p that fails (it goes back into the solve); returns how many fail.
+    some nonnegative multipliers of the point's faces. Each held point p that fails
+    goes back in: loaded[p] = True, and held_in[p] = hold_solves (points_to_keep keeps it
+    in that many solves). Returns how many fail.
     """
     n = x.shape[0]
     count = 0
@@ -199,6 +211,7 @@ def unloaded_points_violating(H: np.ndarray, g: np.ndarray, A: np.ndarray, C: np
             slack = tolerance * (abs(rays[d, 0]) + abs(rays[d, 1]) + abs(rays[d, 2]))
             if dot < -slack:
                 loaded[unloaded[k]] = True
+                held_in[unloaded[k]] = hold_solves
                 count += 1
                 break
     return count

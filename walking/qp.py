@@ -66,13 +66,20 @@ QP_BIG = 1e20  # proxsuite's "no bound"
 QP_EPS_PRIMAL_INFEASIBLE = 1e-9
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 _WARM_START_PREVIOUS = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-# Solvers kept per contact set, one per pattern of loaded points seen (a walk meets a
-# few dozen); past this many they are dropped and rebuilt on demand.
+# Subproblems (index maps and buffers) kept per contact set, one per pattern of loaded
+# points seen (a walk meets a few dozen); past this many they are dropped and rebuilt on
+# demand. Their solvers are shared by size, at most one per number of loaded points: a
+# new proxsuite solver costs about 0.6 ms to set up, a fifth of a walk's p99 budget.
 MAX_SUBPROBLEMS = 64
 # A point whose normal force in a solution is at most this [N] is held at zero and left
 # out of the next solve (then checked; see the module docstring). A millinewton: far
 # below what the solver resolves along the forces' weakly regularized directions.
 UNLOADED_FORCE_N = 1e-3
+# A point put back by the check stays in this many solves. A corner whose optimum sits at
+# the edge of carrying fails the check by a few tolerances, then gets about 0 N again;
+# without the hold it cost a second solve at every tick (measured on classroom: about
+# 600 re-solves per walk, 60 with it).
+REJOIN_HOLD_SOLVES = 20
 
 
 class QPSolution(NamedTuple):
@@ -121,8 +128,10 @@ class WholeBodyQP:
         self._mu_tilde: float | None = None
         self._rays = np.zeros((4, 3))  # the pyramid's edges, for the unloaded-point check
         self._subproblems: dict[bytes, _Subproblem] = {}
+        self._solvers: dict[int, _Solver] = {}  # by unknowns: one per number of points
         self._loaded = np.ones(self.n_points, dtype=bool)  # predicted for the next solve
-        self._carrying = np.ones(self.n_points, dtype=bool)  # in the last solution
+        # Solves each point stays in after the check put it back (points_to_keep).
+        self._held_in = np.zeros(self.n_points, dtype=np.int64)
         self._last: _Subproblem | None = None  # the subproblem solved last
         self._x = np.zeros(self.n)  # the last solution, whole-QP sized
         # QP data, preallocated and refilled every tick.
@@ -243,25 +252,25 @@ class WholeBodyQP:
                                       self._u, sub.variables, sub.rows, sub.H, sub.g,
                                       sub.A, sub.C, sub.lower, sub.upper)
             updated = self._solve_subproblem(sub)
-            res = sub.qp.results
+            res = sub.solver.qp.results
             info = res.info
             iterations += int(info.iter)
             if info.status != _SOLVED:
                 raise QPError(info.status.name.replace("PROXQP_", ""),
                               f"after {info.iter} iterations")
             self._last = sub
-            total = kernels.expand_solution(res.x, sub.variables, self._f0,
-                                            UNLOADED_FORCE_N, x, self._carrying)
+            total = kernels.expand_solution(res.x, sub.variables, x)
             if not math.isfinite(total):
                 raise QPError("NON_FINITE", "solution has NaN or inf")
             # A point that fails the check joins the loaded ones (never leaves them), so
             # the patterns only grow and the whole QP, which needs no check, ends it.
             if sub.whole or kernels.unloaded_points_violating(
                     self._H, self._g, self._A, self._C, x, res.y, res.z, sub.rows,
-                    self._f0, sub.unloaded, self._rays, QP_EPS_ABS, self._loaded) == 0:
+                    self._f0, sub.unloaded, self._rays, QP_EPS_ABS, self._loaded,
+                    self._held_in, REJOIN_HOLD_SOLVES) == 0:
                 break
-        # The next solve leaves out the points that carry nothing now.
-        self._loaded[:] = self._carrying
+        # The next solve leaves out the points that carry nothing now (unless held in).
+        kernels.points_to_keep(x, self._f0, UNLOADED_FORCE_N, self._held_in, self._loaded)
         solve_us = (time.perf_counter() - start) * 1e6
         dv = x[: self.nv].copy()
         f = x[self._f0:].copy()
@@ -285,44 +294,65 @@ class WholeBodyQP:
                                    np.arange(self.n_friction, self.n_in)]).astype(np.int64)
             n, n_in = len(variables), len(rows)
             unloaded = np.flatnonzero(~loaded).astype(np.int64)
+            # One solver per size, shared by the patterns with as many points.
+            solver = self._solvers.get(n)
+            if solver is None:
+                solver = self._solvers[n] = _Solver(self._new_solver(n, n_in))
             if len(unloaded) == 0:  # the whole QP: its own buffers, no copy
-                sub = _Subproblem(variables, rows, unloaded, self._new_solver(),
-                                  self._H, self._g, self._A, self._C, self._l, self._u)
+                sub = _Subproblem(key, variables, rows, unloaded, solver, self._H, self._g,
+                                  self._A, self._C, self._l, self._u)
             else:
-                sub = _Subproblem(variables, rows, unloaded, self._new_solver(n, n_in),
-                                  np.zeros((n, n)), np.zeros(n), np.zeros((self.n_eq, n)),
+                sub = _Subproblem(key, variables, rows, unloaded, solver, np.zeros((n, n)),
+                                  np.zeros(n), np.zeros((self.n_eq, n)),
                                   np.zeros((n_in, n)), np.zeros(n_in), np.zeros(n_in))
             self._subproblems[key] = sub
         return sub
 
     def _solve_subproblem(self, sub: _Subproblem) -> float:
         """Update (or init) and solve one subproblem; returns the time after the update.
-        Warm start: its own previous result when it was also the last one solved, else
-        the last solution (of another subproblem) carried over to its variables and
-        rows."""
-        qp = sub.qp
-        if not sub.initialized:
+
+        Warm start: the solver's previous result when this subproblem was also the last
+        one solved; else the last solution (of another pattern) carried over to its
+        variables and rows. A solver taking a pattern other than its last keeps the
+        scaling it computed for the first (proxsuite's preconditioner, equilibrated at
+        init): recomputing it cost 200 us per pattern change, and patterns of one size
+        differ only in which corners they hold, which are alike."""
+        solver, qp = sub.solver, sub.solver.qp
+        last = self._last
+        carried = None
+        if last is not None and last is not sub:
+            # self._x holds the last solution, whole-QP sized; its multipliers are still
+            # in the solver that found it (read before an update may touch them).
+            res = last.solver.qp.results
+            z = np.zeros(self.n_in)
+            z[last.rows] = res.z
+            carried = (self._x[sub.variables], res.y.copy(), z[sub.rows])
+        if not solver.initialized:
             qp.init(sub.H, sub.g, sub.A, self._b, sub.C, sub.lower, sub.upper)
-            sub.initialized = True
+            solver.initialized = True
         else:
             qp.update(sub.H, sub.g, sub.A, self._b, sub.C, sub.lower, sub.upper)
+        solver.pattern = sub.key
         updated = time.perf_counter()
-        last = self._last
-        if last is not None and last is not sub:
-            # self._x holds the last solution, whole-QP sized; its multipliers come
-            # from the solver that found it.
-            z = np.zeros(self.n_in)
-            z[last.rows] = last.qp.results.z
+        if carried is not None:
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
-            qp.solve(self._x[sub.variables], last.qp.results.y, z[sub.rows])
+            qp.solve(*carried)
             qp.settings.initial_guess = _WARM_START_PREVIOUS
         else:
             qp.solve()
         return updated
 
+    def expect_all_points_loaded(self) -> None:
+        """The next solves start with every point in. For a contact set taking over from
+        another (a phase change): what this one last saw unloaded is a phase old, and a
+        foot that has just landed carries weight on all its corners."""
+        self._loaded[:] = True
+        self._held_in[:] = 0
+
     def _reset_loaded(self) -> None:
         self._subproblems.clear()
-        self._loaded[:] = True
+        self._solvers.clear()
+        self.expect_all_points_loaded()
         self._last = None
 
     def reset_warm_start(self) -> None:
@@ -349,17 +379,26 @@ class WholeBodyQP:
         return qp
 
 
+class _Solver:
+    """A proxsuite solver shared by the subproblems of one size."""
+
+    def __init__(self, qp: proxsuite.proxqp.dense.QP) -> None:
+        self.qp = qp
+        self.initialized = False
+        self.pattern = b""  # the key of the subproblem it solved last
+
+
 class _Subproblem:
     """The QP over one pattern of loaded points: index maps, buffers, its solver."""
 
-    def __init__(self, variables: np.ndarray, rows: np.ndarray, unloaded: np.ndarray,
-                 qp: proxsuite.proxqp.dense.QP, H: np.ndarray, g: np.ndarray,
+    def __init__(self, key: bytes, variables: np.ndarray, rows: np.ndarray,
+                 unloaded: np.ndarray, solver: _Solver, H: np.ndarray, g: np.ndarray,
                  A: np.ndarray, C: np.ndarray, lower: np.ndarray, upper: np.ndarray
                  ) -> None:
+        self.key = key
         self.variables = variables  # of the whole QP's x, kept
         self.rows = rows  # of the whole QP's inequality rows, kept
         self.unloaded = unloaded  # points held at zero force
-        self.qp = qp
+        self.solver = solver
         self.H, self.g, self.A, self.C, self.lower, self.upper = H, g, A, C, lower, upper
         self.whole = len(unloaded) == 0  # every point in: the buffers are the whole QP's
-        self.initialized = False

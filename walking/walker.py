@@ -122,6 +122,7 @@ class Walker:
         self._sim_key = (self.params.ground_friction, self.params.joint_damping)
         self.sim = DartSim(*self._sim_key)
         self._non_foot_frames = [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES]
+        self._qp_now = self.controllers[("left", "right")]  # set by each phase
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -249,7 +250,10 @@ class Walker:
     def _start_phase(self) -> None:
         spec = self.spec
         kin = self.kin
-        self._qp_now = self.controllers[spec.phase.support_sides]  # this phase's controller
+        qp = self.controllers[spec.phase.support_sides]  # this phase's controller
+        if qp is not self._qp_now:
+            qp.expect_all_points_loaded()
+        self._qp_now = qp
         for s in M.SIDES:
             self._anchor[s] = kin.position(self.robot.foot_frame_id[s]).copy()
         # Feet that do not swing hold where the phase found them.
