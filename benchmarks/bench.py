@@ -189,7 +189,8 @@ def contact_point_sets() -> dict[str, np.ndarray]:
 
 def bench_contact_points(ticks: int) -> dict:
     """QP cost against the number of contact points per foot, on the states of a standing
-    robot (same state sequence for every point set)."""
+    robot (same state sequence for every point set). The whole QP: every point in (the
+    walker leaves unloaded points out, which would hide how the formulation grows)."""
     w = Walker(PRESETS["classroom"].replace(distance=0.0), log=False)
     states = []
     for _ in range(ticks):
@@ -200,7 +201,7 @@ def bench_contact_points(ticks: int) -> dict:
     mu = pyramid_mu(w.params.mu, w.params.cone)
     for label, pts in contact_point_sets().items():
         for sides in (("left", "right"), ("left",)):
-            qp = WholeBodyQP(w.robot, sides, points_local_m=pts)
+            qp = WholeBodyQP(w.robot, sides, points_local_m=pts, drop_unloaded_points=False)
             times, iters = [], []
             for q, v in states:
                 w.kin.update(q, v)
@@ -263,7 +264,7 @@ def main() -> int:
         for k, v in r["stages"].items():
             print(f"    {k:22s} {v['median_us']:7.1f} us median {v['p99_us']:8.1f} us p99")
     results["contact_points"] = bench_contact_points(200 if args.quick else 1000)
-    print("\nQP build + solve vs contact points per foot (standing states):")
+    print("\nQP build + solve vs contact points per foot (standing states, the whole QP):")
     for k, v in results["contact_points"].items():
         print(f"  {k:45s} n={v['variables']:3d} ineq={v['inequalities']:3d} "
               f"{v['build_and_solve_median_us']:6.0f} us median "

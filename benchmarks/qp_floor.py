@@ -15,6 +15,9 @@ and the times are a little lower than the loop's. Printed, by contact set:
 - the same replay with a 100x looser tolerance, and how far each tolerance stops from a
   reference solved to 1e-10.
 
+These are the whole QPs, every contact point in; the walker leaves unloaded points out
+(walking.qp), which the rows with active constraints show the room for.
+
 Writes benchmarks/qp_floor_results.json. A measurement: nothing is asserted.
 """
 
