@@ -332,7 +332,6 @@ class WholeBodyQP:
             solver.initialized = True
         else:
             qp.update(sub.H, sub.g, sub.A, self._b, sub.C, sub.lower, sub.upper)
-        solver.pattern = sub.key
         updated = time.perf_counter()
         if carried is not None:
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
@@ -385,7 +384,6 @@ class _Solver:
     def __init__(self, qp: proxsuite.proxqp.dense.QP) -> None:
         self.qp = qp
         self.initialized = False
-        self.pattern = b""  # the key of the subproblem it solved last
 
 
 class _Subproblem:
