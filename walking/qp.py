@@ -21,12 +21,13 @@ method's controller, controllerL and controllerR.
 Unloaded points (`drop_unloaded_points=True`, the default with the reduced form): a
 contact point that carried no force at the last solve is held at zero force and left out
 of the next QP (its 3 force variables and its 4 pyramid rows), then the whole QP's
-optimality conditions are checked at the points left out (kernels.unloaded_points_
-violating: no feasible force at such a point would lower the Lagrangian, to proxsuite's
-own tolerance). A point that fails is put back and the QP solved again. So the solution
-is the whole QP's; what changes is the size of the system proxsuite factorizes: at an
-unloaded corner all four faces are active, and in double support most corners are
-unloaded (measured: seed-feasible 78% of its double-support ticks, 5.5 of 8 corners).
+optimality conditions are checked at the points left out (no feasible force at such a
+point would lower the Lagrangian, to proxsuite's own tolerance:
+kernels.unloaded_points_violating). A point that fails is put back and the QP solved
+again. So the solution is the whole QP's; what changes is the size of the system
+proxsuite factorizes: at an unloaded corner all four faces are active, and in double
+support most corners are unloaded (measured: seed-feasible 78% of its double-support
+ticks, 5.5 of 8 corners).
 """
 
 from __future__ import annotations
@@ -69,7 +70,8 @@ _WARM_START_PREVIOUS = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RE
 # Subproblems (index maps and buffers) kept per contact set, one per pattern of loaded
 # points seen (a walk meets a few dozen); past this many they are dropped and rebuilt on
 # demand. Their solvers are shared by size, at most one per number of loaded points: a
-# new proxsuite solver costs about 0.6 ms to set up, a fifth of a walk's p99 budget.
+# new proxsuite solver costs about 0.6 ms to set up, the whole p99 budget of a tick
+# besides the physics step.
 MAX_SUBPROBLEMS = 64
 # A point whose normal force in a solution is at most this [N] is held at zero and left
 # out of the next solve (then checked; see the module docstring). A millinewton: far
@@ -88,8 +90,10 @@ class QPSolution(NamedTuple):
     forces_n: np.ndarray  # (k, 3) contact forces at the contact points, world axes
     status: str
     iterations: int
-    solve_time_us: float  # proxsuite's update (or init) and solve
-    update_time_us: float  # of which update (or init): the data copied in and rescaled
+    # proxsuite's update (or init) and solve; with unloaded points left out, also the
+    # subproblem's copy, the check and any second solve
+    solve_time_us: float
+    update_time_us: float  # of which up to the last update (or init)
 
 
 class WholeBodyQP:
