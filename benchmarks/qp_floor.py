@@ -33,6 +33,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from bench import pct  # noqa: E402  (benchmarks/, this script's folder)
+
 from walking.presets import PRESETS  # noqa: E402
 from walking.qp import QP_EPS_ABS, WholeBodyQP  # noqa: E402
 from walking.walker import Walker  # noqa: E402
@@ -93,10 +95,6 @@ def replay(w: Walker, recorded: list[Recorded], eps_abs: float) -> dict[str, np.
         out["system"][k] = H.shape[0] + A.shape[0] + active
         out["x"].append(res.x.copy())
     return out
-
-
-def pct(values: np.ndarray, q: float) -> float:
-    return float(np.percentile(values, q)) if len(values) else float("nan")
 
 
 def summary(run: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> dict:
