@@ -543,12 +543,14 @@ def _applies_summary(fields: list[dataclasses.Field]) -> str:
 def _status_text(state: RunnerState) -> str:
     snap = state.snapshot
     phase = PHASE_TEXT.get(snap.phase, snap.phase)
-    if snap.fell:
-        mode = f"**FELL:** {snap.fall_reason or snap.message}. Press Reset."
-    elif state.fault:
-        mode = f"**STOPPED by the controller:** {state.fault}. Press Reset."
-    elif snap.finished:
-        mode = ("**finished** (standing at the end). Walk goes on, Walk back returns, "
+    # The outcome as the headless run reports it (metrics.json's "outcome").
+    if snap.outcome == "fell":
+        mode = f"**Outcome: fell.** {snap.fall_reason or snap.message}. Press Reset."
+    elif snap.outcome == "fault" or state.fault:
+        mode = (f"**Outcome: fault** (the controller stopped the walk): "
+                f"{snap.fault or state.fault}. Press Reset.")
+    elif snap.outcome == "walked":
+        mode = ("**Outcome: walked** (standing at the end). Walk goes on, Walk back returns, "
                 "Reset starts over.")
     elif state.running:
         mode = (f"**walking** at {state.speed.value}, measured "
@@ -557,6 +559,8 @@ def _status_text(state: RunnerState) -> str:
         mode = "**paused**" + (" at the initial state" if snap.t == 0.0 else "")
     done = min(snap.next_footstep_index, len(snap.footsteps))
     contact = ", ".join(snap.feet_in_contact) or "none"
+    missed = f" ({snap.missed_touchdowns} swings timed out in the air)" \
+        if snap.missed_touchdowns else ""
     return (f"**Phase:** {phase}  \n**Sim time:** {snap.t:.3f} s  \n{mode}  \n"
-            f"**Footsteps done:** {done} of {len(snap.footsteps)}; "
-            f"**feet in contact:** {contact}")
+            f"**Footsteps done:** {done} of {len(snap.footsteps)}, {snap.steps_landed} landed"
+            f"{missed}; **feet in contact:** {contact}")

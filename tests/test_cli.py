@@ -3,7 +3,7 @@ import sys
 
 import pytest
 
-from walking.cli import build_parser, params_from_args
+from walking.cli import EXIT_CODES, build_parser, main, params_from_args
 from walking.errors import ParameterError
 from walking.params import WalkParams, clamp_value
 from walking.presets import PRESETS
@@ -64,23 +64,31 @@ ISSUE_CSV_COLUMNS = (
     "t,phase,com_des_x,com_des_y,com_des_z,com_x,com_y,com_z,lfoot_des_x,lfoot_des_y,"
     "lfoot_des_z,lfoot_x,lfoot_y,lfoot_z,rfoot_des_x,rfoot_des_y,rfoot_des_z,rfoot_x,rfoot_y,"
     "rfoot_z,f_left_z,f_right_z,qp_solve_us,qp_status")
-METRIC_KEYS = ("fell", "distance_walked_m", "steps_completed", "com_rms_error_m",
+METRIC_KEYS = ("outcome", "outcome_reason", "outcome_time_s", "missed_touchdowns",
+               "joint_limit_violation_ticks", "joints", "fell", "distance_walked_m",
+               "steps_completed", "com_rms_error_m",
                "lfoot_rms_error_m", "rfoot_rms_error_m", "sim_time_s", "wall_time_s",
                "real_time_factor", "qp_solve_us_median", "qp_solve_us_p99", "qp_failures",
                "parameters")
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(120)
 def test_seed_run_writes_everything_and_reports_the_fall(tmp_path):
     import json
 
+    from walking.model import load_robot_model
+    from walking.report import joints_csv_columns
+
     out = tmp_path / "seed"
     res = run_cli("--preset", "seed", "--out", str(out))
-    assert res.returncode == 0, res.stderr
+    assert res.returncode == EXIT_CODES["fell"] == 3, res.stderr
     assert "FELL at t =" in res.stdout and "feasibility" in res.stdout
     metrics = json.loads((out / "metrics.json").read_text())
     for key in METRIC_KEYS:
         assert key in metrics, key
+    assert metrics["outcome"] == "fell" and metrics["finished_standing"] is False
+    assert metrics["outcome_time_s"] == metrics["fall_time_s"]
     assert metrics["fell"] is True and metrics["fall_time_s"] > 0 and metrics["fall_reason"]
     assert metrics["feasibility"]["feasible"] is False
     params = metrics["parameters"]
@@ -90,6 +98,59 @@ def test_seed_run_writes_everything_and_reports_the_fall(tmp_path):
     assert lines[0] == ISSUE_CSV_COLUMNS
     n_ticks = round(metrics["sim_time_s"] / 0.001)
     assert abs(len(lines) - 1 - n_ticks) <= 1
+    # joints.csv: a row per tick (the same ticks as trajectory.csv), every actuated joint
+    joint_lines = (out / "joints.csv").read_text().splitlines()
+    robot = load_robot_model()
+    assert joint_lines[0].split(",") == joints_csv_columns(robot.joint_names)
+    assert len(joint_lines[0].split(",")) == 1 + 3 * robot.na
+    assert len(joint_lines) == len(lines)
+    assert [r.split(",")[0] for r in joint_lines[1:]] == [r.split(",")[0] for r in lines[1:]]
+    for name, j in metrics["joints"].items():
+        assert j["q_min_rad"] <= j["q_max_rad"] and j["tau_limit_nm"] > 0, name
     for name in ("swing_finite-difference", "swing_continuous-acceleration", "com",
                  "left_foot", "right_foot"):
         assert (out / f"{name}.png").stat().st_size > 10_000
+
+
+def test_help_documents_the_exit_codes():
+    text = build_parser().format_help()
+    for code, what in ((0, "walked"), (2, "bad input"), (3, "fell"), (4, "fault"),
+                       (5, "stopped")):
+        assert f"{code} {what}" in " ".join(text.split()), what
+
+
+def _main_quiet(args, capsys):
+    code = main(["--no-feasibility", "--no-plots", *args])
+    return code, capsys.readouterr().out
+
+
+@pytest.mark.timeout(60)
+def test_a_fault_is_not_a_success(tmp_path, monkeypatch, capsys):
+    """With every QP solve failing the walk stops (a fault): exit 4, outcome "fault", not
+    finished standing, no step counted."""
+    import json
+
+    from walking.errors import QPError
+    from walking.qp import WholeBodyQP
+
+    def broken(*args, **kwargs):
+        raise QPError("MAX_ITER_REACHED", "injected")
+
+    monkeypatch.setattr(WholeBodyQP, "solve", broken)
+    code, out = _main_quiet(["--preset", "classroom", "--out", str(tmp_path)], capsys)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert code == EXIT_CODES["fault"] == 4
+    assert "FAULT at t =" in out and "walked" not in out
+    assert metrics["outcome"] == "fault" and metrics["finished_standing"] is False
+    assert metrics["steps_completed"] == 0 and "QP failed" in metrics["outcome_reason"]
+
+
+@pytest.mark.timeout(60)
+def test_a_time_limit_before_the_end_is_stopped(tmp_path, capsys):
+    import json
+
+    code, out = _main_quiet(["--preset", "classroom", "--max-time", "0.2", "--out",
+                             str(tmp_path)], capsys)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert code == EXIT_CODES["stopped"] == 5 and "STOPPED at t = 0.200 s" in out
+    assert metrics["outcome"] == "stopped" and metrics["finished_standing"] is False

@@ -19,29 +19,36 @@ from walking.presets import PRESETS
 from walking.walker import Walker
 
 GOLDEN_DIR = Path(__file__).parent / "golden"
-# preset -> (simulated seconds, tolerance [m]). DART's results depend at the last bit on
-# heap layout (contact order: the same run launched with stdout to a file or to a pipe
-# differs by 1 ulp), and a reordered sum in the loop changes bits too. The calm gait stays
-# identical to 1e-9 m. seed-feasible, saturating its ankles, does not: a 1-ulp change of
-# its regularization leaves the first 1.5 s unchanged to 1e-9 m, then moves a foot by
-# 2e-6 m at 1.55 s and 3e-4 m at 1.85 s (measured). Its window ends before that, so that
-# only a real change can fail it. A real change, even a small one, shows: 1% more CoM
-# stiffness moves the classroom CoM by 2e-5 m, 20 times its tolerance
-# (test_golden_detects_a_small_change).
-CASES = {"classroom": (3.0, 1e-6), "seed-feasible": (1.5, 1e-4)}
+# Each golden run is a preset's whole walk, compared sample by sample, with a tolerance
+# [m] per time window: preset -> ((window end [s], tolerance [m]), ...). DART's results
+# depend at the last bit on heap layout (contact order: the same run launched with stdout
+# to a file or to a pipe differs by 1 ulp), and a reordered sum in the loop changes bits
+# too. The calm classroom walk shrugs that off: a 1-ulp change of its regularization
+# moves it by at most 1.6e-15 m over all of its 15.9 s. seed-feasible, saturating its
+# ankles, amplifies it: four fresh processes of the same walk agree exactly up to
+# t = 2.15 s, then differ from the golden run by up to 2.9e-4 m by 4 s and 1.6e-3 m in
+# its last steps (measured). So its windows are 1e-6 m to 2 s, 3e-3 m to 4 s and 2e-2 m
+# after (about 10 times the spread); the phase sequence must match throughout, so a
+# missed or late step fails anywhere. A real change, even a small one, shows: 1% more
+# CoM stiffness moves the classroom CoM by 2e-5 m within 2 s and 2.8e-4 m by the end,
+# 280 times its tolerance (test_golden_detects_a_small_change), and seed-feasible by
+# 3.7e-3 m within 2 s.
+CASES = {"classroom": ((float("inf"), 1e-6),),
+         "seed-feasible": ((2.0, 1e-6), (4.0, 3e-3), (float("inf"), 2e-2))}
 SAMPLE_EVERY_TICKS = 50
 
 
-def record(preset: str, seconds: float) -> dict:
+def record(preset: str) -> dict:
+    """The preset's whole walk (Walker.run), sampled every SAMPLE_EVERY_TICKS ticks."""
     w = Walker(PRESETS[preset])
-    n = int(round(seconds * 1000))
-    for _ in range(n):
-        w.tick()
+    w.run()
     a = w.log.arrays()
     idx = np.arange(0, len(w.log), SAMPLE_EVERY_TICKS)
     return {
         "preset": preset,
-        "seconds": seconds,
+        "outcome": w.outcome,
+        "seconds": w.time_s,
+        "t": a["t"][idx].round(6).tolist(),
         "phase": a["phase"][idx].tolist(),
         "com": a["com"][idx].round(9).tolist(),
         "left": a["left"][idx].round(9).tolist(),
@@ -60,33 +67,42 @@ def record_in_fresh_process(preset: str) -> dict:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(180)
 @pytest.mark.parametrize("preset", sorted(CASES))
 def test_golden_trajectory(preset):
     golden = json.loads((GOLDEN_DIR / f"{preset}.json").read_text())
     now = record_in_fresh_process(preset)
+    assert golden["outcome"] == "walked" and now["outcome"] == golden["outcome"]
+    assert now["t"] == golden["t"]  # the whole walk, to its last sample
     assert now["phase"] == golden["phase"]
-    tolerance = CASES[preset][1]
-    for key in ("com", "left", "right"):
-        err = np.abs(np.array(now[key]) - np.array(golden[key])).max()
-        assert err < tolerance, f"{key} differs from the golden run by {err:.2e} m"
+    t = np.array(golden["t"])
+    start = -np.inf
+    for end, tolerance in CASES[preset]:
+        window = (t > start) & (t <= end)
+        for key in ("com", "left", "right"):
+            err = np.abs(np.array(now[key])[window] - np.array(golden[key])[window]).max()
+            assert err < tolerance, (f"{key} differs from the golden run by {err:.2e} m "
+                                     f"in t in ({start}, {end}] s")
+        start = end
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(120)
 def test_golden_detects_a_small_change():
     """A 1% change of one gain moves the classroom walk well beyond the tolerance: the
     comparison can fail."""
     golden = json.loads((GOLDEN_DIR / "classroom.json").read_text())
     p = PRESETS["classroom"]
     w = Walker(p.replace(kp_com=p.kp_com * 1.01))
-    for _ in range(int(round(CASES["classroom"][0] * 1000))):
-        w.tick()
+    w.run()
     com = w.log.arrays()["com"][::SAMPLE_EVERY_TICKS]
-    assert np.abs(com - np.array(golden["com"])).max() > 10 * CASES["classroom"][1]
+    n = min(len(com), len(golden["com"]))
+    assert np.abs(com[:n] - np.array(golden["com"])[:n]).max() > 10 * CASES["classroom"][0][1]
 
 
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--print":
-        print(json.dumps(record(sys.argv[2], CASES[sys.argv[2]][0])))
+        print(json.dumps(record(sys.argv[2])))
     elif sys.argv[1:] == ["--update"]:
         GOLDEN_DIR.mkdir(exist_ok=True)
         for name in CASES:

@@ -177,9 +177,10 @@ def test_log_row_kernel_follows_the_recorder_layout(rng):
     v = {k: rng.normal(size=3) for k in ("com_des", "com", "left_des", "left", "right_des",
                                          "right")}
     tau = rng.normal(size=3)
+    q_state, v_state = rng.normal(size=7 + 3), rng.normal(size=6 + 3)  # base, then 3 joints
     log.append(0.25, Phase.DSP, v["com_des"], v["com"], {"left": v["left_des"],
                "right": v["right_des"]}, {"left": v["left"], "right": v["right"]},
-               {"left": 12.5, "right": 3.25}, 87.5, "HELD", 4, tau)
+               {"left": 12.5, "right": 3.25}, 87.5, "HELD", 4, q_state, v_state, tau)
     a = log.arrays()
     for k, x in v.items():
         assert np.array_equal(a[k][0], x)
@@ -187,6 +188,8 @@ def test_log_row_kernel_follows_the_recorder_layout(rng):
     assert a["f_left_z"][0] == 12.5 and a["f_right_z"][0] == 3.25
     assert a["qp_solve_us"][0] == 87.5 and a["qp_status"][0] == "HELD"
     assert a["qp_iterations"][0] == 4 and np.array_equal(a["tau"][0], tau)
+    assert np.array_equal(a["q_joints"][0], q_state[7:])
+    assert np.array_equal(a["dq_joints"][0], v_state[6:])
 
 
 def test_contact_jacobian_same_with_or_without_tracked_frames(robot, rng):

@@ -1,13 +1,23 @@
-"""Closed-loop walks in DART (slow: each is seconds to tens of seconds)."""
+"""Closed-loop walks in DART (slow: each is seconds to tens of seconds).
+
+Every walk here is judged from DART's state as logged (the same numbers as
+trajectory.csv and joints.csv): it lands every step, ends standing, keeps every joint
+inside its range and the QP's torques inside their limits.
+"""
 
 import numpy as np
 import pytest
 
+from walking.joints import JOINT_LIMIT_TOLERANCE_RAD, violation_rad
 from walking.presets import PRESETS
 from walking.report import compute_metrics, log_arrays
 from walking.walker import Walker
 
-pytestmark = pytest.mark.slow
+# A walk takes 2-15 s here (plus a first compile); a runaway one is stopped long before
+# the minutes it would take.
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(120)]
+# The QP meets its torque bounds to its tolerance (walking.qp.QP_EPS_ABS, in N m).
+TORQUE_TOLERANCE_NM = 1e-5
 
 
 def walk(params):
@@ -22,10 +32,29 @@ COM_Z_BAND_CALM_M = 0.01
 COM_Z_BAND_FAST_M = 0.025
 
 
+def assert_within_limits(w, arr):
+    """Every joint inside its URDF range to JOINT_LIMIT_TOLERANCE_RAD at every tick (DART's
+    state), and every torque the QP asked for inside its limit."""
+    robot = w.robot
+    beyond = violation_rad(arr["q_joints"], robot.lower_position_rad,
+                           robot.upper_position_rad)
+    worst = beyond.max(axis=0)
+    j = int(np.argmax(worst))
+    assert worst[j] <= JOINT_LIMIT_TOLERANCE_RAD, \
+        f"{robot.joint_names[j]} {worst[j] * 1000:.2f} mrad beyond its range"
+    over = w.stats.peak_tau_nm - robot.effort_limit_nm
+    j = int(np.argmax(over))
+    assert over[j] <= TORQUE_TOLERANCE_NM, \
+        f"{robot.joint_names[j]}: the QP asked for {w.stats.peak_tau_nm[j]:.3f} N m"
+
+
 def assert_walked(w, m, arr, params, com_z_band_m=COM_Z_BAND_CALM_M):
     assert not w.fell, w.fall_reason
-    assert m["finished_standing"]
+    assert m["outcome"] == "walked" and m["finished_standing"], m["outcome_reason"]
     assert m["steps_completed"] == m["steps_planned"] > 0
+    assert m["missed_touchdowns"] == 0
+    assert_within_limits(w, arr)
+    assert m["joint_limit_violation_ticks"] == 0
     for side in ("left", "right"):
         final = arr[side][-1]
         assert final[0] == pytest.approx(params.distance, abs=0.015)
@@ -54,23 +83,37 @@ def test_classroom_walks_and_tracks(classroom):
     assert np.allclose(np.diff(landed_x)[:-1], p.step_length)
 
 
-def test_peak_torques_within_urdf_limits(classroom):
-    w, m, _ = classroom
-    for name, peak in m["peak_torque_nm"].items():
-        assert peak <= m["torque_limit_nm"][name] + 1e-9, name
+@pytest.fixture(scope="module")
+def seed_feasible():
+    return walk(PRESETS["seed-feasible"])
+
+
+@pytest.mark.parametrize("preset", ["classroom", "seed-feasible"])
+def test_peak_torques_within_urdf_limits(classroom, seed_feasible, preset):
+    """The QP's own torques, before any clipping, stay inside the URDF limits. On
+    seed-feasible the bounds bind (a joint sits at its limit), so without them the QP
+    asks for more and this fails."""
+    w, m, _ = classroom if preset == "classroom" else seed_feasible
+    over = {n: m["peak_torque_nm"][n] - m["torque_limit_nm"][n] for n in m["peak_torque_nm"]}
+    worst = max(over, key=over.get)
+    assert over[worst] <= TORQUE_TOLERANCE_NM, f"{worst}: {m['peak_torque_nm'][worst]} N m"
+    if preset == "seed-feasible":
+        assert over[worst] > -TORQUE_TOLERANCE_NM  # at the limit
 
 
 def test_seed_falls_and_the_fall_is_reported():
     w, m, _ = walk(PRESETS["seed"])
-    assert w.fell and m["fell"]
-    assert m["fall_reason"]
+    assert w.fell and m["fell"] and m["outcome"] == "fell"
+    assert not m["finished_standing"]
+    assert m["fall_reason"] and m["outcome_reason"] == m["fall_reason"]
     assert m["fall_time_s"] < w.planned_duration_s()
     assert w.finished  # the run ended cleanly
-def test_seed_feasible_walks():
+def test_seed_feasible_walks(seed_feasible):
     p = PRESETS["seed-feasible"]
-    w, m, arr = walk(p)
+    w, m, arr = seed_feasible
     assert_walked(w, m, arr, p, COM_Z_BAND_FAST_M)
-    assert m["lfoot_swing_rms_error_m"] < 0.01 and m["rfoot_swing_rms_error_m"] < 0.01
+    assert m["com_rms_error_m"] < 0.0176
+    assert m["lfoot_swing_rms_error_m"] < 0.0023 and m["rfoot_swing_rms_error_m"] < 0.0023
 
 
 # Parameter sets across the ranges, each a short walk (not one hand-tuned point): calm
@@ -81,8 +124,11 @@ GRID = {
                              swing_height=0.04),
     "finite-difference swing, outer cone": dict(preset="classroom",
                                                 swing_rule="finite-difference", cone="outer"),
+    "calm, T 0.4 s": dict(preset="classroom", t_dsp=0.4, t_ssp=0.4),
     "method geometry, T 0.3 s": dict(preset="seed-feasible", t_dsp=0.3, t_ssp=0.3),
+    "method geometry, T 0.2 s": dict(preset="seed-feasible", t_dsp=0.2, t_ssp=0.2),
     "method geometry, step 0.07 m": dict(preset="seed-feasible", step_length=0.07),
+    "method geometry, wide, low friction": dict(preset="seed-feasible", spread=0.07, mu=0.5),
 }
 
 

@@ -4,9 +4,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import walking.walker
 from walking.errors import QPError
 from walking.presets import PRESETS
 from walking.walker import NON_FOOT_CHECK_EVERY_TICKS, QP_HOLD_MAX_TICKS, Walker
+
+# Each test runs at most a few seconds of simulation; a broken fall detector or a stuck
+# loop fails on this limit instead of running on.
+pytestmark = pytest.mark.timeout(60)
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +57,7 @@ def test_qp_failure_holds_last_command_then_stops(walker, monkeypatch):
                                           walker.robot.effort_limit_nm)) for t in applied)
     assert walker.fault and "QP failed" in walker.message
     assert walker.finished and not walker.fell
+    assert walker.outcome == "fault" and walker.outcome_time_s == pytest.approx(0.07)
     assert walker.stats.qp_failures == QP_HOLD_MAX_TICKS + 1
 
 
@@ -137,3 +143,20 @@ def test_each_fall_test_triggers(walker, monkeypatch, fault):
             break
     expected = {"height": "pelvis height", "tilt": "pelvis tilt", "body": "non-foot body"}
     assert walker.fell and expected[fault] in walker.fall_reason, walker.fall_reason
+
+
+@pytest.mark.slow
+def test_steps_count_at_touchdown_only(monkeypatch):
+    """A swing counts as a step only when DART reports the foot on the ground: with a
+    touchdown threshold no foot can reach, every swing times out in the air and is
+    counted as a missed touchdown, none as a step."""
+    monkeypatch.setattr(walking.walker, "TOUCHDOWN_FORCE_N", 1e9)
+    w = Walker(PRESETS["classroom"].replace(distance=0.1))
+    w.run()
+    planned = sum(1 for s in w.schedule if s.phase.swing_side)
+    assert planned > 0
+    assert w.stats.steps_completed == 0 and w.stats.missed_touchdowns == planned
+    monkeypatch.undo()
+    w2 = Walker(PRESETS["classroom"].replace(distance=0.1))
+    w2.run()
+    assert w2.stats.steps_completed == planned and w2.stats.missed_touchdowns == 0

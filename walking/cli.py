@@ -2,7 +2,7 @@
 
 Every WalkParams field is a flag (`step_length` -> `--step-length`); a preset is applied
 first and explicit flags override it. A bad value prints one line naming the flag and
-its range and exits with code 2.
+its range and exits with code 2. The exit code says how the walk ended (EXIT_CODES).
 """
 
 from __future__ import annotations
@@ -19,6 +19,11 @@ from walking.params import WalkParams
 from walking.presets import PRESETS, preset
 
 EXIT_USAGE = 2
+# Walker.outcome -> exit code. "stopped": --max-time ended the run before the walk did.
+EXIT_CODES = {"walked": 0, "fell": 3, "fault": 4, "stopped": 5}
+EPILOG = ("exit codes: 0 walked (standing at the end), 2 bad input, 3 fell, 4 fault (the "
+          "controller stopped the walk, or it had not ended 3 s after its plan), 5 stopped "
+          "by --max-time before the walk ended. metrics.json's \"outcome\" says the same.")
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -27,17 +32,24 @@ class _OneLineParser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
+# The QP's torques meet their bounds to its tolerance; the summary names joints beyond
+# the limit by more than this fraction.
+TORQUE_REPORT_SLACK = 1e-6
+
+
 def flag_name(field_name: str) -> str:
     return "--" + field_name.replace("_", "-")
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _OneLineParser(prog="python -m walking",
-                            description="iCub walking headless: run one walk, write results.")
+                            description="iCub walking headless: run one walk, write results.",
+                            epilog=EPILOG)
     parser.add_argument("--preset", default="seed-feasible", choices=sorted(PRESETS),
                         help="parameter set to start from (default: seed-feasible)")
     parser.add_argument("--out", type=Path, default=None,
-                        help="directory for metrics.json, trajectory.csv and plots")
+                        help="directory for metrics.json, trajectory.csv, joints.csv and "
+                             "plots")
     parser.add_argument("--max-time", type=float, default=None,
                         help="stop after this much simulated time [s] (default: plan + 3 s)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -98,10 +110,20 @@ def main(argv: list[str] | None = None) -> int:
     walker.run(args.max_time)
     wall = time.perf_counter() - start
     metrics = report.compute_metrics(walker, wall, feasibility)
-    status = (f"FELL at t = {walker.fall_time_s:.3f} s ({walker.fall_reason})" if walker.fell
-              else "walked and ended standing" if walker.finished else "stopped (time limit)")
+    outcome = walker.outcome
+    when = walker.outcome_time_s
+    status = {"walked": "walked and ended standing",
+              "fell": f"FELL at t = {when} s ({walker.outcome_reason})",
+              "fault": f"FAULT at t = {when} s: the controller stopped the walk "
+                       f"({walker.outcome_reason})",
+              "stopped": f"STOPPED at t = {when} s ({walker.outcome_reason}) before the walk "
+                         "ended"}[outcome]
+    if when is not None:
+        status = status.replace(f"t = {when} s", f"t = {when:.3f} s")
     print(f"preset {args.preset}: {status}")
-    print(f"  steps {metrics['steps_completed']}/{metrics['steps_planned']}, "
+    missed = metrics["missed_touchdowns"]
+    print(f"  steps {metrics['steps_completed']}/{metrics['steps_planned']} landed"
+          f"{f', {missed} swings timed out in the air' if missed else ''}, "
           f"CoM travel {metrics['distance_walked_m']:.3f} m, sim {metrics['sim_time_s']:.2f} s, "
           f"wall {wall:.2f} s, real-time factor {metrics['real_time_factor']:.2f}")
     print(f"  CoM RMS error {metrics['com_rms_error_m'] * 1000:.1f} mm, "
@@ -109,12 +131,19 @@ def main(argv: list[str] | None = None) -> int:
           f"R {metrics['rfoot_swing_rms_error_m'] * 1000:.1f} mm")
     print(f"  QP solve median {metrics['qp_solve_us_median']:.0f} us, p99 "
           f"{metrics['qp_solve_us_p99']:.0f} us, failures {metrics['qp_failures']}")
+    over_torque = [n for n, j in metrics["joints"].items() if j["tau_qp_peak_nm"]
+                   > j["tau_limit_nm"] * (1 + TORQUE_REPORT_SLACK)]
+    print(f"  joints: {metrics['joint_limit_violation_ticks']} ticks with a joint beyond its "
+          f"range by more than {metrics['joint_limit_tolerance_rad'] * 1000:g} mrad; "
+          + (f"the QP asked for more than the torque limit at {', '.join(over_torque)}"
+             if over_torque else "QP torques within the limits"))
     if args.out is not None:
         out = args.out
         out.mkdir(parents=True, exist_ok=True)
         report.write_metrics(metrics, out / "metrics.json")
         report.write_csv(walker, out / "trajectory.csv")
+        report.write_joints_csv(walker, out / "joints.csv")
         if not args.no_plots:
             report.write_plots(walker, out)
         print(f"  results in {out}/")
-    return 0
+    return EXIT_CODES[outcome]

@@ -460,13 +460,14 @@ def symmetrize_upper(M: np.ndarray) -> None:
 @njit(cache=True)
 def limit_torques(tau_nm: np.ndarray, limit_nm: np.ndarray, clip: bool,
                   peak_abs_nm: np.ndarray) -> np.ndarray:
-    """The torques to apply: clipped to +-limit_nm when `clip`; |tau| folded into the
-    running peak `peak_abs_nm` (in place)."""
+    """The torques to apply: clipped to +-limit_nm when `clip`. |tau| as given (the QP's,
+    before any clipping) is folded into the running peak `peak_abs_nm` (in place), so a
+    controller that asks for more than a joint can give shows in the peak."""
     out = tau_nm.copy()
     for i in range(out.shape[0]):
+        peak_abs_nm[i] = max(peak_abs_nm[i], abs(tau_nm[i]))
         if clip:
             out[i] = min(max(out[i], -limit_nm[i]), limit_nm[i])
-        peak_abs_nm[i] = max(peak_abs_nm[i], abs(out[i]))
     return out
 
 
@@ -526,9 +527,11 @@ def fill_log_row(row: np.ndarray, t_s: float, phase_code: float, com_des: np.nda
                  com: np.ndarray, left_des: np.ndarray, left: np.ndarray,
                  right_des: np.ndarray, right: np.ndarray, force_left_z_n: float,
                  force_right_z_n: float, qp_solve_us: float, qp_status_code: float,
-                 qp_iterations: float) -> None:
+                 qp_iterations: float, joint_row: np.ndarray, q: np.ndarray, v: np.ndarray,
+                 tau_nm: np.ndarray) -> None:
     """One row of walking.recorder's layout (t, phase, com_des, com, left_des, left,
-    right_des, right, f_left_z, f_right_z, qp_solve_us, qp_status, qp_iterations)."""
+    right_des, right, f_left_z, f_right_z, qp_solve_us, qp_status, qp_iterations), and
+    the joints' row (positions q[7:], velocities v[6:], torques; na each)."""
     row[0] = t_s
     row[1] = phase_code
     for i in range(3):
@@ -543,3 +546,8 @@ def fill_log_row(row: np.ndarray, t_s: float, phase_code: float, com_des: np.nda
     row[22] = qp_solve_us
     row[23] = qp_status_code
     row[24] = qp_iterations
+    na = tau_nm.shape[0]
+    for i in range(na):
+        joint_row[i] = q[7 + i]
+        joint_row[na + i] = v[6 + i]
+        joint_row[2 * na + i] = tau_nm[i]

@@ -94,6 +94,15 @@ class RobotModel:
     chest_frame_id: int
     pelvis_frame_id: int
     effort_limit_nm: np.ndarray  # (nv - 6,) URDF effort limits of the actuated joints
+    lower_position_rad: np.ndarray  # (nv - 6,) URDF position ranges of the actuated joints
+    upper_position_rad: np.ndarray
+    velocity_limit_rad_s: np.ndarray  # (nv - 6,) URDF velocity limits
+    damping_nms_rad: np.ndarray  # (nv - 6,) URDF viscous damping of the actuated joints
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The actuated joints' URDF names, in the order of q[7:] and v[6:]."""
+        return tuple(self.model.names[i] for i in range(2, self.model.njoints))
 
     @property
     def nq(self) -> int:
@@ -136,6 +145,10 @@ def load_robot_model() -> RobotModel:
         chest_frame_id=model.getFrameId(CHEST_FRAME),
         pelvis_frame_id=model.getFrameId(PELVIS_FRAME),
         effort_limit_nm=np.array(model.effortLimit[NV_BASE:], dtype=float),
+        lower_position_rad=np.array(model.lowerPositionLimit[NQ_BASE:], dtype=float),
+        upper_position_rad=np.array(model.upperPositionLimit[NQ_BASE:], dtype=float),
+        velocity_limit_rad_s=np.array(model.velocityLimit[NV_BASE:], dtype=float),
+        damping_nms_rad=np.array(model.damping[NV_BASE:], dtype=float),
     )
 
 

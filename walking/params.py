@@ -115,9 +115,14 @@ class WalkParams:
     # --- simulation ---
     torque_limits: bool = _flag(True, "respect the URDF joint torque limits (QP bounds)", "sim",
                                 applies="reset")
-    joint_damping: float = _num(0.0, 0.0, 2.0, "N m s/rad",
-                                "viscous joint friction applied by DART (not modelled by the "
-                                "QP)", "sim", applies="reset")
+    joint_limits: bool = _flag(True, "keep the joints inside their URDF position ranges and "
+                               "velocity limits (QP bounds; DART's end stops hold regardless)",
+                               "sim", applies="reset")
+    # The URDF gives every joint 1 N m s/rad (tests/test_model.py checks it).
+    joint_damping: float = _num(1.0, 0.0, 2.0, "N m s/rad",
+                                "viscous damping of every joint, applied by DART and modelled "
+                                "by the QP (the URDF's value by default; 0 = frictionless)",
+                                "sim", applies="reset")
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -4,7 +4,8 @@
   CoM height 0.47 m, swing apex 0.1 m, distance 0.5 m, spread 0.06 m, step 0.08 m, its
   weights). Not physically possible for iCub: it runs, falls, and the feasibility report
   says why (walking.feasibility).
-- `seed-feasible`: the method's geometry at the shortest phase durations that walk.
+- `seed-feasible`: the method's geometry at short phase durations (0.25 s) with a lower
+  swing apex (0.05 m): what of the method's gait iCub can walk within its joint limits.
 - `classroom`: a calm gait that looks good at real time.
 """
 
@@ -22,11 +23,17 @@ _TRACKING = WalkParams(
 
 PRESETS: dict[str, WalkParams] = {
     "seed": WalkParams(),
-    # The shortest T_DSP = T_SSP that walks with margin: T = 0.2 and 0.3 s and steps of
-    # 0.07 and 0.09 m also walk (measured); 0.15 s does not. In double support the CoM
-    # must win over the feet (w_com_dsp 100) so it is stopped after each landing.
-    "seed-feasible": _TRACKING.replace(t_dsp=0.25, t_ssp=0.25, w_com_dsp=100.0,
-                                       w_pelvis=10.0),
+    # The method's geometry at T_DSP = T_SSP = 0.25 s, with the swing apex at 0.05 m. With
+    # iCub's joint ranges held, its 0.1 m apex falls at every T from 0.25 to 0.6 s
+    # (measured: the stance knee reaches its stop, the arms hit theirs); at 0.05 m the
+    # walk also survives T_DSP or T_SSP 0.3 s, steps of 0.07 m and a 0.07 m spread. In
+    # double support the CoM must win over the feet (w_com_dsp 100) so it is stopped
+    # after each landing, and in single support it weighs 30 (CoM RMS 15.8 instead of
+    # 17.5 mm at 10); a stiffer, heavier swing-foot task (kp_foot 300, w_foot_swing 300)
+    # keeps the swing error below a millimetre.
+    "seed-feasible": _TRACKING.replace(t_dsp=0.25, t_ssp=0.25, swing_height=0.05,
+                                       w_com_dsp=100.0, w_com_ssp=30.0, w_pelvis=10.0,
+                                       w_foot_swing=300.0, kp_foot=300.0),
     "classroom": _TRACKING.replace(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
                                    offset=0.02),
 }

@@ -3,17 +3,24 @@
 Variables x = [dv, u, f_1 .. f_k] (the method's form), with
 
     min_x  1/2 x^T Q x + q^T x,   Q = sum_i w_i W_i^T W_i + r I,  q = -sum_i w_i W_i^T t_i
-    s.t.   M dv - S u - sum_i J_i^T f_i = -h            (dynamics, nv rows)
+    s.t.   M' dv - S u - sum_i J'_i^T f_i = -h'         (dynamics, nv rows)
            friction pyramid on each f_i                  (walking.contacts)
-           -tau_max <= u <= tau_max                      (URDF limits, optional)
+           -tau_max <= u <= tau_max                      (URDF torque limits, optional)
+           a_min <= dv_joints <= a_max                   (URDF position ranges and
+                                                          velocity limits, optional)
+
+where M', h' and J' hold the joints' viscous damping as DART integrates it
+(walking.joints.damped_dynamics; M, h and J without damping), and a_min, a_max are
+the accelerations that keep each joint inside its range and velocity limit
+(walking.joints.acceleration_bounds).
 
 The method writes the weighted sum as sum w_i ||W_i x - t_i||^2 and we use exactly that
 (each task enters Q with its weight w_i, not w_i^2).
 
 By default the QP is solved in an equivalent reduced form (`eliminate_torques=True`):
-the actuated rows of the dynamics give u = M_a dv + h_a - J_a^T f, so u is substituted;
+the actuated rows of the dynamics give u = M'_a dv + h'_a - J'_a^T f, so u is substituted;
 only the 6 floating-base rows remain as equalities, the torque limits become inequality
-rows on (dv, f), and the regularization r ||u||^2 becomes r ||M_a dv + h_a - J_a^T f||^2.
+rows on (dv, f), and the regularization r ||u||^2 becomes r ||M'_a dv + h'_a - J'_a^T f||^2.
 The minimizer is the same as the full QP's (tests/test_qp.py checks it), at about half the
 cost. Three instances exist, one per contact set (both feet, left, right), as in the
 method's controller, controllerL and controllerR.
@@ -47,8 +54,10 @@ from walking.contacts import (
     friction_pyramid,
 )
 from walking.errors import QPError
+from walking.joints import JOINT_BRAKE_RAD_S2, acceleration_bounds, damped_dynamics
 from walking.kinematics import Kinematics
-from walking.model import NV_BASE, RobotModel
+from walking.model import NQ_BASE, NV_BASE, RobotModel
+from walking.params import TIME_STEP_S
 from walking.tasks import TaskStack, TaskTerm, stack_terms
 
 # Bounded solver effort: one tick must never stall the loop.
@@ -123,7 +132,11 @@ class WholeBodyQP:
         self.n = nv + nf if eliminate_torques else nv + na + nf
         self.n_eq = NV_BASE if eliminate_torques else nv
         self.n_friction = ROWS_PER_POINT * self.n_points
-        self.n_in = self.n_friction + (na if eliminate_torques else 0)
+        # Rows: friction faces, torque limits (reduced form only; the full form bounds u
+        # directly), joint acceleration bounds.
+        self.n_joint_rows = na
+        self._first_joint_row = self.n_friction + (na if eliminate_torques else 0)
+        self.n_in = self._first_joint_row + self.n_joint_rows
         self._f0 = self.n - nf  # first force column
         self._foot_frames = tuple(robot.foot_frame_id[s] for s in contact_sides)
         self.drop_unloaded_points = drop_unloaded_points and eliminate_torques
@@ -152,10 +165,22 @@ class WholeBodyQP:
         self._diag = np.diag_indices(self.n)
         self._no_limit = np.full(self.na, QP_BIG)
         self._Jc = np.zeros((self.nf, self.nv))
+        # The dynamics with the joints' damping (M', h'; the module docstring).
+        self._M = np.zeros((nv, nv))
+        self._h = np.zeros(nv)
+        self._Jc_dynamics = np.zeros((self.nf, nv))
         # The torque-limit rows of the reduced QP (views, filled by the kernel).
-        self._B = self._C[self.n_friction:]
-        self._l_tau = self._l[self.n_friction:]
-        self._u_tau = self._u[self.n_friction:]
+        self._B = self._C[self.n_friction:self._first_joint_row]
+        self._l_tau = self._l[self.n_friction:self._first_joint_row]
+        self._u_tau = self._u[self.n_friction:self._first_joint_row]
+        # The joint rows: dv of each actuated joint between its bounds (views).
+        joint_rows = slice(self._first_joint_row, self.n_in)
+        self._C[joint_rows, NV_BASE:nv] = np.eye(na)
+        self._l_joint = self._l[joint_rows]
+        self._u_joint = self._u[joint_rows]
+        self._l_joint[:] = -QP_BIG
+        self._u_joint[:] = QP_BIG
+        self._joint_limits_on = False
 
     def _set_friction(self, mu_tilde: float) -> None:
         if self._mu_tilde == mu_tilde:
@@ -180,12 +205,22 @@ class WholeBodyQP:
         return self._Jc
 
     def solve(self, kin: Kinematics, tasks: TaskStack | list[TaskTerm], mu_tilde: float,
-              regularization: float, torque_limits: bool) -> QPSolution:
-        """Solve at the state in `kin`. Raises QPError when there is no usable solution."""
+              regularization: float, torque_limits: bool, joint_limits: bool = True,
+              joint_damping_nms_rad: float = 0.0) -> QPSolution:
+        """Solve at the state in `kin`. Raises QPError when there is no usable solution.
+
+        Args:
+            torque_limits: bound u by the URDF effort limits.
+            joint_limits: bound dv of the joints (walking.joints.acceleration_bounds).
+            joint_damping_nms_rad: the joints' viscous damping d, as the simulation applies
+                it (walking.joints.damped_dynamics).
+        """
         nv, na, f0 = self.nv, self.na, self._f0
         stack = tasks if isinstance(tasks, TaskStack) else stack_terms(tasks)
-        M, h = kin.M, kin.h
-        Jc = self._fill_contact_jacobian(kin)
+        M, h, Jc = self._M, self._h, self._Jc_dynamics
+        damped_dynamics(kin.M, kin.h, kin.v, self._fill_contact_jacobian(kin),
+                        joint_damping_nms_rad, TIME_STEP_S, M, h, Jc)
+        self._set_joint_bounds(kin, joint_limits)
         self._set_friction(mu_tilde)
         tau_max = self.robot.effort_limit_nm if torque_limits else self._no_limit
         H, g, A, b = self._H, self._g, self._A, self._b
@@ -241,6 +276,19 @@ class WholeBodyQP:
             tau = x[nv:nv + na].copy()
         return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(info.iter), solve_us,
                           (updated - start) * 1e6)
+
+    def _set_joint_bounds(self, kin: Kinematics, joint_limits: bool) -> None:
+        """The joint rows' bounds at the state in `kin` (none without joint limits)."""
+        if joint_limits:
+            robot = self.robot
+            acceleration_bounds(kin.q[NQ_BASE:], kin.v[NV_BASE:], robot.lower_position_rad,
+                                robot.upper_position_rad, robot.velocity_limit_rad_s,
+                                JOINT_BRAKE_RAD_S2, TIME_STEP_S, self._l_joint,
+                                self._u_joint)
+        elif self._joint_limits_on:
+            self._l_joint[:] = -QP_BIG
+            self._u_joint[:] = QP_BIG
+        self._joint_limits_on = joint_limits
 
     def _solve_loaded_points(self, M: np.ndarray, h: np.ndarray, Jc: np.ndarray
                              ) -> QPSolution:

@@ -29,11 +29,16 @@ INITIAL_ROWS = 4096
 
 
 class Recorder:
-    """Rows appended by `append`, read back by `arrays` (views trimmed to the rows)."""
+    """Rows appended by `append`, read back by `arrays` (views trimmed to the rows).
+
+    Besides the COLUMNS, every row keeps the actuated joints' positions, velocities (from
+    DART's state) and the torques applied, na each.
+    """
 
     def __init__(self, n_joints: int) -> None:
         self._rows = np.zeros((INITIAL_ROWS, ROW_WIDTH))
-        self._tau = np.zeros((INITIAL_ROWS, n_joints))
+        self._joints = np.zeros((INITIAL_ROWS, 3 * n_joints))
+        self.na = n_joints
         self.n = 0
 
     def __len__(self) -> int:
@@ -42,26 +47,27 @@ class Recorder:
     def append(self, t: float, phase: Phase, com_des: np.ndarray, com: np.ndarray,
                foot_des: dict[str, np.ndarray], foot: dict[str, np.ndarray],
                force_z: dict[str, float], qp_solve_us: float, qp_status: str,
-               qp_iterations: int, tau: np.ndarray) -> None:
+               qp_iterations: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
+        """One tick: q, v the whole Pinocchio state (the joints' parts are kept), tau the
+        actuated torques applied."""
         self.append_row(t, PHASE_CODE[phase], com_des, com, foot_des["left"], foot["left"],
                         foot_des["right"], foot["right"], force_z["left"], force_z["right"],
                         qp_solve_us, STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"]),
-                        qp_iterations, tau)
+                        qp_iterations, q, v, tau)
 
     def append_row(self, t: float, phase_code: int, com_des: np.ndarray, com: np.ndarray,
                    left_des: np.ndarray, left: np.ndarray, right_des: np.ndarray,
                    right: np.ndarray, force_left_z_n: float, force_right_z_n: float,
                    qp_solve_us: float, qp_status_code: int, qp_iterations: int,
-                   tau: np.ndarray) -> None:
+                   q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
         """`append` with the phase and status as codes (PHASE_CODE, STATUS_CODE) and the
         feet as arrays: the walker's per-tick form."""
         if self.n == len(self._rows):
             self._rows = np.concatenate([self._rows, np.zeros_like(self._rows)])
-            self._tau = np.concatenate([self._tau, np.zeros_like(self._tau)])
+            self._joints = np.concatenate([self._joints, np.zeros_like(self._joints)])
         kernels.fill_log_row(self._rows[self.n], t, phase_code, com_des, com, left_des, left,
                              right_des, right, force_left_z_n, force_right_z_n, qp_solve_us,
-                             qp_status_code, qp_iterations)
-        self._tau[self.n] = tau
+                             qp_status_code, qp_iterations, self._joints[self.n], q, v, tau)
         self.n += 1
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -70,7 +76,11 @@ class Recorder:
                for name, sl in _SLICES.items()}
         out["phase"] = np.array([PHASES[int(c)].value for c in out["phase"]])
         out["qp_status"] = np.array([QP_STATUSES[int(c)] for c in out["qp_status"]])
-        out["tau"] = self._tau[: self.n]
+        joints = self._joints[: self.n]
+        na = self.na
+        out["q_joints"] = joints[:, :na]
+        out["dq_joints"] = joints[:, na:2 * na]
+        out["tau"] = joints[:, 2 * na:]
         return out
 
 

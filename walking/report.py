@@ -1,4 +1,5 @@
-"""What a run writes: metrics.json, trajectory.csv and the method's figures as PNGs."""
+"""What a run writes: metrics.json, trajectory.csv, joints.csv and the method's figures as
+PNGs."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import numpy as np
 
 from walking import model as M
 from walking.feasibility import FeasibilityReport
+from walking.joints import JOINT_LIMIT_TOLERANCE_RAD, violation_rad
 from walking.walker import Walker
 
 CSV_COLUMNS = (
@@ -21,6 +23,13 @@ CSV_COLUMNS = (
     + [f"rfoot_des_{a}" for a in "xyz"] + [f"rfoot_{a}" for a in "xyz"]
     + ["f_left_z", "f_right_z", "qp_solve_us", "qp_status"]
 )
+
+
+def joints_csv_columns(joint_names: tuple[str, ...]) -> list[str]:
+    """joints.csv's header: t, then q_<joint>, dq_<joint>, tau_<joint> for every actuated
+    joint (URDF names, the model's order)."""
+    return (["t"] + [f"q_{n}" for n in joint_names] + [f"dq_{n}" for n in joint_names]
+            + [f"tau_{n}" for n in joint_names])
 
 
 def log_arrays(walker: Walker) -> dict[str, np.ndarray]:
@@ -41,21 +50,28 @@ def compute_metrics(walker: Walker, wall_time_s: float,
     solve = stats.qp_solve_us.values() if len(stats.qp_solve_us) else np.array([np.nan])
     tick = stats.tick_us.values() if len(stats.tick_us) else np.array([np.nan])
     iterations = stats.qp_iterations.values()
-    names = [walker.robot.model.names[i] for i in range(2, walker.robot.model.njoints)]
+    robot = walker.robot
+    names = robot.joint_names
     swing_err = {}
     for s in M.SIDES:
         mask = np.array([ph == f"ssp_{s}" for ph in arr["phase"]], dtype=bool)
         swing_err[s] = rms(arr[s][mask], arr[f"{s}_des"][mask]) if mask.any() else float("nan")
     com = arr["com"]
     sim_time = walker.time_s
+    joints = joint_metrics(walker, arr)
     return {
+        "outcome": walker.outcome or "running",
+        "outcome_reason": walker.outcome_reason,
+        "outcome_time_s": walker.outcome_time_s,
         "fell": walker.fell,
         "fall_time_s": walker.fall_time_s,
         "fall_reason": walker.fall_reason,
         "fault": walker.fault,
-        "finished_standing": walker.finished and not walker.fell,
+        "finished_standing": walker.outcome == "walked",
         "distance_walked_m": float(com[-1, 0] - com[0, 0]) if len(com) else 0.0,
+        # swings that ended with DART reporting the foot on the ground / in the air
         "steps_completed": stats.steps_completed,
+        "missed_touchdowns": stats.missed_touchdowns,
         "steps_planned": sum(1 for s in walker.schedule if s.phase.swing_side),
         "com_rms_error_m": rms(com, arr["com_des"]),
         "com_z_min_m": float(com[:, 2].min()) if len(com) else float("nan"),
@@ -75,11 +91,46 @@ def compute_metrics(walker: Walker, wall_time_s: float,
         else float("nan"),
         "qp_failures": stats.qp_failures,
         "qp_cold_restarts": stats.qp_cold_restarts,
+        # the QP's torques before any clipping
         "peak_torque_nm": dict(zip(names, stats.peak_tau_nm.tolist(), strict=True)),
-        "torque_limit_nm": dict(zip(names, walker.robot.effort_limit_nm.tolist(), strict=True)),
+        "torque_limit_nm": dict(zip(names, robot.effort_limit_nm.tolist(), strict=True)),
+        # ticks with any joint more than JOINT_LIMIT_TOLERANCE_RAD beyond its range
+        "joint_limit_violation_ticks": int(np.count_nonzero(
+            (violation_rad(arr["q_joints"], robot.lower_position_rad,
+                           robot.upper_position_rad) > JOINT_LIMIT_TOLERANCE_RAD).any(axis=1))),
+        "joint_limit_tolerance_rad": JOINT_LIMIT_TOLERANCE_RAD,
+        "joints": joints,
         "feasibility": feasibility.to_dict() if feasibility is not None else None,
         "parameters": walker.params.to_dict(),
     }
+
+
+def joint_metrics(walker: Walker, arr: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
+    """Per actuated joint: its range and the positions reached (DART's state), the peak
+    speed and its limit, the QP's peak |tau| before clipping and the applied peak, the
+    torque limit, and the ticks spent more than JOINT_LIMIT_TOLERANCE_RAD beyond the
+    range."""
+    robot, stats = walker.robot, walker.stats
+    q, dq, tau = arr["q_joints"], arr["dq_joints"], arr["tau"]
+    beyond = violation_rad(q, robot.lower_position_rad, robot.upper_position_rad)
+    out = {}
+    for j, name in enumerate(robot.joint_names):
+        ticks = len(q) > 0
+        out[name] = {
+            "lower_rad": float(robot.lower_position_rad[j]),
+            "upper_rad": float(robot.upper_position_rad[j]),
+            "q_min_rad": float(q[:, j].min()) if ticks else None,
+            "q_max_rad": float(q[:, j].max()) if ticks else None,
+            "max_beyond_range_rad": float(beyond[:, j].max()) if ticks else 0.0,
+            "joint_limit_violation_ticks": int(np.count_nonzero(
+                beyond[:, j] > JOINT_LIMIT_TOLERANCE_RAD)),
+            "dq_peak_rad_s": float(np.abs(dq[:, j]).max()) if ticks else 0.0,
+            "velocity_limit_rad_s": float(robot.velocity_limit_rad_s[j]),
+            "tau_qp_peak_nm": float(stats.peak_tau_nm[j]),
+            "tau_applied_peak_nm": float(np.abs(tau[:, j]).max()) if ticks else 0.0,
+            "tau_limit_nm": float(robot.effort_limit_nm[j]),
+        }
+    return out
 
 
 def _json_safe(x: Any) -> Any:
@@ -109,6 +160,17 @@ def write_csv(walker: Walker, path: Path) -> None:
                 + [f"{v:.6f}" for v in numbers[i]]
                 + [f"{a['f_left_z'][i]:.3f}", f"{a['f_right_z'][i]:.3f}",
                    f"{a['qp_solve_us'][i]:.1f}", a["qp_status"][i]])
+
+
+def write_joints_csv(walker: Walker, path: Path) -> None:
+    """joints.csv: one row per tick, t then every actuated joint's position [rad] and
+    velocity [rad/s] from DART's state and the torque applied [N m]."""
+    a = walker.log.arrays()
+    table = np.column_stack([a["t"], a["q_joints"], a["dq_joints"], a["tau"]])
+    na = walker.robot.na
+    fmt = ["%.4f"] + ["%.6f"] * na + ["%.5f"] * na + ["%.4f"] * na
+    np.savetxt(path, table, fmt=fmt, delimiter=",",
+               header=",".join(joints_csv_columns(walker.robot.joint_names)), comments="")
 
 
 def write_plots(walker: Walker, out_dir: Path) -> list[Path]:

@@ -3,8 +3,9 @@
 Modelling choices (each measured or needed for a faithful, fast simulation):
 
 - The robot is free-floating: only gravity, ground contact, the controller's joint
-  torques, optional viscous joint friction (`joint_damping`, 0 by default because the QP's
-  Pinocchio model has none) and, on request, a push on the pelvis act on it.
+  torques, the joints' viscous damping (`joint_damping`: the URDF's 1 N m s/rad by
+  default, 0 for frictionless joints), the joints' end stops and, on request, a push on
+  the pelvis act on it.
 - Collision: the URDF's visual and collision meshes are not loaded (nothing is drawn
   from DART; without their shape nodes each step is about 9 us shorter, with bit-identical
   results) and each foot gets one box (0.1565 x 0.061 x 0.02 m, bottom on the sole
@@ -18,8 +19,13 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
   instead of 56 (measured: about 25 us less per step in the walk); only rounding differs
   (tests/test_model.py; the classroom walk's CoM stays within 2e-15 m of the unmerged
   one's).
-- URDF joint damping (1 N m s/rad in the URDF) is replaced by `joint_damping`.
-- Position limits are not enforced by DART (the QP posture task keeps joints away).
+- Joint damping: every actuated joint gets `joint_damping` (the URDF gives each 1 N m s/rad;
+  WalkParams' default is that value). DART integrates it implicitly; the QP models it in
+  that form (walking.joints).
+- Joint position limits are end stops: DART enforces the URDF ranges (its joint-limit
+  constraint, `setLimitEnforcement`), as a real iCub's mechanical stops and its firmware
+  limits do. The QP keeps joints inside them too (walking.joints), so the stops act only
+  where the controller's model and DART differ.
 """
 
 from __future__ import annotations
@@ -75,9 +81,11 @@ class FootContact:
 class DartSim:
     """dartpy world with iCub and a ground box. The only object that touches dartpy."""
 
-    def __init__(self, ground_friction: float = 1.0, joint_damping: float = 0.0,
+    def __init__(self, ground_friction: float = 1.0, joint_damping: float = 1.0,
                  merge_fixed_links: bool = True) -> None:
         """Args:
+            ground_friction: Coulomb friction of the feet on the ground.
+            joint_damping: viscous damping of every actuated joint [N m s/rad].
             merge_fixed_links: one body per rigid group of links (see the module
                 docstring); False keeps one body per URDF link (tests compare the two).
         """
@@ -109,6 +117,7 @@ class DartSim:
             for k in range(joint.getNumDofs()):
                 joint.setDampingCoefficient(k, joint_damping if i > 0 else 0.0)
                 joint.setCoulombFriction(k, 0.0)
+        self.enforce_joint_limits(True)
         self.world.addSkeleton(skel)
         self._ground = self._make_ground(ground_friction)
         self.world.addSkeleton(self._ground)
@@ -161,6 +170,14 @@ class DartSim:
         node.createCollisionAspect()
         node.createDynamicsAspect().setFrictionCoeff(friction)
         return ground
+
+    def enforce_joint_limits(self, on: bool = True) -> None:
+        """DART's end stops at the URDF position ranges: on from construction. Off only
+        for experiments and tests that must see what the controller alone does."""
+        for i in range(1, self.skel.getNumJoints()):
+            joint = self.skel.getJoint(i)
+            if joint.getNumDofs() > 0:
+                joint.setLimitEnforcement(on)
 
     # --- state ---
     @property

@@ -37,4 +37,7 @@ class Snapshot:
     fault: str  # non-empty when the controller stopped the walk (QP unusable)
     finished: bool
     message: str
+    steps_landed: int  # swings that ended with DART reporting touchdown
+    missed_touchdowns: int  # swings that timed out in the air
+    outcome: str  # Walker.outcome: "walked", "fell", "fault", "stopped", or "" while walking
     params: WalkParams

@@ -52,6 +52,7 @@ GROUND_CONTACT_TOLERANCE_M = 1e-3  # a foot this close to the ground at t = 0 st
 FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finished
 # --- faults ---
 QP_HOLD_MAX_TICKS = 20  # hold the last good torques this many ticks, then stop
+RUN_OVERTIME_S = 3.0  # Walker.run: a walk not ended this long after its plan is a fault
 # --- touchdown ---
 TOUCHDOWN_FORCE_N = 5.0  # vertical force on the swing foot that counts as touchdown
 TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing end
@@ -74,6 +75,9 @@ _SOLVED_CODE = STATUS_CODE["SOLVED"]
 _HELD_CODE = STATUS_CODE["HELD"]
 
 
+# How a walk ended (Walker.outcome): "" while it runs.
+OUTCOMES = ("walked", "fell", "fault", "stopped")
+
 STAGES = ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",
           "torques_and_log", "sim_step")
 
@@ -93,7 +97,11 @@ class WalkStats:
         self.tick_us = self.times_us.series("tick")
         self.qp_failures = 0
         self.qp_cold_restarts = 0
+        # Swings that ended with DART reporting touchdown (the swing foot's vertical force
+        # above TOUCHDOWN_FORCE_N), and swings that timed out in the air.
         self.steps_completed = 0
+        self.missed_touchdowns = 0
+        # Peak |tau| of the QP's solutions, before any clipping [N m].
         self.peak_tau_nm = np.zeros(n_joints)
 
 
@@ -159,6 +167,9 @@ class Walker:
         self.fault = ""  # set when the controller stopped the walk (QP unusable)
         self.fall_reason = ""
         self.fall_time_s: float | None = None
+        self.fault_time_s: float | None = None
+        self.stopped_reason = ""  # set by run() when its time limit ends the walk
+        self.finish_time_s: float | None = None  # when the walk ended standing
         self.message = ""
         self.stats = WalkStats(self.robot.na, self._history_ticks)
         self.log = Recorder(self.robot.na)
@@ -189,11 +200,44 @@ class Walker:
         return self.sim.time_s
 
     @property
+    def standing_at_end(self) -> bool:
+        """In the final stand for FINAL_SETTLE_S, not fallen, no fault."""
+        return (not self.fell and not self.fault and self.phase_index == len(self.schedule) - 1
+                and self.phase_time >= FINAL_SETTLE_S)
+
+    @property
     def finished(self) -> bool:
-        """Standing at the end of the walk, fallen, or stopped by a fault."""
-        at_end = (self.phase_index == len(self.schedule) - 1
-                  and self.phase_time >= FINAL_SETTLE_S)
-        return self.fell or bool(self.fault) or at_end
+        """Nothing more will happen: standing at the end of the walk, fallen, stopped by a
+        fault or by run()'s time limit."""
+        return self.fell or bool(self.fault) or bool(self.stopped_reason) \
+            or self.standing_at_end
+
+    @property
+    def outcome(self) -> str:
+        """How the walk ended, one of OUTCOMES, or "" while it goes on: "walked" (standing at
+        the end), "fell", "fault" (the controller stopped it) or "stopped" (run()'s time
+        limit came first)."""
+        if self.fell:
+            return "fell"
+        if self.fault:
+            return "fault"
+        if self.standing_at_end:
+            return "walked"
+        return "stopped" if self.stopped_reason else ""
+
+    @property
+    def outcome_reason(self) -> str:
+        return {"fell": self.fall_reason, "fault": self.fault,
+                "walked": "standing at the end of the walk",
+                "stopped": self.stopped_reason, "": ""}[self.outcome]
+
+    @property
+    def outcome_time_s(self) -> float | None:
+        """When the outcome was decided [s of sim time] (None while the walk goes on)."""
+        return {"fell": self.fall_time_s, "fault": self.fault_time_s,
+                "walked": self.finish_time_s,
+                "stopped": self.time_s if self.stopped_reason else None,
+                "": None}[self.outcome]
 
     # ------------------------------------------------------------------ params
     def set_params(self, params: WalkParams) -> None:
@@ -238,6 +282,8 @@ class Walker:
         """
         if self.fell or self.fault or self.phase_index != len(self.schedule) - 1:
             return False
+        self.finish_time_s = None
+        self.stopped_reason = ""
         self._direction = 1.0 if direction >= 0 else -1.0
         self._walk_start_x = float(np.mean([self._feet_landed[s][0] for s in M.SIDES]))
         self._goal_x = self._walk_start_x + self._direction * self.params.distance
@@ -281,11 +327,16 @@ class Walker:
             self._swing_splines = (_NO_SPLINE, _NO_SPLINE, 1.0, -1)
         self._phase_code = PHASE_CODE[spec.phase]
 
-    def _advance_phase(self) -> None:
+    def _advance_phase(self, touched_down: bool) -> None:
+        """To the next phase; `touched_down`: DART reports the swing foot on the ground (a
+        step counts only then; otherwise the swing timed out in the air)."""
         spec = self.spec
         if spec.phase.swing_side and spec.footstep is not None:
             self._feet_landed[spec.phase.swing_side] = spec.footstep.position_world_m.copy()
-            self.stats.steps_completed += 1
+            if touched_down:
+                self.stats.steps_completed += 1
+            else:
+                self.stats.missed_touchdowns += 1
         self.phase_index += 1
         self.phase_time = 0.0
         if self.spec.phase is Phase.DSP:
@@ -370,13 +421,15 @@ class Walker:
             self._mu_key = (p.mu, p.cone)
             self._mu_tilde = pyramid_mu(p.mu, p.cone)
         mu_tilde = self._mu_tilde
+        args = (self.kin, tasks, mu_tilde, p.regularization, p.torque_limits, p.joint_limits,
+                p.joint_damping)
         try:
-            return qp.solve(self.kin, tasks, mu_tilde, p.regularization, p.torque_limits)
+            return qp.solve(*args)
         except QPError:
             self.stats.qp_cold_restarts += 1
             qp.reset_warm_start()
             try:
-                return qp.solve(self.kin, tasks, mu_tilde, p.regularization, p.torque_limits)
+                return qp.solve(*args)
             except QPError as err:
                 self.stats.qp_failures += 1
                 self.message = str(err)
@@ -415,7 +468,7 @@ class Walker:
             landed = side is not None and (force_left if side == "left" else force_right
                                            ) > TOUCHDOWN_FORCE_N
             if side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
-                self._advance_phase()
+                self._advance_phase(landed)
         refs = self._fill_reference_rows()
         tasks = self.tasks.update_rows(refs, self._rotations_desired, self.q0, self._gains(),
                                        self._weights())
@@ -443,15 +496,17 @@ class Walker:
                                     stats.peak_tau_nm)
         if self._log_enabled:
             # Desired and actual at the same instant; actual = DART's state (q, v read from
-            # DART this tick) through forward kinematics.
+            # DART this tick) through forward kinematics; tau as applied.
             self.log.append_row(
                 sim.time_s, self._phase_code, refs[0], kin.com, refs[3], placements[0, :3, 3],
                 refs[6], placements[1, :3, 3], force_left, force_right, solve_us, status,
-                iters, tau)
+                iters, q, v, tau)
         t4 = clock()
         sim.step(tau)
         t5 = clock()
         self.phase_time += TIME_STEP_S
+        if self.finish_time_s is None and self.standing_at_end:
+            self.finish_time_s = sim.time_s
         # In STAGES order, then the whole tick.
         stats.times_us.append(((t1 - t0) * 1e6, (t2 - t1) * 1e6, (t3 - t2) * 1e6,
                                (t4 - t3) * 1e6, (t5 - t4) * 1e6, (t5 - t0) * 1e6))
@@ -459,6 +514,7 @@ class Walker:
     # ------------------------------------------------------------------ faults
     def _declare_fault(self, reason: str) -> None:
         self.fault = reason
+        self.fault_time_s = self.sim.time_s
         self.message = f"stopped at t = {self.sim.time_s:.3f} s: {reason}"
 
     def _declare_fall(self, reason: str) -> None:
@@ -495,10 +551,26 @@ class Walker:
 
     # ------------------------------------------------------------------ running
     def run(self, max_sim_time_s: float | None = None) -> None:
-        """Tick until the walk is finished (standing at the end) or fallen."""
-        limit = max_sim_time_s if max_sim_time_s is not None else self.planned_duration_s() + 3.0
-        while not self.finished and self.sim.time_s < limit:
+        """Tick until the walk has an outcome.
+
+        Without `max_sim_time_s` a walk still going RUN_OVERTIME_S after its plan ends is a
+        fault (the controller never got it to the end); with it, the walk is "stopped" at
+        that time if nothing else ended it first.
+        """
+        if max_sim_time_s is None:
+            limit = self.planned_duration_s() + RUN_OVERTIME_S
+        else:
+            limit = max_sim_time_s
+        while not self.finished and self.sim.time_s < limit - 1e-9:
             self.tick()
+        if self.finished:
+            return
+        if max_sim_time_s is None:
+            self._declare_fault(f"the walk had not ended {RUN_OVERTIME_S:g} s after its plan "
+                                f"({limit:.3f} s)")
+        else:
+            self.stopped_reason = f"time limit of {limit:g} s reached"
+            self.message = f"stopped at t = {self.sim.time_s:.3f} s: {self.stopped_reason}"
 
     def planned_duration_s(self) -> float:
         return sum(s.duration_s for s in self.schedule if math.isfinite(s.duration_s)) \
@@ -556,5 +628,6 @@ def make_snapshot(w: Walker) -> Snapshot:
         com_plan=_sample(w._com_traj) if w._com_traj is not None else np.zeros((0, 3)),
         swing_plan=_sample(w._swing) if w._swing is not None else np.zeros((0, 3)),
         fell=w.fell, fall_reason=w.fall_reason, fault=w.fault, finished=w.finished,
-        message=w.message,
+        message=w.message, outcome=w.outcome, steps_landed=w.stats.steps_completed,
+        missed_touchdowns=w.stats.missed_touchdowns,
         params=w.params)
