@@ -102,7 +102,10 @@ def test_live_weight_change_applies_next_tick_gait_change_from_next_step(walker)
     walker.set_params(p.replace(w_com_dsp=42.0, step_length=0.06))
     assert walker.params.w_com_dsp == 42.0
     assert walker.params.step_length == p.step_length  # not yet: from the next step
-    while walker.spec.phase.value != "dsp":
+    # The next DSP starts within 1.3 s; bounded, since a fallen walker keeps its phase.
+    for _ in range(2000):
+        if walker.spec.phase.value == "dsp":
+            break
         walker.tick()
     assert walker.params.step_length == 0.06
     xs = sorted({round(s.x, 6) for s in walker.footsteps})
