@@ -163,3 +163,15 @@ def test_steps_count_at_touchdown_only(monkeypatch):
     w2 = Walker(PRESETS["classroom"].replace(distance=0.1))
     w2.run()
     assert w2.stats.steps_completed == planned and w2.stats.missed_touchdowns == 0
+
+
+def test_a_walk_that_runs_past_its_plan_is_a_fault(monkeypatch):
+    """Walker.run gives a walk RUN_OVERTIME_S past its plan; one still going then is a
+    fault (the controller never got it to its end), not a success."""
+    monkeypatch.setattr(walking.walker, "RUN_OVERTIME_S", 0.1)
+    w = Walker(PRESETS["classroom"].replace(distance=0.3))
+    monkeypatch.setattr(w, "planned_duration_s", lambda: 0.1)
+    w.run()
+    assert w.outcome == "fault" and "had not ended" in w.outcome_reason
+    assert w.time_s == pytest.approx(0.2) and w.outcome_time_s == pytest.approx(0.2)
+    assert not w.standing_at_end
