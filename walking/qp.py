@@ -86,6 +86,9 @@ MAX_SUBPROBLEMS = 64
 # out of the next solve (then checked; see the module docstring). A millinewton: far
 # below what the solver resolves along the forces' weakly regularized directions.
 UNLOADED_FORCE_N = 1e-3
+# A row within this of its bound counts as active (active_constraints), in the row's
+# units: ten times the solver's tolerance (QP_EPS_ABS).
+ACTIVE_TOLERANCE = 1e-5
 # A point put back by the check stays in this many solves. A corner whose optimum sits at
 # the edge of carrying fails the check by a few tolerances, then gets about 0 N again;
 # without the hold it cost a second solve at every tick (measured on classroom: about
@@ -393,6 +396,37 @@ class WholeBodyQP:
         else:
             qp.solve()
         return updated
+
+    def active_constraints(self) -> dict[str, int]:
+        """How many inequality rows of the whole QP the last solution holds at a bound, by
+        kind: "friction" (pyramid faces), "torque" (torque limits) and "joint" (joint
+        acceleration bounds). A row is at a bound when C x is within ACTIVE_TOLERANCE of
+        it (in the row's own units: N for faces, N m for torques, rad/s^2 for joints), x
+        the whole QP's solution: a point held at zero force meets all four of its faces."""
+        counts = {"friction": 0, "torque": 0, "joint": 0}
+        if self.drop_unloaded_points and self._last is None:
+            return counts
+        if not self.drop_unloaded_points and not self._initialized:
+            return counts
+        x = self._x if self.drop_unloaded_points else self._qp.results.x
+        Cx = self._C @ x
+        at = (np.abs(Cx - self._u) <= ACTIVE_TOLERANCE) \
+            | (np.abs(Cx - self._l) <= ACTIVE_TOLERANCE)
+        counts["friction"] = int(np.count_nonzero(at[: self.n_friction]))
+        counts["joint"] = int(np.count_nonzero(at[self._first_joint_row:]))
+        if self.eliminate_torques:
+            counts["torque"] = int(np.count_nonzero(at[self.n_friction:self._first_joint_row]))
+        else:  # the full form bounds u directly
+            u = x[self.nv:self.nv + self.na]
+            counts["torque"] = int(np.count_nonzero(
+                np.abs(np.abs(u) - self._u_box[self.nv:self.nv + self.na]) <= ACTIVE_TOLERANCE))
+        return counts
+
+    def rows_by_kind(self) -> dict[str, int]:
+        """The whole QP's inequality rows by kind (active_constraints' totals)."""
+        return {"friction": self.n_friction,
+                "torque": self.na,
+                "joint": self.n_joint_rows}
 
     def expect_all_points_loaded(self) -> None:
         """The next solves start with every point in. For a contact set taking over from

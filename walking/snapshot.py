@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from walking.footsteps import Footstep
+from walking.observe import QPView
 from walking.params import WalkParams
 
 
@@ -40,4 +41,14 @@ class Snapshot:
     steps_landed: int  # swings that ended with DART reporting touchdown
     missed_touchdowns: int  # swings that timed out in the air
     outcome: str  # Walker.outcome: "walked", "fell", "fault", "stopped", or "" while walking
+    # --- the lesson (walking.observe): why it works or fails ---
+    cop: np.ndarray | None  # (3,) centre of pressure of DART's contact forces (None: none)
+    zmp_plan: np.ndarray  # (3,) the ZMP the CoM reference asks for, c - (c_z / g) c_ddot
+    slip_ratio: np.ndarray  # (k,) |f_t| / (mu f_n) at each contact point (mu: the QP's)
+    foot_des: dict[str, np.ndarray]  # (3,) desired foot-centre positions now
+    feet: dict[str, np.ndarray]  # (3,) foot-centre positions (DART's state)
+    force_z_n: dict[str, float]  # vertical contact force per foot, DART [N]
+    qp: QPView
+    joints_at_torque_limit: tuple[str, ...]  # the QP's torque within 0.1% of the limit
+    joints_at_position_limit: tuple[str, ...]  # within 1 mrad of the range's end
     params: WalkParams

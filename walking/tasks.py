@@ -129,6 +129,10 @@ def stack_terms(terms: list[TaskTerm]) -> TaskStack:
                                      for t in active]))
 
 
+# WalkingTasks' tasks in the order of their rows and of the walker's weights.
+TASK_NAMES = ("com", "left_foot", "right_foot", "chest", "pelvis", "posture")
+
+
 class WalkingTasks:
     """The walker's tasks in one preallocated stack, refilled in place every tick.
 
@@ -180,6 +184,11 @@ class WalkingTasks:
     def _blocks(self) -> tuple[slice, ...]:
         return (slice(0, 3), slice(3, 9), slice(9, 15), slice(15, 18), slice(18, 21),
                 slice(21, None))
+
+    @property
+    def blocks(self) -> dict[str, slice]:
+        """The rows of each task, by name (in the order of the weights)."""
+        return dict(zip(TASK_NAMES, self._blocks(), strict=True))
 
     def update(self, com_ref: Reference, foot_refs: dict[str, Reference],
                rotations_desired: np.ndarray, q_reference: np.ndarray,

@@ -23,13 +23,28 @@ from walking.footsteps import (
 )
 from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
+from walking.observe import (
+    QPView,
+    centre_of_pressure,
+    planned_zmp,
+    slip_ratios,
+    task_residuals,
+)
 from walking.params import PUSH_DURATION_S, TIME_STEP_S, WalkParams, live_fields, step_fields
 from walking.qp import QPSolution, WholeBodyQP
-from walking.recorder import PHASE_CODE, STATUS_CODE, Recorder, Series, SeriesTable
-from walking.sim import NON_FOOT_BODIES, DartSim
+from walking.recorder import (
+    PHASE_CODE,
+    QP_STATUSES,
+    STATUS_CODE,
+    Recorder,
+    Series,
+    SeriesTable,
+)
+from walking.sim import GRAVITY_M_S2, NON_FOOT_BODIES, DartSim
 from walking.snapshot import Snapshot
 from walking.splines import CubicHermite
 from walking.tasks import (
+    TASK_NAMES,
     TaskStack,
     TaskTerm,
     WalkingTasks,
@@ -174,6 +189,8 @@ class Walker:
         self.stats = WalkStats(self.robot.na, self._history_ticks)
         self.log = Recorder(self.robot.na)
         self._last_solution: QPSolution | None = None
+        # The last tick's QP status code, solve time [us] and iterations (for snapshots).
+        self._qp_tick: tuple[int, float, int] = (STATUS_CODE["NOT_RUN"], float("nan"), 0)
         self._hold_ticks = 0
         self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
         self._pending_params: WalkParams | None = None
@@ -484,11 +501,13 @@ class Walker:
                 return
             tau = self._last_solution.tau_nm
             status, solve_us, iters = _HELD_CODE, float("nan"), 0
+            self._qp_tick = (status, solve_us, iters)
         else:
             self._hold_ticks = 0
             self._last_solution = sol
             tau = sol.tau_nm
             status, solve_us, iters = _SOLVED_CODE, sol.solve_time_us, sol.iterations
+            self._qp_tick = (status, solve_us, iters)
             stats.qp_solve_us.append(solve_us)
             stats.qp_update_us.append(sol.update_time_us)
             stats.qp_iterations.append(iters)
@@ -599,6 +618,31 @@ def _sample(traj: CubicHermite | SwingTrajectory) -> np.ndarray:
     return traj.positions(np.linspace(0.0, traj.duration_s, PLAN_SAMPLES))
 
 
+# A joint counts as at its torque limit within this fraction of it, and at its position
+# limit within AT_POSITION_LIMIT_RAD of its range's end (for the page's highlights).
+AT_LIMIT_FRACTION = 1e-3
+AT_POSITION_LIMIT_RAD = 1e-3
+
+
+def qp_view(w: Walker) -> QPView:
+    """The QP's state after the walker's last tick (walking.observe.QPView)."""
+    status_code, solve_us, iterations = w._qp_tick
+    qp = w._qp_now
+    sol = w._last_solution
+    planned: dict[str, float] = {}
+    residuals = {name: float("nan") for name in TASK_NAMES}
+    if sol is not None:
+        forces = sol.forces_n.reshape(len(qp.contact_sides), -1, 3)
+        planned = {side: float(forces[i, :, 2].sum())
+                   for i, side in enumerate(qp.contact_sides)}
+        stack = w.tasks.stack
+        residuals = task_residuals(stack.jacobian, stack.target, stack.sqrt_weight, sol.dv,
+                                   w.tasks.blocks)
+    return QPView(QP_STATUSES[status_code], int(iterations), float(solve_us),
+                  qp.contact_sides, residuals, qp.active_constraints(), qp.rows_by_kind(),
+                  planned)
+
+
 def make_snapshot(w: Walker) -> Snapshot:
     """An immutable picture of `w` now (all arrays copied; DART values for 'actual')."""
     sim = w.sim
@@ -618,7 +662,17 @@ def make_snapshot(w: Walker) -> Snapshot:
     points = np.vstack([contacts[s].points_world_m for s in M.SIDES])
     forces = np.vstack([contacts[s].point_forces_world_n for s in M.SIDES])
     done = sum(1 for s in w.schedule[: w.phase_index] if s.phase.swing_side)
-    com_ref, _ = w._references()
+    com_ref, foot_refs = w._references()
+    robot = w.robot
+    at_torque_limit: tuple[str, ...] = ()
+    if w._last_solution is not None:
+        tau = np.abs(w._last_solution.tau_nm)
+        at_torque_limit = tuple(robot.joint_names[j] for j in np.flatnonzero(
+            tau >= robot.effort_limit_nm * (1.0 - AT_LIMIT_FRACTION)))
+    q_a = q[M.NQ_BASE:]
+    near = np.minimum(q_a - robot.lower_position_rad, robot.upper_position_rad - q_a)
+    at_position_limit = tuple(robot.joint_names[j]
+                              for j in np.flatnonzero(near < AT_POSITION_LIMIT_RAD))
     return Snapshot(
         t=sim.time_s, phase=w.phase.value, q=q, com=sim.com_world_m(),
         com_des=com_ref.position.copy(), footsteps=tuple(w.footsteps),
@@ -630,4 +684,12 @@ def make_snapshot(w: Walker) -> Snapshot:
         fell=w.fell, fall_reason=w.fall_reason, fault=w.fault, finished=w.finished,
         message=w.message, outcome=w.outcome, steps_landed=w.stats.steps_completed,
         missed_touchdowns=w.stats.missed_touchdowns,
+        cop=centre_of_pressure(points, forces),
+        zmp_plan=planned_zmp(com_ref.position, com_ref.acceleration, GRAVITY_M_S2),
+        slip_ratio=slip_ratios(forces, w.params.mu),
+        foot_des={s: foot_refs[s].position.copy() for s in M.SIDES},
+        feet={s: kin.position(robot.foot_frame_id[s]).copy() for s in M.SIDES},
+        force_z_n={s: float(contacts[s].force_world_n[2]) for s in M.SIDES},
+        qp=qp_view(w), joints_at_torque_limit=at_torque_limit,
+        joints_at_position_limit=at_position_limit,
         params=w.params)

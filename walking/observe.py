@@ -1,0 +1,67 @@
+"""What a class sees of the walk besides the robot: the centre of pressure DART measures,
+the ZMP the plan asks for, how close each contact is to slipping, and the QP's inner
+state. Computed from the walker's own numbers (DART's contacts, the references, the last
+QP solution), in the process that runs the walk, so a renderer only draws them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Below this total vertical force [N] there is no centre of pressure to speak of.
+COP_MIN_FORCE_N = 1.0
+
+
+def centre_of_pressure(points_world_m: np.ndarray, forces_world_n: np.ndarray
+                       ) -> np.ndarray | None:
+    """The centre of pressure on the flat ground: the contact points weighted by their
+    vertical forces, p = sum_i f_z,i p_i / sum_i f_z,i (z = 0). None without contact."""
+    fz = forces_world_n[:, 2] if len(forces_world_n) else np.zeros(0)
+    total = float(fz.sum())
+    if total < COP_MIN_FORCE_N:
+        return None
+    cop = (points_world_m * fz[:, None]).sum(axis=0) / total
+    cop[2] = 0.0
+    return cop
+
+
+def planned_zmp(com_m: np.ndarray, com_acceleration_m_s2: np.ndarray,
+                gravity_m_s2: float) -> np.ndarray:
+    """The ZMP a CoM motion asks for on the cart-table model (flat ground at z = 0):
+    p = c - (c_z / g) c_ddot, horizontally; z = 0."""
+    p = com_m - (com_m[2] / gravity_m_s2) * com_acceleration_m_s2
+    return np.array([p[0], p[1], 0.0])
+
+
+def slip_ratios(forces_world_n: np.ndarray, mu: float) -> np.ndarray:
+    """|f_t| / (mu f_n) per contact force on horizontal ground: 1 is the edge of the
+    Coulomb cone of coefficient mu, above it the force asks for more friction than mu."""
+    if len(forces_world_n) == 0:
+        return np.zeros(0)
+    tangential = np.hypot(forces_world_n[:, 0], forces_world_n[:, 1])
+    normal = np.maximum(forces_world_n[:, 2], 1e-9)
+    return tangential / (mu * normal)
+
+
+@dataclass(frozen=True)
+class QPView:
+    """The QP's state after the last tick, for the page."""
+
+    status: str  # "SOLVED", "HELD" (last torques held after a failure) or "NOT_RUN"
+    iterations: int
+    solve_time_us: float
+    controller: tuple[str, ...]  # the contact set: ("left", "right"), ("left",) or ("right",)
+    residuals: dict[str, float]  # per task: weight * ||J dv - target||^2
+    active: dict[str, int]  # inequality rows at a bound, by kind
+    rows: dict[str, int]  # inequality rows, by kind
+    planned_force_z_n: dict[str, float]  # the QP's vertical force per foot in contact
+
+
+def task_residuals(jacobian: np.ndarray, target: np.ndarray, sqrt_weight: np.ndarray,
+                   dv: np.ndarray, blocks: dict[str, slice]) -> dict[str, float]:
+    """Each task's weighted residual w ||J dv - t||^2 at the QP's solution dv (the terms
+    of the QP's objective, without the regularization)."""
+    r = (jacobian @ dv - target) * sqrt_weight
+    return {name: float(r[sl] @ r[sl]) for name, sl in blocks.items()}
