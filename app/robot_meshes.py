@@ -73,6 +73,14 @@ class RobotMeshes:
         del visual, geometries
         _return_freed_memory()
 
+    def meshes_of_joint(self, joint_name: str) -> tuple[int, ...]:
+        """Indices (in `meshes`) of the meshes moved by joint `joint_name` directly (its
+        child link's); () for an unknown name."""
+        if not self.model.existJointName(joint_name):
+            return ()
+        joint = self.model.getJointId(joint_name)
+        return tuple(i for i, j in enumerate(self._joints) if j == joint)
+
     def poses(self, q: np.ndarray) -> MeshPoses:
         """World pose of each mesh's geometry frame at Pinocchio configuration `q`."""
         pin.forwardKinematics(self.model, self._data, q)

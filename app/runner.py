@@ -114,6 +114,16 @@ class SingleStep:
 
 
 @dataclass(frozen=True)
+class PauseAtPhaseChange:
+    """Run on, and pause when the FSM next changes phase (one shot)."""
+
+
+@dataclass(frozen=True)
+class NextPhase:
+    """Run until the FSM's next phase change, then pause."""
+
+
+@dataclass(frozen=True)
 class SetSpeed:
     speed: Speed
 
@@ -127,7 +137,7 @@ class Push:
 
 
 Command = (SetParam | LoadPreset | Walk | WalkBack | Pause | Reset | SingleStep | SetSpeed
-           | Push)
+           | Push | PauseAtPhaseChange | NextPhase)
 
 
 # --------------------------------------------------------------------------- notices
@@ -167,6 +177,30 @@ class NoticeBoard:
 
 
 # --------------------------------------------------------------------------- state
+# The plan's lesson is recomputed once the gait in the store has stayed unchanged this
+# long [s] (a slider drag sends a value per frame) and the walk is paused, in a thread of
+# the sim process (about a second of work: commands are applied meanwhile).
+PLAN_DEBOUNCE_S = 0.3
+# The page's check covers at most this many footsteps of the walk: its start, steps like
+# all later ones and its stop (a 3 m walk of short steps would take a minute to check).
+PLAN_CHECK_MAX_STEPS = 6
+PLAN_SWING_SAMPLES = 61  # points of each swing-rule curve on the page
+
+
+@dataclass(frozen=True)
+class PlanLesson:
+    """The plan of the gait in the parameter store, for the page: its feasibility report
+    (walking.feasibility) and one full swing under both mid-point rules."""
+
+    gait: tuple[Any, ...]  # the step fields' values it was computed for
+    feasible: bool
+    checks: tuple[tuple[str, bool, str], ...]  # (requirement, passes, numbers)
+    swing_t_s: np.ndarray  # (n,) time in the swing [s]
+    # rule -> (position, velocity, acceleration), each (n, 3)
+    swing: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    rule_in_use: str
+
+
 @dataclass(frozen=True)
 class RunnerState:
     """What the sim process publishes; never mutated after publication."""
@@ -179,6 +213,9 @@ class RunnerState:
     real_time_factor: float  # measured sim s per wall s over the last RATE_WINDOW_S
     ticks: int  # control ticks since the app started
     fault: str  # why the controller stopped the walk ("" if it did not): snapshot.fault
+    plan: PlanLesson | None = None  # of the store's gait; None until first computed
+    plan_current: bool = False  # plan is of the gait now in the store
+    pause_at_phase_change: bool = False  # armed: the walk pauses at the next phase change
 
 
 class SimThreadError(RuntimeError):
@@ -337,6 +374,11 @@ class _SimLoop:
         self._rate_samples: collections.deque[tuple[float, float]] = collections.deque()
         self._last_publish_s = -math.inf
         self._dirty = True  # something changed since the last publication
+        self._plan: PlanLesson | None = None
+        self._plan_due_s = 0.0  # recompute the plan from this time on (perf_counter)
+        self._plan_thread: threading.Thread | None = None
+        self._plan_result: PlanLesson | None = None  # set by the plan thread
+        self._pause_at_phase_change = False
 
     def _send(self, message: tuple[str, Any]) -> None:
         try:
@@ -361,6 +403,7 @@ class _SimLoop:
         while not self._stop.is_set() and self._parent_alive():
             try:
                 self._drain(block_s=None if self._running else IDLE_POLL_S)
+                self._update_plan()
                 self._publish()  # at once if a command was applied
                 if self._running:
                     self._advance()
@@ -390,6 +433,7 @@ class _SimLoop:
             self._last_publish_s = -math.inf  # publish the effect at once
         if store_changed:
             self._adopt_store()
+            self._plan_due_s = time.perf_counter() + PLAN_DEBOUNCE_S
 
     def _apply(self, command: Command) -> bool:
         """Apply one command; True if the parameter store changed."""
@@ -425,6 +469,11 @@ class _SimLoop:
             case SetSpeed(speed=speed):
                 self._speed = speed
                 self._reanchor()
+            case PauseAtPhaseChange():
+                self._pause_at_phase_change = True
+            case NextPhase():
+                self._pause_at_phase_change = True
+                self._start_walk(direction=1.0)
             case Push(impulse_world_ns=impulse):
                 impulse_array = np.asarray(impulse, dtype=float)
                 if impulse_array.shape != (3,) or not np.isfinite(impulse_array).all():
@@ -484,9 +533,15 @@ class _SimLoop:
 
     def _tick(self) -> None:
         w = self._walker
+        phase_index = w.phase_index
         w.tick()
         self._ticks += 1
         self._dirty = True
+        if self._pause_at_phase_change and w.phase_index != phase_index:
+            self._pause_at_phase_change = False
+            self._running = False
+            self.notices.post("info", f"paused at the phase change to {w.phase.value} "
+                              f"(t = {w.time_s:.3f} s)")
         if w.fell:
             self._running = False
             self.notices.post("error", f"the robot fell: {w.fall_reason or w.message}. "
@@ -544,5 +599,85 @@ class _SimLoop:
             snapshot=snapshot, params=self._store, running=self._running,
             speed=self._speed, processed_seq=self._processed_seq,
             real_time_factor=self._real_time_factor(), ticks=self._ticks,
-            fault=snapshot.fault)))
+            fault=snapshot.fault, plan=self._plan,
+            plan_current=self._plan is not None and self._plan.gait == _gait(self._store),
+            pause_at_phase_change=self._pause_at_phase_change)))
 
+    def _update_plan(self) -> None:
+        """Recompute the plan's lesson in a thread when the store's gait changed, once it
+        has been steady for PLAN_DEBOUNCE_S and the walk is paused; adopt its result."""
+        if self._plan_thread is not None:
+            if self._plan_thread.is_alive():
+                return
+            self._plan_thread = None
+            if self._plan_result is not None:
+                self._plan, self._plan_result = self._plan_result, None
+                self._dirty = True
+                self._last_publish_s = -math.inf
+        if self._plan is not None and self._plan.gait == _gait(self._store):
+            return
+        if self._running or time.perf_counter() < self._plan_due_s:
+            return
+        params = self._store
+
+        def work() -> None:
+            try:
+                self._plan_result = compute_plan_lesson(params)
+            except Exception as err:  # noqa: BLE001 -- told, and the walk goes on
+                self.notices.post("warning", f"the plan's check failed: {err!r}")
+                self._plan_due_s = math.inf  # not again until the gait changes
+
+        self._plan_thread = threading.Thread(target=work, name="plan", daemon=True)
+        self._plan_thread.start()
+
+
+
+def _gait(params: WalkParams) -> tuple[Any, ...]:
+    """The values of the fields that shape the plan (those applying from the next step)."""
+    from walking.params import step_fields
+
+    return tuple(getattr(params, f) for f in step_fields())
+
+
+def compute_plan_lesson(params: WalkParams) -> PlanLesson:
+    """The feasibility report of `params`' plan and a full swing (2 x step_length forward,
+    apex swing_height, T_SSP) under both mid-point rules. Runs in the sim process."""
+    from walking.feasibility import check_feasibility
+    from walking.params import SWING_RULES
+    from walking.trajectories import swing_trajectory
+
+    steps = max(1, min(PLAN_CHECK_MAX_STEPS, math.ceil(params.distance / params.step_length)))
+    report = check_feasibility(params.replace(distance=min(params.distance,
+                                                           steps * params.step_length)))
+    broken = {v.requirement: v for v in report.violations}
+    swing = report.swing_pelvis_still
+    checks = (
+        ("centre of pressure (ZMP) inside the support polygon",
+         not any(r.startswith("centre of pressure") for r in broken),
+         f"worst {report.max_zmp_outside_m * 1000:.0f} mm outside (peak horizontal CoM "
+         f"acceleration {report.peak_com_horizontal_acc_m_s2:.1f} m/s^2)"),
+        ("friction needed within the pyramid",
+         not any(r.startswith("friction") for r in broken),
+         f"|F_xy| / F_z up to {report.max_friction_ratio:.2f}, allowed "
+         f"{params.cone_mu:.2f}"),
+        ("joint torques within the limits (single support)",
+         not any(r.startswith("joint torque") for r in broken),
+         f"{report.max_torque_joint} {report.max_torque_nm:.0f} N m, "
+         f"{report.max_torque_ratio:.2f} of its limit"),
+        ("the ground only pushes (the plan, and the swing alone with the pelvis still)",
+         not any(r.startswith("unilateral") for r in broken),
+         f"vertical force {swing.min_vertical_force_n:.0f} .. "
+         f"{swing.max_vertical_force_n:.0f} N; {swing.worst_joint} "
+         f"{swing.worst_joint_torque_nm:.0f} of {swing.worst_joint_limit_nm:.0f} N m"),
+    )
+    p0 = np.array([0.0, -params.spread, 0.0])
+    p1 = np.array([2 * params.step_length, -params.spread, 0.0])
+    ts = np.linspace(0.0, params.t_ssp, PLAN_SWING_SAMPLES)
+    curves = {}
+    for rule in SWING_RULES:
+        traj = swing_trajectory(p0, p1, params.swing_height, params.t_ssp, rule)
+        refs = [traj.evaluate(t) for t in ts]
+        curves[rule] = (np.array([r.position for r in refs]),
+                        np.array([r.velocity for r in refs]),
+                        np.array([r.acceleration for r in refs]))
+    return PlanLesson(_gait(params), report.feasible, checks, ts, curves, params.swing_rule)

@@ -8,6 +8,7 @@ the next footstep changes, which happens once per step).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -33,6 +34,13 @@ SWING_PLAN_RGB = (245, 130, 0)
 CONE_RGB = (0, 150, 200)
 FORCE_RGB = (200, 0, 120)
 GROUND_RGB = (246, 246, 242)
+COP_RGB = (0, 170, 160)  # the centre of pressure DART measures (teal)
+ZMP_PLAN_RGB = (235, 90, 0)  # the ZMP the CoM plan asks for (dark orange)
+AT_TORQUE_LIMIT_RGB = (230, 20, 20)  # a link whose joint is at its torque limit
+AT_POSITION_LIMIT_RGB = (255, 150, 0)  # a link whose joint is at its position limit
+# Friction cones coloured by the slip ratio |f_t| / (mu f_n): these colours at 0, 0.5
+# and 1 (and above), linearly between.
+SLIP_COLORMAP = ((0.0, (0, 150, 200)), (0.5, (250, 200, 0)), (1.0, (220, 0, 0)))
 # --- sizes [m] ---
 FOOTPRINT_THICKNESS_M = 0.001
 # Footprints overlap (a step is shorter than a foot), so they are stacked: done lowest,
@@ -59,7 +67,16 @@ FORCE_HEAD_RADIUS_M = 0.01
 FORCE_HEAD_LENGTH_M = 0.02
 ACTIVE_CONTACT_FORCE_N = 1.0  # a contact point with less normal force is not drawn
 SUPPORT_FILL_OPACITY = 0.35
+COP_RADIUS_M = 0.014
+ZMP_RADIUS_M = 0.014
+MARKER_FLATTENING = (1.0, 1.0, 0.15)  # ground markers are flat discs
+MARKER_LIFT_M = 0.008  # above the support polygon
+COP_TRAIL_POINTS = 60  # the centre of pressure's trail: its last positions drawn
+TRAIL_LINE_M = 0.003
 # --- ground and camera ---
+# The camera follows the robot: it is moved with the pelvis when it has moved this far
+# since the camera last moved (a user's orbit and zoom are kept).
+CAMERA_FOLLOW_STEP_M = 0.02
 GRID_CELL_M = 0.1
 GRID_SECTION_M = 0.5
 GRID_SIZE_M = (6.0, 3.0)
@@ -131,6 +148,19 @@ def footprint_outline_world(centre_world_m: np.ndarray) -> np.ndarray:
     `centre_world_m`, foot along +x, (4, 3)."""
     return M.foot_corners_in_centre_frame() + np.array([centre_world_m[0], centre_world_m[1],
                                                         0.0])
+
+
+def slip_color(ratio: float) -> tuple[int, int, int]:
+    """SLIP_COLORMAP at `ratio` (clamped to its ends)."""
+    stops = SLIP_COLORMAP
+    if not np.isfinite(ratio) or ratio <= stops[0][0]:
+        return stops[0][1] if np.isfinite(ratio) else stops[-1][1]
+    for (r0, c0), (r1, c1) in zip(stops[:-1], stops[1:], strict=True):
+        if ratio <= r1:
+            a = (ratio - r0) / (r1 - r0)
+            return tuple(round(x0 + a * (x1 - x0))  # type: ignore[return-value]
+                         for x0, x1 in zip(c0, c1, strict=True))
+    return stops[-1][1]
 
 
 def _dim(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
@@ -223,6 +253,21 @@ class SceneRenderer:
             "/contacts/forces", unit_square, FORCE_RGB, shaft_radius=FORCE_SHAFT_M,
             head_radius=FORCE_HEAD_RADIUS_M, head_length=FORCE_HEAD_LENGTH_M,
             visible=False)
+        self._cop = scene.add_icosphere("/zmp/cop", COP_RADIUS_M, COP_RGB,
+                                        scale=MARKER_FLATTENING, cast_shadow=False,
+                                        visible=False)
+        self._cop_trail = scene.add_line_segments("/zmp/cop_trail", unit_square, COP_RGB,
+                                                  thickness=TRAIL_LINE_M, visible=False)
+        self._cop_history: list[np.ndarray] = []
+        self._zmp_plan = scene.add_icosphere("/zmp/plan", ZMP_RADIUS_M, ZMP_PLAN_RGB,
+                                             scale=MARKER_FLATTENING, cast_shadow=False)
+        # What each drawn element shows now (tests compare them with the snapshot).
+        self.cone_colors: np.ndarray = np.zeros((0, 3), dtype=np.uint8)  # one per cone
+        self.highlighted: dict[str, tuple[int, int, int]] = {}  # joint -> colour
+        self._mesh_colors = [mesh.color_rgb for mesh in meshes.meshes]
+        self._highlighted_meshes: set[int] = set()
+        self._t_last = -1.0
+        self.drawn_t = -1.0  # sim time of the snapshot drawn last
 
     def set_robot_opacity(self, opacity: float) -> None:
         """1 opaque; lower values show the CoM and forces through the robot."""
@@ -238,7 +283,9 @@ class SceneRenderer:
             self._draw_com(snap)
             self._draw_plans(snap)
             self._draw_contacts(snap)
-
+            self._draw_zmp(snap)
+            self._draw_limits(snap)
+        self.drawn_t = snap.t
     # ------------------------------------------------------------------ parts
     def _draw_robot(self, q: np.ndarray) -> None:
         """Send only the link poses that moved visibly since they were last sent (each
@@ -341,10 +388,77 @@ class SceneRenderer:
             self._forces.visible = False
             return
         self._cones.points = friction_cone_segments(points[active], snap.mu_tilde)
+        ratios = np.asarray(snap.slip_ratio, float).reshape(-1)
+        ratios = ratios[active] if len(ratios) == len(active) else np.zeros(active.sum())
+        self.cone_colors = np.array([slip_color(r) for r in ratios], dtype=np.uint8)
+        self._cones.colors = np.repeat(self.cone_colors, 8 * 2, axis=0).reshape(-1, 2, 3)
         self._cones.visible = True
         tips = points[active] + FORCE_SCALE_M_PER_N * forces[active]
         self._forces.points = np.stack([points[active], tips], axis=1)
         self._forces.visible = True
+
+
+    def _draw_zmp(self, snap: Snapshot) -> None:
+        """The centre of pressure (DART) with a short trail, and the plan's ZMP."""
+        if snap.t < self._t_last:  # a reset: the trail starts anew
+            self._cop_history.clear()
+        self._t_last = snap.t
+        if snap.cop is None or snap.t == 0.0:
+            self._cop.visible = False
+        else:
+            cop = np.array([snap.cop[0], snap.cop[1], MARKER_LIFT_M])
+            self._cop.position = cop
+            self._cop.visible = True
+            self._cop_history.append(cop)
+            del self._cop_history[:-COP_TRAIL_POINTS]
+        if len(self._cop_history) >= 2:
+            self._cop_trail.points = polyline_segments(np.array(self._cop_history))
+            self._cop_trail.visible = True
+        else:
+            self._cop_trail.visible = False
+        zmp = snap.zmp_plan
+        self._zmp_plan.position = (float(zmp[0]), float(zmp[1]), MARKER_LIFT_M)
+
+    def _draw_limits(self, snap: Snapshot) -> None:
+        """Links whose joint is at its torque limit red, at its position limit orange."""
+        wanted: dict[str, tuple[int, int, int]] = {
+            j: AT_POSITION_LIMIT_RGB for j in snap.joints_at_position_limit}
+        wanted.update({j: AT_TORQUE_LIMIT_RGB for j in snap.joints_at_torque_limit})
+        if wanted == self.highlighted:
+            return
+        meshes = {i: rgb for joint, rgb in wanted.items()
+                  for i in self._meshes.meshes_of_joint(joint)}
+        for i in self._highlighted_meshes - set(meshes):
+            self._robot[i].color = self._mesh_colors[i]
+        for i, rgb in meshes.items():
+            self._robot[i].color = rgb
+        self._highlighted_meshes = set(meshes)
+        self.highlighted = wanted
+
+    def follow(self, clients: Sequence[viser.ClientHandle], target_world_m: np.ndarray,
+               last_target: dict[int, np.ndarray]) -> None:
+        """Move each client's camera with `target_world_m` (the pelvis), keeping its
+        orbit and zoom: position and look-at shift by the target's displacement since
+        that client's camera last moved (`last_target`, per client id, updated)."""
+        present = {client.client_id for client in clients}
+        for gone in set(last_target) - present:
+            del last_target[gone]
+        for client in clients:
+            last = last_target.get(client.client_id)
+            if last is None:
+                last_target[client.client_id] = target_world_m.copy()
+                continue
+            delta = target_world_m - last
+            delta[2] = 0.0
+            if float(np.hypot(delta[0], delta[1])) < CAMERA_FOLLOW_STEP_M:
+                continue
+            # viser moves the look-at point with the position: the view turns not at all.
+            # A client that left since get_clients() only makes viser warn: expected here.
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Queued a SetCamera",
+                                        category=UserWarning)
+                client.camera.position = np.asarray(client.camera.position) + delta
+            last_target[client.client_id] = last + delta
 
 
 def _box_mesh(length_m: float, width_m: float, height_m: float) -> tuple[np.ndarray,

@@ -22,15 +22,22 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import viser
 
 from app.guard import ClientGate, ErrorLog, Role, guarded
+from app.panels.explain import ExplainPanel
+from app.panels.plan import PlanPanel
+from app.panels.plots import PlotsPanel
+from app.panels.qp import QPPanel
 from app.robot_meshes import RobotMeshes
 from app.runner import (
     LoadPreset,
+    NextPhase,
     Notice,
     NoticeBoard,
     Pause,
+    PauseAtPhaseChange,
     Push,
     Reset,
     RunnerState,
@@ -42,7 +49,7 @@ from app.runner import (
     Walk,
     WalkBack,
 )
-from app.scene import FORCE_SCALE_M_PER_N, SceneRenderer
+from app.scene import SceneRenderer
 from walking.errors import ParameterError
 from walking.params import (
     PUSH_DURATION_S,
@@ -74,9 +81,13 @@ PUSH_DIRECTIONS = {
     "right (-y)": (0.0, -1.0, 0.0),
 }
 # --- display ---
-ROBOT_OPACITY_DEFAULT = 0.5
+ROBOT_OPACITY_DEFAULT = 1.0  # opaque: it reads on a projector (lower it to see the CoM)
 ROBOT_OPACITY_MIN = 0.1
 ROBOT_OPACITY_STEP = 0.05
+# --- tabs: (label, parameter groups shown in it) ---
+TABS = (("Walk", ()), ("Gait", ("gait", "contact")), ("Controller", ("weights", "gains", "sim")),
+        ("QP", ()), ("Plots", ()), ("Plan", ()), ("Explain", ()))
+GROUPS_EXPANDED = ("gait", "contact", "weights")  # the others start folded
 # --- parameter controls ---
 GROUP_ORDER = ("gait", "contact", "weights", "gains", "sim")
 GROUP_TITLES = {"gait": "Gait", "contact": "Contact and friction", "weights": "Task weights",
@@ -88,6 +99,7 @@ APPLIES_TEXT = {"tick": "next tick", "step": "next step", "reset": "on Reset"}
 NOTICE_TOASTS_PER_FRAME = 2  # newest warnings/errors shown as toasts per frame (a flood of
 # rejected values must not become a flood of toasts on every client)
 TEACHER_TOKEN_BYTES = 16
+WATCHER_BANNER_ORDER = -1.0  # above everything else in a client's panel
 PHASE_TEXT = {
     "stand": "STAND (standing on both feet)",
     "dsp": "DSP (double support: CoM shifts)",
@@ -226,6 +238,8 @@ class TeachingApp:
         self._push_direction = next(iter(PUSH_DIRECTIONS))
         self._robot_opacity = ROBOT_OPACITY_DEFAULT
         self._robot_opacity_shown = 1.0  # what the scene shows (renderer thread only)
+        self._camera_follow = True
+        self._camera_targets: dict[int, Any] = {}  # per client: where its camera followed to
         self._lock = threading.Lock()  # guards the GUI-side values above and _controls
         self._controls: dict[str, _Control] = {}
         self._last_notice_id = 0
@@ -262,11 +276,12 @@ class TeachingApp:
     def _show_role(self, client: viser.ClientHandle) -> None:
         """Teacher mode: tell each client, in its own panel, whether it controls."""
         if self.gate.role(client.client_id) is Role.WATCHER:
-            text = ("**Teacher mode: you are watching.** The teacher controls the "
-                    "simulation; your changes are not applied.")
+            text = ("### 👁 You are watching\nThe teacher controls the simulation: the "
+                    "buttons and sliders here are the teacher's, and what you change is not "
+                    "applied. The tabs, the plots and the camera are yours.")
         else:
             text = "**Teacher mode: you control the simulation;** the other clients watch."
-        client.gui.add_markdown(text)
+        client.gui.add_markdown(text, order=WATCHER_BANNER_ORDER)
 
     def start(self, timeout_s: float = 60.0) -> None:
         """Build the walker (in the sim process) and start drawing."""
@@ -287,32 +302,64 @@ class TeachingApp:
     # ------------------------------------------------------------------ panel
     def _build_panel(self, params: WalkParams) -> None:
         gui = self.server.gui
-        gui.add_markdown("**iCub walking under a whole-body QP.** The robot, its planned "
-                         "footsteps and the contact forces are live from the simulation.")
-        with gui.add_folder("Simulation control"):
-            self._status = gui.add_markdown("starting...")
-            walk = gui.add_button("Walk", icon=viser.Icon.PLAYER_PLAY, color="green",
-                                  hint="run; at the end of a walk, walk the distance again")
-            walk_back = gui.add_button("Walk back", icon=viser.Icon.PLAYER_TRACK_PREV,
-                                       hint="at the end of a walk: walk the distance back")
-            pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
-            step = gui.add_button("Single step (1 ms)", icon=viser.Icon.PLAYER_SKIP_FORWARD)
-            reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, color="red")
-            for button, command in ((walk, Walk()), (walk_back, WalkBack()), (pause, Pause()),
-                                    (step, SingleStep()), (reset, Reset())):
-                button.on_click(self._guard(
-                    f"button {button.label}", lambda _event, c=command: self.runner.submit(c)))
-            speed = gui.add_dropdown("speed", [s.value for s in Speed],
-                                     initial_value=self._speed.value,
-                                     hint="sim seconds per wall second")
-            speed.on_update(self._guard("speed", lambda _e: self._on_speed(speed)))
-            self._add_gui_control("__speed", speed, lambda _s: self._speed.value)
-            preset = gui.add_dropdown("preset", list(PRESETS), initial_value=self._preset,
-                                      hint="load a named parameter set (applies like any "
-                                      "other change; Reset to start from it)")
-            preset.on_update(self._guard("preset", lambda _e: self._on_preset(preset)))
-            self._add_gui_control("__preset", preset, lambda _s: self._preset)
-        with gui.add_folder("Push the robot"):
+        gui.add_markdown("**iCub walking under a whole-body QP.** Live from the simulation; "
+                         "the Explain tab says what each thing drawn means.")
+        tabs = gui.add_tab_group()
+        fields = param_fields()
+        for label, groups in TABS:
+            with tabs.add_tab(label):
+                if label == "Walk":
+                    self._build_walk_tab()
+                for group in groups:
+                    group_fields = [f for f in fields if f.metadata["group"] == group]
+                    with gui.add_folder(GROUP_TITLES.get(group, group),
+                                        expand_by_default=group in GROUPS_EXPANDED):
+                        gui.add_markdown(_applies_summary(group_fields))
+                        for f in group_fields:
+                            self._add_param_control(f, getattr(params, f.name))
+                if label == "QP":
+                    self.qp_panel = QPPanel(gui)
+                elif label == "Plots":
+                    self.plots_panel = PlotsPanel(gui)
+                elif label == "Plan":
+                    self.plan_panel = PlanPanel(gui)
+                elif label == "Explain":
+                    ExplainPanel(gui)
+                    gui.add_markdown(APPLY_NOTE)
+        self._panels = (self.qp_panel, self.plots_panel, self.plan_panel)
+
+    def _build_walk_tab(self) -> None:
+        gui = self.server.gui
+        self._status = gui.add_markdown("starting...")
+        walk = gui.add_button("Walk", icon=viser.Icon.PLAYER_PLAY, color="green",
+                              hint="run; at the end of a walk, walk the distance again")
+        walk_back = gui.add_button("Walk back", icon=viser.Icon.PLAYER_TRACK_PREV,
+                                   hint="at the end of a walk: walk the distance back")
+        pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+        step = gui.add_button("Single step (1 ms)", icon=viser.Icon.PLAYER_SKIP_FORWARD)
+        next_phase = gui.add_button("Next phase", icon=viser.Icon.PLAYER_TRACK_NEXT,
+                                    hint="run until the state machine changes phase, then "
+                                    "pause")
+        pause_at = gui.add_button("Pause at the next phase change",
+                                  icon=viser.Icon.PLAYER_STOP,
+                                  hint="keep walking; pause when the phase changes")
+        reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, color="red")
+        for button, command in ((walk, Walk()), (walk_back, WalkBack()), (pause, Pause()),
+                                (step, SingleStep()), (next_phase, NextPhase()),
+                                (pause_at, PauseAtPhaseChange()), (reset, Reset())):
+            button.on_click(self._guard(
+                f"button {button.label}", lambda _event, c=command: self.runner.submit(c)))
+        speed = gui.add_dropdown("speed", [s.value for s in Speed],
+                                 initial_value=self._speed.value,
+                                 hint="sim seconds per wall second")
+        speed.on_update(self._guard("speed", lambda _e: self._on_speed(speed)))
+        self._add_gui_control("__speed", speed, lambda _s: self._speed.value)
+        preset = gui.add_dropdown("preset", list(PRESETS), initial_value=self._preset,
+                                  hint="load a named parameter set (applies like any "
+                                  "other change; Reset to start from it)")
+        preset.on_update(self._guard("preset", lambda _e: self._on_preset(preset)))
+        self._add_gui_control("__preset", preset, lambda _s: self._preset)
+        with gui.add_folder("Push the robot", expand_by_default=False):
             impulse = gui.add_slider("impulse [N s]", 0.0, PUSH_MAX_NS, PUSH_STEP_NS,
                                      PUSH_DEFAULT_NS,
                                      hint=f"range 0 to {PUSH_MAX_NS:g} N s, on the pelvis, "
@@ -330,31 +377,18 @@ class TeachingApp:
             push = gui.add_button("Push", icon=viser.Icon.HAND_STOP)
             push.on_click(self._guard("push", lambda _e: self._on_push()))
         with gui.add_folder("Display", expand_by_default=False):
+            follow = gui.add_checkbox("camera follows the robot", self._camera_follow,
+                                      hint="move every camera with the robot (your orbit "
+                                      "and zoom are kept)")
+            follow.on_update(self._guard("camera follow", lambda _e: self._on_follow(follow)))
+            self._add_gui_control("__camera_follow", follow, lambda _s: self._camera_follow)
             opacity = gui.add_slider("robot opacity", ROBOT_OPACITY_MIN, 1.0,
                                      ROBOT_OPACITY_STEP, self._robot_opacity,
                                      hint="lower it to see the CoM through the robot")
             opacity.on_update(self._guard("robot opacity",
                                          lambda _e: self._on_robot_opacity(opacity)))
             self._add_gui_control("__robot_opacity", opacity, lambda _s: self._robot_opacity)
-        gui.add_markdown(APPLY_NOTE)
         self._notice_box = gui.add_markdown("**Notices:** none")
-        fields = param_fields()
-        for group in GROUP_ORDER:
-            group_fields = [f for f in fields if f.metadata["group"] == group]
-            if not group_fields:
-                continue
-            with gui.add_folder(GROUP_TITLES.get(group, group),
-                                expand_by_default=group == "gait"):
-                gui.add_markdown(_applies_summary(group_fields))
-                for f in group_fields:
-                    self._add_param_control(f, getattr(params, f.name))
-        gui.add_markdown(
-            "**Legend.** Footprints: blue left, red right, yellow the next landing, faded "
-            "once done. Green: support polygon of the feet in contact. Black ball and cross: "
-            "CoM, with its ground projection; purple: desired CoM and its planned path; "
-            "orange: planned swing-foot path. Cyan: friction pyramids at the loaded "
-            "contact points; magenta arrows: contact forces "
-            f"({FORCE_SCALE_M_PER_N * 100:g} m per 100 N).")
 
     def _add_gui_control(self, key: str, handle: Any,
                          authoritative: Callable[[RunnerState], Any]) -> None:
@@ -443,6 +477,14 @@ class TeachingApp:
         with self._lock:
             self._robot_opacity = value
 
+    def _on_follow(self, handle: Any) -> None:
+        if not isinstance(handle.value, bool):
+            self.notices.post("warning", f"rejected camera follow {handle.value!r}")
+            return
+        with self._lock:
+            self._camera_follow = handle.value
+            self._camera_targets.clear()  # follow from where each camera is now
+
     def _on_push_direction(self, handle: Any) -> None:
         if handle.value not in PUSH_DIRECTIONS:
             self.notices.post("warning", f"rejected push direction {handle.value!r}")
@@ -466,6 +508,7 @@ class TeachingApp:
             try:
                 with self._lock:
                     opacity = self._robot_opacity
+                    follow = self._camera_follow
                 if opacity != self._robot_opacity_shown:
                     self.scene.set_robot_opacity(opacity)
                     self._robot_opacity_shown = opacity
@@ -476,6 +519,13 @@ class TeachingApp:
                     del self.draw_times_s[:-1000]
                     self.frames_drawn += 1
                     last_snapshot = state.snapshot
+                    if follow:
+                        self.scene.follow(list(self.server.get_clients().values()),
+                                          np.asarray(state.snapshot.q[:3], float),
+                                          self._camera_targets)
+                if state is not None:
+                    for panel in self._panels:
+                        panel.update(state)
                 now = time.perf_counter()
                 if state is not None and now - last_status >= STATUS_PERIOD_S:
                     self._status.content = _status_text(state)

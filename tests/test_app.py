@@ -21,8 +21,14 @@ import numpy as np
 import pytest
 
 from app.robot_meshes import RobotMeshes
-from app.runner import LoadPreset, Reset, SetSpeed, Speed, Walk
-from app.scene import convex_hull_xy, friction_cone_segments, polyline_segments
+from app.runner import LoadPreset, NextPhase, Pause, Reset, SetSpeed, Speed, Walk
+from app.scene import (
+    AT_TORQUE_LIMIT_RGB,
+    convex_hull_xy,
+    friction_cone_segments,
+    polyline_segments,
+    slip_color,
+)
 from app.server import (
     PortInUseError,
     TeachingApp,
@@ -33,7 +39,7 @@ from app.server import (
 )
 from app.wire_client import RawClient
 from tests.app_helpers import wait_for as shared_wait_for
-from walking.params import param_field, param_fields
+from walking.params import param_field, param_fields, step_fields
 from walking.presets import PRESETS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -393,3 +399,113 @@ def test_server_process_loads_neither_dart_nor_the_kernels():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, check=True, cwd=pathlib.Path(__file__).parent.parent)
     assert out.stdout.strip() == "[]"
+
+
+# ---------------------------------------------------------------------------- the lesson
+def _walk_until(app, condition, what, timeout_s=30.0):
+    """Walk at full speed until `condition(snapshot)` holds, then pause; the state."""
+    app.runner.submit(SetSpeed(Speed.AS_FAST_AS_POSSIBLE))
+    app.runner.submit(Walk())
+    wait_for(lambda: condition(app.runner.state().snapshot), timeout_s=timeout_s, what=what)
+    seq = app.runner.submit(Pause())
+    wait_for(lambda: app.runner.state().processed_seq >= seq
+             and not app.runner.state().running, what="the pause")
+    state = app.runner.state()
+    wait_for(lambda: app.scene.drawn_t == state.snapshot.t, what="the paused frame drawn")
+    return state
+
+
+def test_centre_of_pressure_zmp_and_cones_drawn_as_published(fresh):
+    """The teal disc is the published centre of pressure (DART's force-weighted contact
+    points, tests/test_observe.py), the orange one the plan's ZMP, and each drawn cone's
+    colour is slip_color of its contact's published slip ratio."""
+    app = fresh
+    state = _walk_until(app, lambda s: s.phase == "ssp_right" and s.cop is not None,
+                        "single support")
+    snap = state.snapshot
+    assert np.allclose(app.scene._cop.position[:2], snap.cop[:2])
+    assert app.scene._cop.visible
+    assert np.allclose(app.scene._zmp_plan.position[:2], snap.zmp_plan[:2])
+    loaded = np.asarray(snap.contact_forces)[:, 2] > 1.0
+    expected = np.array([slip_color(r) for r in np.asarray(snap.slip_ratio)[loaded]])
+    assert len(expected) > 0 and np.array_equal(app.scene.cone_colors, expected)
+    colors = np.asarray(app.scene._cones.colors).reshape(-1, 8 * 2, 3)
+    assert np.array_equal(colors[:, 0], expected)  # every segment of a cone, its colour
+    app.runner.submit(Reset())
+
+
+def test_qp_panel_shows_the_published_qp_state(fresh):
+    app = fresh
+    state = _walk_until(app, lambda s: s.t > 1.0 and s.qp.status == "SOLVED", "a second")
+    app.qp_panel._last_s = -1.0
+    app.qp_panel.update(state)
+    qp = state.snapshot.qp
+    text = app.qp_panel.text.content
+    for kind, name in (("friction", "friction faces"), ("torque", "torque limits"),
+                       ("joint", "joint limits")):
+        assert f"| {name} | {qp.active[kind]} of {qp.rows[kind]} |" in text
+    assert f"{qp.iterations} iterations" in text and qp.status in text
+    assert "both feet" in text or "foot (controller" in text
+    app.runner.submit(Reset())
+
+
+def test_joints_at_their_limit_are_highlighted(fresh):
+    """The links of the joints the snapshot names as at a limit take the highlight
+    colours; the others keep theirs."""
+    app = fresh
+    app.runner.submit(LoadPreset("seed-feasible"))
+    wait_for(lambda: app.runner.state().params == PRESETS["seed-feasible"], what="preset")
+    state = _walk_until(app, lambda s: len(s.joints_at_torque_limit) > 0,
+                        "a joint at its torque limit")
+    snap = state.snapshot
+    for joint in snap.joints_at_torque_limit:
+        assert app.scene.highlighted[joint] == AT_TORQUE_LIMIT_RGB
+        for i in app._meshes.meshes_of_joint(joint):
+            assert tuple(app.scene._robot[i].color) == AT_TORQUE_LIMIT_RGB
+    app.runner.submit(Reset())
+
+
+def test_next_phase_pauses_at_the_phase_change(fresh):
+    app = fresh
+    phase0 = app.runner.state().snapshot.phase
+    seq = app.runner.submit(NextPhase())
+    wait_for(lambda: app.runner.state().processed_seq >= seq, what="the command")
+    wait_for(lambda: not app.runner.state().running
+             and app.runner.state().snapshot.phase != phase0, timeout_s=20.0,
+             what="the pause at the phase change")
+    snap = app.runner.state().snapshot
+    assert snap.phase == "dsp" and not app.runner.state().pause_at_phase_change
+    assert any("paused at the phase change" in t for t in notice_texts(app))
+    app.runner.submit(Reset())
+
+
+def test_the_plan_tab_shows_the_feasibility_of_the_gait_on_the_sliders(fresh, client):
+    app = fresh
+    client.set_value(label_of("t_dsp"), 0.1)
+    client.set_value(label_of("t_ssp"), 0.1)
+    t_dsp_index = step_fields().index("t_dsp")
+    wait_for(lambda: app.runner.state().plan_current
+             and app.runner.state().plan.gait[t_dsp_index] == 0.1, timeout_s=30.0,
+             what="the plan of the new gait")
+    state = app.runner.state()
+    assert not state.plan.feasible
+    wait_for(lambda: "✗" in app.plan_panel.verdict.content, what="the verdict drawn")
+    assert "not possible" in app.plan_panel.verdict.content
+    in_use = state.params.swing_rule
+    assert "(in use)" in app.plan_panel._titles[in_use].content
+    app.runner.submit(LoadPreset("classroom"))
+    wait_for(lambda: app.runner.state().plan_current and app.runner.state().plan.gait
+             == tuple(getattr(PRESETS["classroom"], f) for f in step_fields()),
+             timeout_s=30.0, what="the classroom plan")
+
+
+def test_camera_follow_and_plots_refuse_bad_values(fresh, client):
+    app = fresh
+    client.set_value("camera follows the robot", "yes")
+    client.set_value("camera follows the robot", 1)
+    time.sleep(0.3)
+    assert app._camera_follow is True
+    client.set_value("camera follows the robot", False)
+    wait_for(lambda: app._camera_follow is False, what="follow off")
+    client.set_value("camera follows the robot", True)
+    wait_for(lambda: app._camera_follow is True, what="follow on")

@@ -1,6 +1,6 @@
 """End to end in a real browser: Debian's chromium, headless with software WebGL, driven by
-Playwright. Loads the page, finds the 3D canvas and the panel, moves a slider with the
-keyboard, starts the walk and saves a screenshot to test-output/.
+Playwright. Loads the page, clicks through every tab, drags a slider, starts the walk,
+checks that the live charts draw and change, and saves screenshots to test-output/.
 
 Skipped (with the reason) only when no chromium binary is installed.
 """
@@ -13,7 +13,7 @@ import shutil
 import pytest
 from PIL import Image
 
-from app.runner import Reset
+from app.runner import Reset, SetParam
 
 # Flags that render viser headless without a GPU and keep chromium off the network.
 from app.screenshot import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
@@ -52,14 +52,43 @@ def page(app):
             browser.close()
 
 
-def test_page_shows_canvas_and_panel_and_a_slider_drives_the_walk(app, page):
+TABS = ("Walk", "Gait", "Controller", "QP", "Plots", "Plan", "Explain")
+MIN_CHARTS_DRAWN = 4
+LONG_WALK_M = 2.0
+CHART_CHANGE_WAIT_S = 1.5  # sim keeps walking this long between two looks at the charts
+
+
+def _charts(page) -> list[float]:
+    """A checksum of the pixels of every visible uPlot chart's canvas (0 for a blank one),
+    in page order."""
+    return page.evaluate("""() => Array.from(document.querySelectorAll('.uplot canvas'))
+        .filter(c => c.offsetParent !== null && c.width > 0)
+        .map(c => {
+            const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            let sum = 0;
+            for (let i = 0; i < d.length; i += 4) sum += (i % 9973) * d[i + 3];
+            return sum;
+        })""")
+
+
+# Each full-page screenshot takes seconds with software WebGL (measured: about 50 s for
+# the whole test).
+@pytest.mark.timeout(240)
+def test_every_tab_a_slider_and_live_charts(app, page):
+    """Click through every tab (a screenshot of each in test-output/), drag the step-length
+    slider in the Gait tab, walk, and see at least four uPlot charts drawn in the Plots tab
+    that change while the robot walks."""
     OUTPUT.mkdir(exist_ok=True)
     page.wait_for_selector("canvas")
     walk = page.get_by_role("button", name="Walk", exact=True)
     walk.wait_for()
+    for tab in TABS:
+        page.get_by_role("tab", name=tab).click()
+        page.screenshot(path=str(OUTPUT / f"tab-{tab.lower()}.png"))
     text = page.inner_text("body")
-    assert "Simulation control" in text and "When changes apply" in text
+    assert "When changes apply" in text and "centre of pressure" in text.lower()
 
+    page.get_by_role("tab", name="Gait").click()
     # The step-length slider is the one whose range is step_length's.
     meta = param_field("step_length").metadata
     slider = page.locator(f'[role="slider"][aria-valuemin="{meta["lo"]:g}"]'
@@ -78,8 +107,23 @@ def test_page_shows_canvas_and_panel_and_a_slider_drives_the_walk(app, page):
     after = app.runner.state().params.step_length
     assert before < after <= meta["hi"]
 
+    # A walk long enough to outlast the slow software-rendered page.
+    app.runner.submit(SetParam("distance", LONG_WALK_M))
+    page.get_by_role("tab", name="Walk").click()
     walk.click()
     wait_for(lambda: app.runner.state().snapshot.t > WALK_S, what="some walking")
+    page.get_by_role("tab", name="Plots").click()
+    wait_for(lambda: len(_charts(page)) >= MIN_CHARTS_DRAWN, what="the charts")
+    first = _charts(page)
+    assert sum(c > 0 for c in first) >= MIN_CHARTS_DRAWN, first
+    t0 = app.runner.state().snapshot.t
+    state = app.runner.state()
+    wait_for(lambda: app.runner.state().snapshot.t > t0 + CHART_CHANGE_WAIT_S,
+             what=f"more walking (t = {t0}, running {state.running}, outcome "
+                  f"{state.snapshot.outcome!r}, {app.notices.latest(3)})")
+    second = _charts(page)
+    changed = sum(a != b for a, b in zip(first, second, strict=False))
+    assert changed >= MIN_CHARTS_DRAWN, f"{changed} of {len(first)} charts changed"
     state = app.runner.state()
     assert not state.snapshot.fell
     page.screenshot(path=str(OUTPUT / "app-browser.png"))
@@ -89,4 +133,5 @@ def test_page_shows_canvas_and_panel_and_a_slider_drives_the_walk(app, page):
     canvas = shot.crop((0, 0, int(SCENE_FRACTION * shot.width), shot.height))
     colours = canvas.getcolors(maxcolors=1 << 20)
     assert colours is not None and len(colours) > MIN_CANVAS_COLOURS, "the canvas is blank"
+    app.runner.submit(SetParam("distance", PRESETS["classroom"].distance))
     app.runner.submit(Reset())

@@ -448,7 +448,7 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
               if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid]
     assert echoed == []  # the refused value never reached the other clients
     panel = [m for m in student.replay + messages if m["type"] == "GuiMarkdownMessage"]
-    assert any("you are watching" in m["props"]["_markdown"] for m in panel)
+    assert any("You are watching" in m["props"]["_markdown"] for m in panel)
 
     # The teacher's change applies.
     teacher.set_value(label, 3.0)
@@ -541,7 +541,9 @@ def test_share_requests_are_refused(app):
 # GUI element messages that take no free text, code, path or file from the client.
 CLOSED_INPUTS = {"GuiSliderMessage", "GuiNumberMessage", "GuiDropdownMessage",
                  "GuiCheckboxMessage", "GuiButtonMessage"}
-DISPLAY_ONLY = {"GuiMarkdownMessage", "GuiFolderMessage"}
+# Display only: tabs switch in the browser, uPlot charts are drawn from the server's data.
+DISPLAY_ONLY = {"GuiMarkdownMessage", "GuiFolderMessage", "GuiTabGroupMessage",
+                "GuiUplotMessage"}
 
 
 def test_no_control_takes_free_text_paths_or_files(app):

@@ -1,0 +1,52 @@
+"""Short notes for a class: what each layer of the scene and each panel shows, the
+formula in plain text (viser's markdown has no LaTeX), and what to watch for."""
+
+from __future__ import annotations
+
+import viser
+
+from app.scene import FORCE_SCALE_M_PER_N, SLIP_COLORMAP
+
+NOTES: tuple[tuple[str, str], ...] = (
+    ("The robot", "iCub's real meshes, posed from DART's state every frame. A link turns "
+     "**red** while its joint's torque is at the motor's limit, **orange** while the joint "
+     "is at the end of its range. Watch the ankles: they saturate first on fast gaits."),
+    ("Footprints", "Blue left, red right, yellow the next landing, faded once done. A step "
+     "counts only when DART reports the swing foot on the ground."),
+    ("Support polygon (green)", "The convex hull of the feet DART reports in contact: one "
+     "foot in single support, both in double support. Balance needs the centre of pressure "
+     "inside it."),
+    ("CoM (black ball, disc on the ground)", "The whole-body centre of mass from DART and "
+     "its ground projection; purple: where the plan wants it now, and the plan's path for "
+     "this phase. With the method's offset the disc leaves the green polygon: the walk then "
+     "relies on dynamics, not on static balance."),
+    ("Plan's ZMP (dark orange disc)", "Where the ground force must act for the CoM to follow "
+     "its plan, on the cart-table model: p = c - (c_z / g) c_ddot. A plan that accelerates "
+     "the CoM hard pushes this point far outside the feet: then no controller can follow "
+     "the plan exactly. Try a short T_DSP and watch it fly off."),
+    ("Centre of pressure (teal disc and trail)", "Where DART's contact forces act on average: "
+     "p = sum f_z,i p_i / sum f_z,i over the contact points. It can never leave the support "
+     "polygon; when the plan's ZMP is outside, the controller deviates and the CoM error "
+     "grows (Plots)."),
+    ("Friction pyramids", "The QP's linearized cones at the loaded corners (inner: mu / "
+     "sqrt 2, outer: mu). Colour: |f_t| / (mu f_n) of the force DART measures there, with "
+     f"the QP's mu: {', '.join(f'{r:g} {c}' for r, c in SLIP_COLORMAP)} (RGB). Near 1 the "
+     "corner asks for all the friction the controller allows."),
+    ("Contact forces (magenta arrows)", "DART's force at each contact point, "
+     f"{FORCE_SCALE_M_PER_N * 100:g} m per 100 N."),
+    ("Plots", "Dashed: planned or asked for; solid: what happened in DART. The vertical "
+     "forces show the QP's plan against DART's measurement: they differ when the plan "
+     "asks for what the contacts cannot give."),
+    ("QP", "The quadratic program x = [dv, u, f] solved at every 1 ms tick: each task adds "
+     "w ||J dv - a_des||^2; the dynamics are an equality; friction pyramids, torque limits "
+     "and joint limits are inequalities. A constraint 'at a bound' binds: it decides the "
+     "motion instead of the tasks."),
+    ("Plan", "Before you press Walk: the inverse dynamics of the plan on the sliders, "
+     "assuming perfect tracking. Each ✗ says what the controller will have to give up."),
+)
+
+
+class ExplainPanel:
+    def __init__(self, gui: viser.GuiApi) -> None:
+        for title, text in NOTES:
+            gui.add_markdown(f"**{title}.** {text}")

@@ -1,0 +1,173 @@
+"""Live plots: rolling windows of the walk's last seconds, as uPlot charts.
+
+Each chart is a list of series read from the snapshot (desired and actual from the same
+published state), kept for PLOT_WINDOW_S of sim time and sent to the browsers at most
+PLOT_RATE_HZ times a second.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from app.runner import RunnerState
+from walking.snapshot import Snapshot
+
+PLOT_WINDOW_S = 5.0  # sim seconds shown
+PLOT_RATE_HZ = 10.0  # chart updates per wall second (well under the 30 Hz bound)
+PLOT_MAX_SAMPLES = 400  # per chart (snapshots arrive at up to 50 Hz)
+CHART_HEIGHT_PX = 150
+DESIRED_DASH = (6, 4)  # desired (planned) series are dashed
+# colours (CSS)
+BLUE, RED, BLACK, PURPLE, TEAL, ORANGE, GREEN, GREY = (
+    "#2a6ee6", "#e13c2d", "#191919", "#823cc8", "#00aaa0", "#eb5a00", "#1ea046", "#999999")
+
+
+@dataclass(frozen=True)
+class Line:
+    """One series: its label, colour, whether it is a plan (dashed) and its value."""
+
+    label: str
+    color: str
+    value: Callable[[Snapshot], float]
+    dashed: bool = False
+
+
+def _swing_side(s: Snapshot) -> str | None:
+    return {"ssp_left": "left", "ssp_right": "right"}.get(s.phase)
+
+
+def _swing(axis: int, desired: bool) -> Callable[[Snapshot], float]:
+    """The swinging foot's coordinate (NaN outside single support: a gap in the line)."""
+    def value(s: Snapshot) -> float:
+        side = _swing_side(s)
+        if side is None:
+            return float("nan")
+        return float((s.foot_des if desired else s.feet)[side][axis])
+    return value
+
+
+def _support_bound(axis: int, upper: bool) -> Callable[[Snapshot], float]:
+    """The support polygon's extent along an axis (the feet in contact)."""
+    def value(s: Snapshot) -> float:
+        corners = [s.foot_corners[f][:, axis] for f in s.feet_in_contact]
+        if not corners:
+            return float("nan")
+        c = np.concatenate(corners)
+        return float(c.max() if upper else c.min())
+    return value
+
+
+def _cop(axis: int) -> Callable[[Snapshot], float]:
+    return lambda s: float(s.cop[axis]) if s.cop is not None else float("nan")
+
+
+def _planned_force(side: str) -> Callable[[Snapshot], float]:
+    return lambda s: s.qp.planned_force_z_n.get(side, 0.0)
+
+
+CHARTS: tuple[tuple[str, tuple[Line, ...]], ...] = (
+    ("CoM lateral y [m]: desired (dashed) vs actual", (
+        Line("y desired", PURPLE, lambda s: float(s.com_des[1]), True),
+        Line("y actual", BLACK, lambda s: float(s.com[1])))),
+    ("CoM forward x and height z [m]", (
+        Line("x desired", PURPLE, lambda s: float(s.com_des[0]), True),
+        Line("x actual", BLACK, lambda s: float(s.com[0])),
+        Line("z desired", ORANGE, lambda s: float(s.com_des[2]), True),
+        Line("z actual", GREY, lambda s: float(s.com[2])))),
+    ("Swing foot x and z [m]: desired (dashed) vs actual", (
+        Line("x desired", PURPLE, _swing(0, True), True),
+        Line("x actual", BLACK, _swing(0, False)),
+        Line("z desired", ORANGE, _swing(2, True), True),
+        Line("z actual", GREY, _swing(2, False)))),
+    ("Vertical force per foot [N]: QP planned (dashed) vs DART measured", (
+        Line("left planned", BLUE, _planned_force("left"), True),
+        Line("left measured", BLUE, lambda s: s.force_z_n["left"]),
+        Line("right planned", RED, _planned_force("right"), True),
+        Line("right measured", RED, lambda s: s.force_z_n["right"]))),
+    ("ZMP and centre of pressure y [m] against the support polygon", (
+        Line("support min", GREEN, _support_bound(1, False)),
+        Line("support max", GREEN, _support_bound(1, True)),
+        Line("plan's ZMP", ORANGE, lambda s: float(s.zmp_plan[1]), True),
+        Line("measured CoP", TEAL, _cop(1)))),
+    ("ZMP and centre of pressure x [m] against the support polygon", (
+        Line("support min", GREEN, _support_bound(0, False)),
+        Line("support max", GREEN, _support_bound(0, True)),
+        Line("plan's ZMP", ORANGE, lambda s: float(s.zmp_plan[0]), True),
+        Line("measured CoP", TEAL, _cop(0)))),
+    ("QP solve time [us] and iterations (x 10)", (
+        Line("solve time", BLACK, lambda s: s.qp.solve_time_us),
+        Line("iterations x 10", ORANGE, lambda s: 10.0 * s.qp.iterations))),
+)
+
+
+class RollingChart:
+    """One uPlot chart fed with snapshots: the last PLOT_WINDOW_S of sim time."""
+
+    def __init__(self, gui: viser.GuiApi, title: str, lines: tuple[Line, ...]) -> None:
+        self.title = title
+        self.lines = lines
+        self._t: collections.deque[float] = collections.deque(maxlen=PLOT_MAX_SAMPLES)
+        self._values: collections.deque[tuple[float, ...]] = collections.deque(
+            maxlen=PLOT_MAX_SAMPLES)
+        series = [{"label": "t [s]"}] + [
+            {"label": line.label, "stroke": line.color, "width": 1.5,
+             **({"dash": list(DESIRED_DASH)} if line.dashed else {})} for line in lines]
+        self.handle = gui.add_uplot(
+            self._data(), tuple(series), title=title, height=CHART_HEIGHT_PX,
+            scales={"x": {"time": False}}, legend={"show": True})
+        self.updates = 0  # how often data was sent (tests)
+
+    def append(self, snap: Snapshot) -> None:
+        if self._t and snap.t < self._t[-1]:  # a reset: start over
+            self._t.clear()
+            self._values.clear()
+        if self._t and snap.t == self._t[-1]:
+            return
+        self._t.append(snap.t)
+        self._values.append(tuple(line.value(snap) for line in self.lines))
+        while self._t and self._t[0] < snap.t - PLOT_WINDOW_S:
+            self._t.popleft()
+            self._values.popleft()
+
+    def _data(self) -> tuple[np.ndarray, ...]:
+        if not self._t:
+            return tuple(np.zeros(1) for _ in range(len(self.lines) + 1))
+        values = np.array(self._values, dtype=float).reshape(len(self._t), -1)
+        return (np.array(self._t), *(values[:, i] for i in range(len(self.lines))))
+
+    def flush(self) -> None:
+        self.handle.data = self._data()
+        self.updates += 1
+
+
+class PlotsPanel:
+    """The Plots tab: every chart of CHARTS, fed by each new snapshot, redrawn at most
+    PLOT_RATE_HZ times a second."""
+
+    def __init__(self, gui: viser.GuiApi) -> None:
+        gui.add_markdown("*The last 5 s of the walk; dashed: what was planned or asked "
+                         "for, solid: what DART did. See Explain for what to watch.*")
+        self.charts = [RollingChart(gui, title, lines) for title, lines in CHARTS]
+        self._last_snapshot: Snapshot | None = None
+        self._last_flush_s = -np.inf
+        self._unsent = False  # samples appended since the last flush
+
+    def update(self, state: RunnerState) -> None:
+        snap = state.snapshot
+        if snap is not self._last_snapshot:
+            self._last_snapshot = snap
+            for chart in self.charts:
+                chart.append(snap)
+            self._unsent = True
+        now = time.perf_counter()
+        if self._unsent and now - self._last_flush_s >= 1.0 / PLOT_RATE_HZ:
+            self._last_flush_s = now
+            self._unsent = False
+            for chart in self.charts:
+                chart.flush()
