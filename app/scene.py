@@ -67,10 +67,13 @@ FORCE_HEAD_RADIUS_M = 0.01
 FORCE_HEAD_LENGTH_M = 0.02
 ACTIVE_CONTACT_FORCE_N = 1.0  # a contact point with less normal force is not drawn
 SUPPORT_FILL_OPACITY = 0.35
-COP_RADIUS_M = 0.014
-ZMP_RADIUS_M = 0.014
-MARKER_FLATTENING = (1.0, 1.0, 0.15)  # ground markers are flat discs
-MARKER_LIFT_M = 0.008  # above the support polygon
+COP_RADIUS_M = 0.02
+ZMP_RADIUS_M = 0.02
+MARKER_LIFT_M = 0.008  # the trail, above the support polygon
+# The centre of pressure and the plan's ZMP lie under the stance foot most of the time:
+# each is drawn as a pin standing on its ground point, a ball at its top above the foot.
+MARKER_PIN_HEIGHT_M = 0.14
+MARKER_PIN_LINE_M = 0.007
 COP_TRAIL_POINTS = 60  # the centre of pressure's trail: its last positions drawn
 TRAIL_LINE_M = 0.003
 # --- ground and camera ---
@@ -81,8 +84,8 @@ GRID_CELL_M = 0.1
 GRID_SECTION_M = 0.5
 GRID_SIZE_M = (6.0, 3.0)
 GRID_CENTRE_M = (1.5, 0.0, 0.0)
-CAMERA_POSITION_M = (0.9, -0.85, 0.62)
-CAMERA_LOOK_AT_M = (0.2, 0.0, 0.32)
+CAMERA_POSITION_M = (0.85, -0.85, 0.95)  # from above the front left: the ground shows
+CAMERA_LOOK_AT_M = (0.2, 0.0, 0.22)
 # A link pose is re-sent when it moved more than this (well below a pixel).
 POSE_TOLERANCE_M = 1e-4
 POSE_TOLERANCE_QUAT = 1e-4  # quaternion component, about 0.01 deg
@@ -254,13 +257,16 @@ class SceneRenderer:
             head_radius=FORCE_HEAD_RADIUS_M, head_length=FORCE_HEAD_LENGTH_M,
             visible=False)
         self._cop = scene.add_icosphere("/zmp/cop", COP_RADIUS_M, COP_RGB,
-                                        scale=MARKER_FLATTENING, cast_shadow=False,
-                                        visible=False)
+                                        cast_shadow=False, visible=False)
+        self._cop_pin = scene.add_line_segments("/zmp/cop_pin", unit_square, COP_RGB,
+                                                thickness=MARKER_PIN_LINE_M, visible=False)
         self._cop_trail = scene.add_line_segments("/zmp/cop_trail", unit_square, COP_RGB,
                                                   thickness=TRAIL_LINE_M, visible=False)
         self._cop_history: list[np.ndarray] = []
         self._zmp_plan = scene.add_icosphere("/zmp/plan", ZMP_RADIUS_M, ZMP_PLAN_RGB,
-                                             scale=MARKER_FLATTENING, cast_shadow=False)
+                                             cast_shadow=False)
+        self._zmp_pin = scene.add_line_segments("/zmp/plan_pin", unit_square, ZMP_PLAN_RGB,
+                                                thickness=MARKER_PIN_LINE_M)
         # What each drawn element shows now (tests compare them with the snapshot).
         self.cone_colors: np.ndarray = np.zeros((0, 3), dtype=np.uint8)  # one per cone
         self.highlighted: dict[str, tuple[int, int, int]] = {}  # joint -> colour
@@ -404,11 +410,11 @@ class SceneRenderer:
             self._cop_history.clear()
         self._t_last = snap.t
         if snap.cop is None or snap.t == 0.0:
-            self._cop.visible = False
+            self._cop.visible = self._cop_pin.visible = False
         else:
             cop = np.array([snap.cop[0], snap.cop[1], MARKER_LIFT_M])
-            self._cop.position = cop
-            self._cop.visible = True
+            self._place_pin(self._cop, self._cop_pin, cop)
+            self._cop.visible = self._cop_pin.visible = True
             self._cop_history.append(cop)
             del self._cop_history[:-COP_TRAIL_POINTS]
         if len(self._cop_history) >= 2:
@@ -417,7 +423,15 @@ class SceneRenderer:
         else:
             self._cop_trail.visible = False
         zmp = snap.zmp_plan
-        self._zmp_plan.position = (float(zmp[0]), float(zmp[1]), MARKER_LIFT_M)
+        self._place_pin(self._zmp_plan, self._zmp_pin,
+                        np.array([float(zmp[0]), float(zmp[1]), 0.0]))
+
+    @staticmethod
+    def _place_pin(ball: viser.IcosphereHandle, pin: viser.LineSegmentsHandle,
+                   ground_m: np.ndarray) -> None:
+        top = np.array([ground_m[0], ground_m[1], MARKER_PIN_HEIGHT_M])
+        ball.position = top
+        pin.points = np.array([[[ground_m[0], ground_m[1], 0.0], top]])
 
     def _draw_limits(self, snap: Snapshot) -> None:
         """Links whose joint is at its torque limit red, at its position limit orange."""

@@ -1,8 +1,11 @@
-"""`python -m app.screenshot OUT.png`: the README picture, reproducibly.
+"""`python -m app.screenshot OUT.png`: the README pictures, reproducibly.
 
 Starts the app in this process, walks until the middle of a chosen swing, pauses, and
 photographs the page with Debian's chromium (headless, software WebGL) through
-Playwright (a test dependency). Example: ``python -m app.screenshot assets/app-screenshot.png``.
+Playwright (a test dependency), once per tab asked for. Examples:
+``python -m app.screenshot assets/app-screenshot.png`` (the Walk tab) and
+``python -m app.screenshot "assets/tab-{tab}.png" --tabs Walk,Gait,Plots`` (one file per
+tab).
 """
 
 from __future__ import annotations
@@ -37,6 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fraction", type=float, default=0.5,
                         help="how far into the single support to stop (0 to 1)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT)
+    parser.add_argument("--tabs", default="Walk",
+                        help="comma-separated tabs to photograph, one file each (OUT then "
+                             "holds {tab}, the tab's name in lower case)")
+    parser.add_argument("--preset", default="classroom", help="parameter set to walk")
     args = parser.parse_args(argv)
     chromium = shutil.which("chromium")
     if chromium is None:
@@ -44,7 +51,11 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     from playwright.sync_api import sync_playwright
 
-    app = TeachingApp(port=args.port)
+    tabs = [t.strip() for t in args.tabs.split(",") if t.strip()]
+    if len(tabs) > 1 and "{tab}" not in args.out:
+        print("error: with several --tabs, OUT must contain {tab}", file=sys.stderr)
+        return 2
+    app = TeachingApp(port=args.port, preset=args.preset)
     app.start()
     try:
         with sync_playwright() as p:
@@ -73,11 +84,15 @@ def main(argv: list[str] | None = None) -> int:
             for close in page.locator(".mantine-Notification-closeButton").all():
                 close.dispatch_event("click")  # the "software WebGL" notice
             time.sleep(DRAW_SETTLE_S)
-            page.screenshot(path=args.out)
+            for tab in tabs:
+                page.get_by_role("tab", name=tab).click()
+                time.sleep(DRAW_SETTLE_S)
+                out = args.out.replace("{tab}", tab.lower())
+                page.screenshot(path=out)
+                print(f"wrote {out}")
             browser.close()
     finally:
         app.stop()
-    print(f"wrote {args.out}")
     return 0
 
 

@@ -19,8 +19,13 @@ from app.runner import RunnerState
 from walking.snapshot import Snapshot
 
 PLOT_WINDOW_S = 5.0  # sim seconds shown
-PLOT_RATE_HZ = 10.0  # chart updates per wall second (well under the 30 Hz bound)
-PLOT_MAX_SAMPLES = 400  # per chart (snapshots arrive at up to 50 Hz)
+# Chart updates per wall second (under the 30 Hz bound). Every update sends each chart's
+# whole window to every browser: at 10 Hz and 400 samples the sim's as-fast real-time
+# factor dropped 11.5% with one browser and 30 browsers got 16.5 scene frames per second
+# instead of 28 (benchmarks/app_bench.py).
+PLOT_RATE_HZ = 5.0
+# Samples kept per chart: the window at the renderer's 30 frames per second.
+PLOT_MAX_SAMPLES = 150
 CHART_HEIGHT_PX = 150
 DESIRED_DASH = (6, 4)  # desired (planned) series are dashed
 # colours (CSS)
@@ -38,18 +43,9 @@ class Line:
     dashed: bool = False
 
 
-def _swing_side(s: Snapshot) -> str | None:
-    return {"ssp_left": "left", "ssp_right": "right"}.get(s.phase)
-
-
-def _swing(axis: int, desired: bool) -> Callable[[Snapshot], float]:
-    """The swinging foot's coordinate (NaN outside single support: a gap in the line)."""
-    def value(s: Snapshot) -> float:
-        side = _swing_side(s)
-        if side is None:
-            return float("nan")
-        return float((s.foot_des if desired else s.feet)[side][axis])
-    return value
+def _foot(side: str, axis: int, desired: bool) -> Callable[[Snapshot], float]:
+    """A foot centre's coordinate, desired or DART's."""
+    return lambda s: float((s.foot_des if desired else s.feet)[side][axis])
 
 
 def _support_bound(axis: int, upper: bool) -> Callable[[Snapshot], float]:
@@ -80,11 +76,16 @@ CHARTS: tuple[tuple[str, tuple[Line, ...]], ...] = (
         Line("x actual", BLACK, lambda s: float(s.com[0])),
         Line("z desired", ORANGE, lambda s: float(s.com_des[2]), True),
         Line("z actual", GREY, lambda s: float(s.com[2])))),
-    ("Swing foot x and z [m]: desired (dashed) vs actual", (
-        Line("x desired", PURPLE, _swing(0, True), True),
-        Line("x actual", BLACK, _swing(0, False)),
-        Line("z desired", ORANGE, _swing(2, True), True),
-        Line("z actual", GREY, _swing(2, False)))),
+    ("Feet height z [m]: the swings, desired (dashed) vs actual", (
+        Line("left desired", BLUE, _foot("left", 2, True), True),
+        Line("left actual", BLUE, _foot("left", 2, False)),
+        Line("right desired", RED, _foot("right", 2, True), True),
+        Line("right actual", RED, _foot("right", 2, False)))),
+    ("Feet forward x [m]: desired (dashed) vs actual", (
+        Line("left desired", BLUE, _foot("left", 0, True), True),
+        Line("left actual", BLUE, _foot("left", 0, False)),
+        Line("right desired", RED, _foot("right", 0, True), True),
+        Line("right actual", RED, _foot("right", 0, False)))),
     ("Vertical force per foot [N]: QP planned (dashed) vs DART measured", (
         Line("left planned", BLUE, _planned_force("left"), True),
         Line("left measured", BLUE, lambda s: s.force_z_n["left"]),
@@ -104,6 +105,23 @@ CHARTS: tuple[tuple[str, tuple[Line, ...]], ...] = (
         Line("solve time", BLACK, lambda s: s.qp.solve_time_us),
         Line("iterations x 10", ORANGE, lambda s: 10.0 * s.qp.iterations))),
 )
+
+
+def _held(values: np.ndarray) -> np.ndarray:
+    """Each column with its missing samples (NaN: no contact, no centre of pressure) holding
+    the last known value (the first known one before it; 0 if none): uPlot draws NaN as a
+    line to nowhere, not as a gap."""
+    out = values.copy()
+    for j in range(out.shape[1]):
+        column = out[:, j]
+        known = np.flatnonzero(np.isfinite(column))
+        if len(known) == 0:
+            column[:] = 0.0
+            continue
+        index = np.maximum.accumulate(np.where(np.isfinite(column), np.arange(len(column)), 0))
+        index[: known[0]] = known[0]
+        out[:, j] = column[index]
+    return out
 
 
 class RollingChart:
@@ -138,7 +156,7 @@ class RollingChart:
     def _data(self) -> tuple[np.ndarray, ...]:
         if not self._t:
             return tuple(np.zeros(1) for _ in range(len(self.lines) + 1))
-        values = np.array(self._values, dtype=float).reshape(len(self._t), -1)
+        values = _held(np.array(self._values, dtype=float).reshape(len(self._t), -1))
         return (np.array(self._t), *(values[:, i] for i in range(len(self.lines))))
 
     def flush(self) -> None:
