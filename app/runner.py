@@ -644,7 +644,7 @@ def compute_plan_lesson(params: WalkParams) -> PlanLesson:
     apex swing_height, T_SSP) under both mid-point rules. Runs in the sim process."""
     from walking.feasibility import check_feasibility
     from walking.params import SWING_RULES
-    from walking.trajectories import swing_trajectory
+    from walking.trajectories import mid_walk_swing
 
     steps = max(1, min(PLAN_CHECK_MAX_STEPS, math.ceil(params.distance / params.step_length)))
     report = check_feasibility(params.replace(distance=min(params.distance,
@@ -670,14 +670,10 @@ def compute_plan_lesson(params: WalkParams) -> PlanLesson:
          f"{swing.max_vertical_force_n:.0f} N; {swing.worst_joint} "
          f"{swing.worst_joint_torque_nm:.0f} of {swing.worst_joint_limit_nm:.0f} N m"),
     )
-    p0 = np.array([0.0, -params.spread, 0.0])
-    p1 = np.array([2 * params.step_length, -params.spread, 0.0])
-    ts = np.linspace(0.0, params.t_ssp, PLAN_SWING_SAMPLES)
     curves = {}
     for rule in SWING_RULES:
-        traj = swing_trajectory(p0, p1, params.swing_height, params.t_ssp, rule)
-        refs = [traj.evaluate(t) for t in ts]
-        curves[rule] = (np.array([r.position for r in refs]),
-                        np.array([r.velocity for r in refs]),
-                        np.array([r.acceleration for r in refs]))
+        ts, position, velocity, acceleration = mid_walk_swing(
+            params.step_length, params.spread, params.swing_height, params.t_ssp, rule,
+            PLAN_SWING_SAMPLES)
+        curves[rule] = (position, velocity, acceleration)
     return PlanLesson(_gait(params), report.feasible, checks, ts, curves, params.swing_rule)

@@ -32,6 +32,9 @@ def joints_csv_columns(joint_names: tuple[str, ...]) -> list[str]:
             + [f"tau_{n}" for n in joint_names])
 
 
+SWING_FIGURE_SAMPLES = 400  # points of each swing figure's curves
+
+
 def log_arrays(walker: Walker) -> dict[str, np.ndarray]:
     return walker.log.arrays()
 
@@ -181,20 +184,15 @@ def write_plots(walker: Walker, out_dir: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from walking.trajectories import swing_trajectory
+    from walking.params import SWING_RULES
+    from walking.trajectories import mid_walk_swing
 
     p = walker.params
     written = []
-    # Swing trajectory for both rules (a first full step: 2 x step_length forward).
-    p0 = np.array([0.0, -p.spread, 0.0])
-    p1 = np.array([2 * p.step_length, -p.spread, 0.0])
-    ts = np.linspace(0.0, p.t_ssp, 400)
-    for rule in ("finite-difference", "continuous-acceleration"):
-        traj = swing_trajectory(p0, p1, p.swing_height, p.t_ssp, rule)
-        refs = [traj.evaluate(t) for t in ts]
-        pos = np.array([r.position for r in refs])
-        vel = np.array([r.velocity for r in refs])
-        acc = np.array([r.acceleration for r in refs])
+    # Swing trajectory for both rules (a full step mid-walk: 2 x step_length forward).
+    for rule in SWING_RULES:
+        ts, pos, vel, acc = mid_walk_swing(p.step_length, p.spread, p.swing_height, p.t_ssp,
+                                           rule, SWING_FIGURE_SAMPLES)
         fig = plt.figure(figsize=(13, 4))
         ax = fig.add_subplot(1, 3, 1, projection="3d")
         ax.plot(pos[:, 0], pos[:, 1], pos[:, 2])

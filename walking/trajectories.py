@@ -94,6 +94,21 @@ def swing_trajectory(p0_world_m: np.ndarray, p1_world_m: np.ndarray, swing_heigh
                            CubicHermite(pm, vm, p1, zero, half))
 
 
+def mid_walk_swing(step_length_m: float, spread_m: float, swing_height_m: float,
+                   t_ssp_s: float, rule: str, samples: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One swing as in mid-walk (the right foot 2 x step_length forward, apex
+    swing_height_m, over t_ssp_s) under `rule`, sampled at `samples` times: (t, position,
+    velocity, acceleration), the last three (samples, 3). The method's figure of a rule."""
+    traj = swing_trajectory(np.array([0.0, -spread_m, 0.0]),
+                            np.array([2.0 * step_length_m, -spread_m, 0.0]), swing_height_m,
+                            t_ssp_s, rule)
+    ts = np.linspace(0.0, t_ssp_s, samples)
+    refs = [traj.evaluate(t) for t in ts]
+    return (ts, np.array([r.position for r in refs]), np.array([r.velocity for r in refs]),
+            np.array([r.acceleration for r in refs]))
+
+
 def phase_trajectories(phase_kind: str, duration_s: float, support_side: str | None,
                        swing_side: str | None, swing_target_world_m: np.ndarray | None,
                        com_start_world_m: np.ndarray, com_hold_world_m: np.ndarray | None,
