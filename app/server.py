@@ -276,7 +276,7 @@ class TeachingApp:
     def _show_role(self, client: viser.ClientHandle) -> None:
         """Teacher mode: tell each client, in its own panel, whether it controls."""
         if self.gate.role(client.client_id) is Role.WATCHER:
-            text = ("### 👁 You are watching\nThe teacher controls the simulation: the "
+            text = ("### You are watching (teacher mode)\nThe teacher controls the simulation: the "
                     "buttons and sliders here are the teacher's, and what you change is not "
                     "applied. The tabs, the plots and the camera are yours.")
         else:
