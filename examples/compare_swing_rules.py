@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from walking.presets import PRESETS  # noqa: E402
 from walking.report import compute_metrics  # noqa: E402
-from walking.trajectories import swing_trajectory  # noqa: E402
+from walking.trajectories import mid_walk_swing  # noqa: E402
 from walking.walker import Walker  # noqa: E402
 
 RULES = ("finite-difference", "continuous-acceleration")
@@ -26,11 +26,9 @@ RULES = ("finite-difference", "continuous-acceleration")
 
 def peak_planned_acceleration(params, rule: str) -> float:
     """Peak |acceleration| of one full swing (2 x step_length) [m/s^2]."""
-    p0 = np.array([0.0, -params.spread, 0.0])
-    p1 = np.array([2 * params.step_length, -params.spread, 0.0])
-    traj = swing_trajectory(p0, p1, params.swing_height, params.t_ssp, rule)
-    ts = np.linspace(0.0, params.t_ssp, 201)
-    return max(float(np.linalg.norm(traj.evaluate(t).acceleration)) for t in ts)
+    _, _, _, acceleration = mid_walk_swing(params.step_length, params.spread,
+                                           params.swing_height, params.t_ssp, rule, 201)
+    return float(np.linalg.norm(acceleration, axis=1).max())
 
 
 def main() -> int:

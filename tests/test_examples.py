@@ -35,3 +35,21 @@ def test_sweep_step_length():
 def test_sweep_rejects_bad_length():
     res = run(EXAMPLES / "sweep_step_length.py", "--lengths", "9")
     assert res.returncode == 2 and "step_length" in res.stderr
+
+
+def test_custom_task_raises_the_arm_while_walking():
+    res = run(EXAMPLES / "custom_task.py", "--distance", "0.15")
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "target -0.800 rad" in res.stdout and "walk: walked" in res.stdout
+    assert "tick median with the task" in res.stdout
+
+
+def test_custom_task_beyond_the_joint_range_is_not_reached():
+    """A target past l_shoulder_pitch's upper limit (0.087 rad): the joint limits hold the
+    arm at the limit, and the example says it did not get there (exit 1)."""
+    import re
+
+    res = run(EXAMPLES / "custom_task.py", "--target", "2.0", "--distance", "0.05")
+    assert res.returncode == 1, res.stdout + res.stderr
+    end = float(re.search(r"at the end ([+-][0-9.]+) rad", res.stdout).group(1))
+    assert end <= 0.087 + 0.001

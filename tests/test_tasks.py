@@ -6,8 +6,10 @@ import pytest
 
 from tests.conftest import random_state
 from walking.contacts import contact_points_local
+from walking.errors import ModelError, TaskError
 from walking.kinematics import Kinematics
-from walking.tasks import critically_damped_kd
+from walking.model import joint_index
+from walking.tasks import Task, TaskRows, critically_damped_kd
 
 H = 1e-6
 
@@ -71,3 +73,79 @@ def test_mass_matrix_symmetric_and_matches_crba(robot, rng):
 def test_critical_damping(kp):
     kd = critically_damped_kd(kp)
     assert kd * kd == pytest.approx(4 * kp)
+
+
+# ---------------------------------------------------------------- tasks of one's own
+class _Rows(Task):
+    def __init__(self, rows, name="mine"):
+        self.name, self._rows = name, rows
+
+    def rows(self, kin):
+        return self._rows
+
+
+@pytest.fixture(scope="module")
+def walker_tasks():
+    from walking.presets import PRESETS
+    from walking.walker import Walker
+
+    return Walker(PRESETS["classroom"].replace(distance=0.0), log=False)
+
+
+@pytest.mark.parametrize("rows, message", [
+    (TaskRows(np.zeros((1, 34)), np.zeros(1), 1.0), "jacobian has shape (1, 34)"),
+    (TaskRows(np.zeros(35), np.zeros(1), 1.0), "jacobian has shape (35,)"),
+    (TaskRows(np.zeros((2, 35)), np.zeros(1), 1.0), "acceleration has 1 rows"),
+    (TaskRows(np.zeros((1, 35)), np.array([np.nan]), 1.0), "NaN or inf"),
+    (TaskRows(np.zeros((1, 35)), np.zeros(1), -1.0), "weight -1.0"),
+    (TaskRows(np.zeros((1, 35)), np.zeros(1), float("nan")), "weight nan"),
+    ((np.zeros((1, 35)), np.zeros(1)), "expected TaskRows"),
+])
+def test_a_wrong_task_gets_one_clear_line(walker_tasks, rows, message):
+    w = walker_tasks
+    w.extra_tasks = (_Rows(rows),)
+    w._extra_rows = (0,)
+    try:
+        with pytest.raises(TaskError) as err:
+            w.tick()
+    finally:
+        w.extra_tasks, w._extra_rows = (), ()
+    text = str(err.value)
+    assert message in text and "'mine'" in text and "\n" not in text
+
+
+def test_a_task_without_rows_is_refused_at_once():
+    from walking.presets import PRESETS
+    from walking.walker import Walker
+
+    with pytest.raises(TaskError, match="has no rows"):
+        Walker(PRESETS["classroom"], extra_tasks=[object()])
+
+
+def test_an_unknown_joint_name_lists_the_joints(robot):
+    with pytest.raises(ModelError, match="does not exist. Available: .*l_shoulder_pitch"):
+        joint_index(robot, "l_shoulder_pich")
+
+
+def test_an_extra_task_enters_the_qp_and_its_residual_is_reported(walker_tasks):
+    """A task asking l_shoulder_pitch for 100 rad/s^2 moves the QP's dv toward it (it does
+    not without the task), and the QP panel's residuals name it."""
+    w = walker_tasks
+    w.reset()
+    j = joint_index(w.robot, "l_shoulder_pitch")
+    J = np.zeros((1, w.robot.nv))
+    J[0, 6 + j] = 1.0
+    w.tick()
+    without = w._last_solution.dv[6 + j]
+    w.reset()
+    w.extra_tasks, w._extra_rows = (_Rows(TaskRows(J, np.array([100.0]), 10.0), "push"),), (0,)
+    try:
+        w.tick()
+        with_task = w._last_solution.dv[6 + j]
+        residuals = w.snapshot().qp.residuals
+    finally:
+        w.extra_tasks, w._extra_rows = (), ()
+        w.reset()
+    assert abs(without) < 5.0 and with_task > 50.0
+    assert "push" in residuals and residuals["push"] == pytest.approx(
+        10.0 * (with_task - 100.0) ** 2, rel=1e-6)

@@ -25,3 +25,7 @@ class QPError(WalkingError):
     def __init__(self, status: str, message: str = "") -> None:
         super().__init__(f"QP failed: {status}{': ' + message if message else ''}")
         self.status = status
+
+
+class TaskError(WalkingError):
+    """A task of one's own (walking.tasks.Task) returned rows the QP cannot take."""

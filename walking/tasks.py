@@ -12,11 +12,13 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from walking import kernels
+from walking.errors import TaskError
 from walking.kinematics import Kinematics, walking_frame_ids
 from walking.model import NQ_BASE, NV_BASE
 from walking.trajectories import Reference
@@ -221,3 +223,64 @@ class WalkingTasks:
             kin.q[NQ_BASE:], kin.v, self._kp, self._kd, self.jacobian, self.error,
             self.target)
         return self.stack
+
+
+# --------------------------------------------------------------------------- your own tasks
+class TaskRows(NamedTuple):
+    """A task's rows at one state: the QP adds weight * ||jacobian dv - acceleration||^2."""
+
+    jacobian: np.ndarray  # (m, nv): J, rows of the velocity the task controls
+    acceleration: np.ndarray  # (m,): what J dv should be, a_des - J_dot v
+    weight: float
+
+
+class Task:
+    """A task of your own, added to the walker's QP beside its own tasks:
+    ``Walker(params, extra_tasks=[MyTask(...)])``.
+
+    Subclass it and define `rows(kin)`: given the kinematics at DART's state this tick
+    (`kin.q`, `kin.v`, `kin.position(frame_id)`, `kin.jacobian(frame_id)`, ...), return
+    TaskRows. `name` names the task in errors and in the app's QP panel.
+    """
+
+    name = "task"
+
+    def rows(self, kin: Kinematics) -> TaskRows:
+        raise NotImplementedError(f"{type(self).__name__}.rows(kin) must return TaskRows")
+
+
+def checked_rows(task: Task, kin: Kinematics) -> TaskRows:
+    """`task.rows(kin)`, or a TaskError in one line saying what is wrong with them."""
+    rows = task.rows(kin)
+    name = getattr(task, "name", type(task).__name__)
+    if not isinstance(rows, tuple) or len(rows) != 3:
+        raise TaskError(f"task {name!r}: rows(kin) returned {type(rows).__name__}, expected "
+                        "TaskRows(jacobian, acceleration, weight)")
+    jacobian = np.asarray(rows[0], dtype=float)
+    acceleration = np.asarray(rows[1], dtype=float).reshape(-1)
+    weight = rows[2]
+    nv = kin.robot.nv
+    if jacobian.ndim != 2 or jacobian.shape[1] != nv or jacobian.shape[0] == 0:
+        raise TaskError(f"task {name!r}: jacobian has shape {jacobian.shape}, expected "
+                        f"(m, {nv}) with m >= 1 (one column per velocity: 6 base, then the "
+                        "joints)")
+    if acceleration.shape[0] != jacobian.shape[0]:
+        raise TaskError(f"task {name!r}: acceleration has {acceleration.shape[0]} rows, "
+                        f"the jacobian {jacobian.shape[0]}")
+    if isinstance(weight, bool) or not isinstance(weight, (int, float, np.floating)) \
+            or not np.isfinite(weight) or weight < 0:
+        raise TaskError(f"task {name!r}: weight {weight!r} must be a finite number >= 0")
+    if not (np.isfinite(jacobian).all() and np.isfinite(acceleration).all()):
+        raise TaskError(f"task {name!r}: NaN or inf in its jacobian or acceleration")
+    return TaskRows(jacobian, acceleration, float(weight))
+
+
+def stack_with_tasks(stack: TaskStack, rows: list[TaskRows]) -> TaskStack:
+    """`stack` with the rows of further tasks below it (a new stack)."""
+    if not rows:
+        return stack
+    return TaskStack(
+        np.vstack([stack.jacobian, *(r.jacobian for r in rows)]),
+        np.concatenate([stack.target, *(r.acceleration for r in rows)]),
+        np.concatenate([stack.sqrt_weight,
+                        *(np.full(len(r.acceleration), np.sqrt(r.weight)) for r in rows)]))

@@ -14,7 +14,7 @@ import numpy as np
 from walking import kernels
 from walking import model as M
 from walking.contacts import pyramid_mu
-from walking.errors import ParameterError, QPError, WalkingError
+from walking.errors import ParameterError, QPError, TaskError, WalkingError
 from walking.footsteps import (
     FIRST_SWING_SIDE,
     generate_footsteps,
@@ -44,14 +44,16 @@ from walking.sim import GRAVITY_M_S2, NON_FOOT_BODIES, DartSim
 from walking.snapshot import Snapshot
 from walking.splines import CubicHermite
 from walking.tasks import (
-    TASK_NAMES,
+    Task,
     TaskStack,
     TaskTerm,
     WalkingTasks,
+    checked_rows,
     com_task,
     orientation_task,
     pose_task,
     posture_task,
+    stack_with_tasks,
 )
 from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
 
@@ -124,14 +126,22 @@ class Walker:
     """iCub walking in DART under the whole-body QP."""
 
     def __init__(self, params: WalkParams | None = None, log: bool = True,
-                 eliminate_torques: bool = True, history_ticks: int | None = None) -> None:
+                 eliminate_torques: bool = True, history_ticks: int | None = None,
+                 extra_tasks: list[Task] | tuple[Task, ...] = ()) -> None:
         """Args:
             params: the walk's parameters (defaults: the method's, i.e. the seed preset).
             log: record every tick (walking.recorder) for metrics, CSV and plots.
             eliminate_torques: solve the reduced QP (same solution, faster; walking.qp).
             history_ticks: keep only this many ticks of timing history (long runs, the
                 app); None keeps all.
+            extra_tasks: tasks of your own (walking.tasks.Task), added to the QP's
+                objective at every tick beside the walker's own.
         """
+        for task in extra_tasks:
+            if not callable(getattr(task, "rows", None)):
+                raise TaskError(f"extra task {task!r} has no rows(kin) method (subclass "
+                                "walking.tasks.Task)")
+        self.extra_tasks = tuple(extra_tasks)
         self._history_ticks = history_ticks
         self.robot = M.load_robot_model()
         self.params = params or WalkParams()
@@ -189,6 +199,8 @@ class Walker:
         self.stats = WalkStats(self.robot.na, self._history_ticks)
         self.log = Recorder(self.robot.na)
         self._last_solution: QPSolution | None = None
+        self._task_stack: TaskStack | None = None  # the tasks of the last tick's QP
+        self._extra_rows = tuple(0 for _ in self.extra_tasks)  # rows of each extra task
         # The last tick's QP status code, solve time [us] and iterations (for snapshots).
         self._qp_tick: tuple[int, float, int] = (STATUS_CODE["NOT_RUN"], float("nan"), 0)
         self._hold_ticks = 0
@@ -489,6 +501,11 @@ class Walker:
         refs = self._fill_reference_rows()
         tasks = self.tasks.update_rows(refs, self._rotations_desired, self.q0, self._gains(),
                                        self._weights())
+        if self.extra_tasks:
+            extra = [checked_rows(task, kin) for task in self.extra_tasks]
+            self._extra_rows = tuple(len(rows.acceleration) for rows in extra)
+            tasks = stack_with_tasks(tasks, extra)
+        self._task_stack = tasks
         t2 = clock()
         sol = self._solve(tasks)
         t3 = clock()
@@ -630,14 +647,19 @@ def qp_view(w: Walker) -> QPView:
     qp = w._qp_now
     sol = w._last_solution
     planned: dict[str, float] = {}
-    residuals = {name: float("nan") for name in TASK_NAMES}
-    if sol is not None:
+    blocks = dict(w.tasks.blocks)
+    row = w.tasks.jacobian.shape[0]
+    stack = w._task_stack
+    for task, m in zip(w.extra_tasks, w._extra_rows, strict=True):  # after the walker's own
+        blocks[getattr(task, "name", type(task).__name__)] = slice(row, row + m)
+        row += m
+    residuals = {name: float("nan") for name in blocks}
+    if sol is not None and stack is not None:
         forces = sol.forces_n.reshape(len(qp.contact_sides), -1, 3)
         planned = {side: float(forces[i, :, 2].sum())
                    for i, side in enumerate(qp.contact_sides)}
-        stack = w.tasks.stack
         residuals = task_residuals(stack.jacobian, stack.target, stack.sqrt_weight, sol.dv,
-                                   w.tasks.blocks)
+                                   blocks)
     return QPView(QP_STATUSES[status_code], int(iterations), float(solve_us),
                   qp.contact_sides, residuals, qp.active_constraints(), qp.rows_by_kind(),
                   planned)
