@@ -7,6 +7,10 @@ import viser
 
 from app.scene import FORCE_SCALE_M_PER_N, SLIP_COLORMAP
 
+SLIP_COLOR_NAMES = ("cyan", "yellow", "red")  # SLIP_COLORMAP's colours, in words
+_SCALE = ", ".join(f"{name} at {ratio:g}" for (ratio, _), name
+                   in zip(SLIP_COLORMAP, SLIP_COLOR_NAMES, strict=True))
+
 NOTES: tuple[tuple[str, str], ...] = (
     ("The robot", "iCub's real meshes, posed from DART's state every frame. A link turns "
      "**red** while its joint's torque is at the motor's limit, **orange** while the joint "
@@ -20,18 +24,18 @@ NOTES: tuple[tuple[str, str], ...] = (
      "its ground projection; purple: where the plan wants it now, and the plan's path for "
      "this phase. With the method's offset the disc leaves the green polygon: the walk then "
      "relies on dynamics, not on static balance."),
-    ("Plan's ZMP (dark orange disc)", "Where the ground force must act for the CoM to follow "
+    ("Plan's ZMP (dark orange pin)", "Where the ground force must act for the CoM to follow "
      "its plan, on the cart-table model: p = c - (c_z / g) c_ddot. A plan that accelerates "
      "the CoM hard pushes this point far outside the feet: then no controller can follow "
      "the plan exactly. Try a short T_DSP and watch it fly off."),
-    ("Centre of pressure (teal disc and trail)", "Where DART's contact forces act on average: "
-     "p = sum f_z,i p_i / sum f_z,i over the contact points. It can never leave the support "
-     "polygon; when the plan's ZMP is outside, the controller deviates and the CoM error "
-     "grows (Plots)."),
+    ("Centre of pressure (teal pin, its trail on the ground)", "Where DART's contact "
+     "forces act on average: p = sum f_z,i p_i / sum f_z,i over the contact points. It "
+     "can never leave the support polygon; when the plan's ZMP is outside, the controller "
+     "deviates and the CoM error grows (Plots)."),
     ("Friction pyramids", "The QP's linearized cones at the loaded corners (inner: mu / "
      "sqrt 2, outer: mu). Colour: |f_t| / (mu f_n) of the force DART measures there, with "
-     f"the QP's mu: {', '.join(f'{r:g} {c}' for r, c in SLIP_COLORMAP)} (RGB). Near 1 the "
-     "corner asks for all the friction the controller allows."),
+     f"the QP's mu: {_SCALE} and above. Near 1 the corner asks for all the friction the "
+     "controller allows."),
     ("Contact forces (magenta arrows)", "DART's force at each contact point, "
      f"{FORCE_SCALE_M_PER_N * 100:g} m per 100 N."),
     ("Plots", "Dashed: planned or asked for; solid: what happened in DART. The vertical "
