@@ -53,6 +53,7 @@ SUPPORT_LINE_M = 0.006
 CURVE_LINE_M = 0.005
 CONE_LINE_M = 0.0025
 CONE_HEIGHT_M = 0.06
+CONE_SEGMENTS = 8  # lines drawn per pyramid: its 4 edges and the 4 sides of its rim
 COM_RADIUS_M = 0.025
 COM_DESIRED_RADIUS_M = 0.012
 COM_GROUND_RADIUS_M = 0.015
@@ -136,7 +137,7 @@ def polyline_segments(points: np.ndarray, closed: bool = False) -> np.ndarray:
 def friction_cone_segments(apexes_world_m: np.ndarray, mu_tilde: float,
                            height_m: float = CONE_HEIGHT_M) -> np.ndarray:
     """Line segments of one linearized friction pyramid per apex: 4 edges and the 4
-    sides of the rim at `height_m` (8 segments per apex), (8 k, 2, 3)."""
+    sides of the rim at `height_m` (CONE_SEGMENTS per apex), (CONE_SEGMENTS k, 2, 3)."""
     edges = cone_edges_world(mu_tilde, height_m)  # (4, 3), opening along +z
     segments = []
     for apex in apexes_world_m:
@@ -272,7 +273,6 @@ class SceneRenderer:
         self.highlighted: dict[str, tuple[int, int, int]] = {}  # joint -> colour
         self._mesh_colors = [mesh.color_rgb for mesh in meshes.meshes]
         self._highlighted_meshes: set[int] = set()
-        self._t_last = -1.0
         self.drawn_t = -1.0  # sim time of the snapshot drawn last
 
     def set_robot_opacity(self, opacity: float) -> None:
@@ -394,10 +394,11 @@ class SceneRenderer:
             self._forces.visible = False
             return
         self._cones.points = friction_cone_segments(points[active], snap.mu_tilde)
-        ratios = np.asarray(snap.slip_ratio, float).reshape(-1)
-        ratios = ratios[active] if len(ratios) == len(active) else np.zeros(active.sum())
+        ratios = np.asarray(snap.slip_ratio, float)[active]  # one per contact point
         self.cone_colors = np.array([slip_color(r) for r in ratios], dtype=np.uint8)
-        self._cones.colors = np.repeat(self.cone_colors, 8 * 2, axis=0).reshape(-1, 2, 3)
+        # every segment of a pyramid, both of its ends, the pyramid's colour
+        self._cones.colors = np.repeat(self.cone_colors, CONE_SEGMENTS * 2,
+                                       axis=0).reshape(-1, 2, 3)
         self._cones.visible = True
         tips = points[active] + FORCE_SCALE_M_PER_N * forces[active]
         self._forces.points = np.stack([points[active], tips], axis=1)
@@ -406,9 +407,8 @@ class SceneRenderer:
 
     def _draw_zmp(self, snap: Snapshot) -> None:
         """The centre of pressure (DART) with a short trail, and the plan's ZMP."""
-        if snap.t < self._t_last:  # a reset: the trail starts anew
+        if snap.t < self.drawn_t:  # a reset: the trail starts anew
             self._cop_history.clear()
-        self._t_last = snap.t
         if snap.cop is None or snap.t == 0.0:
             self._cop.visible = self._cop_pin.visible = False
         else:

@@ -89,7 +89,6 @@ TABS = (("Walk", ()), ("Gait", ("gait", "contact")), ("Controller", ("weights", 
         ("QP", ()), ("Plots", ()), ("Plan", ()), ("Explain", ()))
 GROUPS_EXPANDED = ("gait", "contact", "weights")  # the others start folded
 # --- parameter controls ---
-GROUP_ORDER = ("gait", "contact", "weights", "gains", "sim")
 GROUP_TITLES = {"gait": "Gait", "contact": "Contact and friction", "weights": "Task weights",
                 "gains": "Task gains", "sim": "Simulation model"}
 SLIDER_GROUPS = ("gait", "contact", "sim")  # other float groups get number boxes

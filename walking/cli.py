@@ -110,16 +110,12 @@ def main(argv: list[str] | None = None) -> int:
     walker.run(args.max_time)
     wall = time.perf_counter() - start
     metrics = report.compute_metrics(walker, wall, feasibility)
-    outcome = walker.outcome
-    when = walker.outcome_time_s
+    outcome, reason, when = walker.outcome, walker.outcome_reason, walker.outcome_time_s
+    at = f"t = {when:.3f} s" if when is not None else ""
     status = {"walked": "walked and ended standing",
-              "fell": f"FELL at t = {when} s ({walker.outcome_reason})",
-              "fault": f"FAULT at t = {when} s: the controller stopped the walk "
-                       f"({walker.outcome_reason})",
-              "stopped": f"STOPPED at t = {when} s ({walker.outcome_reason}) before the walk "
-                         "ended"}[outcome]
-    if when is not None:
-        status = status.replace(f"t = {when} s", f"t = {when:.3f} s")
+              "fell": f"FELL at {at} ({reason})",
+              "fault": f"FAULT at {at}: the controller stopped the walk ({reason})",
+              "stopped": f"STOPPED at {at} ({reason}) before the walk ended"}[outcome]
     print(f"preset {args.preset}: {status}")
     missed = metrics["missed_touchdowns"]
     print(f"  steps {metrics['steps_completed']}/{metrics['steps_planned']} landed"

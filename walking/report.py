@@ -61,7 +61,8 @@ def compute_metrics(walker: Walker, wall_time_s: float,
         swing_err[s] = rms(arr[s][mask], arr[f"{s}_des"][mask]) if mask.any() else float("nan")
     com = arr["com"]
     sim_time = walker.time_s
-    joints = joint_metrics(walker, arr)
+    beyond = violation_rad(arr["q_joints"], robot.lower_position_rad, robot.upper_position_rad)
+    joints = joint_metrics(walker, arr, beyond)
     return {
         "outcome": walker.outcome or "running",
         "outcome_reason": walker.outcome_reason,
@@ -99,8 +100,7 @@ def compute_metrics(walker: Walker, wall_time_s: float,
         "torque_limit_nm": dict(zip(names, robot.effort_limit_nm.tolist(), strict=True)),
         # ticks with any joint more than JOINT_LIMIT_TOLERANCE_RAD beyond its range
         "joint_limit_violation_ticks": int(np.count_nonzero(
-            (violation_rad(arr["q_joints"], robot.lower_position_rad,
-                           robot.upper_position_rad) > JOINT_LIMIT_TOLERANCE_RAD).any(axis=1))),
+            (beyond > JOINT_LIMIT_TOLERANCE_RAD).any(axis=1))),
         "joint_limit_tolerance_rad": JOINT_LIMIT_TOLERANCE_RAD,
         "joints": joints,
         "feasibility": feasibility.to_dict() if feasibility is not None else None,
@@ -108,17 +108,17 @@ def compute_metrics(walker: Walker, wall_time_s: float,
     }
 
 
-def joint_metrics(walker: Walker, arr: dict[str, np.ndarray]) -> dict[str, dict[str, Any]]:
+def joint_metrics(walker: Walker, arr: dict[str, np.ndarray], beyond: np.ndarray
+                  ) -> dict[str, dict[str, Any]]:
     """Per actuated joint: its range and the positions reached (DART's state), the peak
     speed and its limit, the QP's peak |tau| before clipping and the applied peak, the
     torque limit, and the ticks spent more than JOINT_LIMIT_TOLERANCE_RAD beyond the
-    range."""
+    range (`beyond`: violation_rad of the logged positions, (ticks, na))."""
     robot, stats = walker.robot, walker.stats
     q, dq, tau = arr["q_joints"], arr["dq_joints"], arr["tau"]
-    beyond = violation_rad(q, robot.lower_position_rad, robot.upper_position_rad)
+    ticks = len(q) > 0
     out = {}
     for j, name in enumerate(robot.joint_names):
-        ticks = len(q) > 0
         out[name] = {
             "lower_rad": float(robot.lower_position_rad[j]),
             "upper_rad": float(robot.upper_position_rad[j]),

@@ -92,9 +92,6 @@ _SOLVED_CODE = STATUS_CODE["SOLVED"]
 _HELD_CODE = STATUS_CODE["HELD"]
 
 
-# How a walk ended (Walker.outcome): "" while it runs.
-OUTCOMES = ("walked", "fell", "fault", "stopped")
-
 STAGES = ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",
           "torques_and_log", "sim_step")
 
@@ -243,7 +240,7 @@ class Walker:
 
     @property
     def outcome(self) -> str:
-        """How the walk ended, one of OUTCOMES, or "" while it goes on: "walked" (standing at
+        """How the walk ended, or "" while it goes on: "walked" (standing at
         the end), "fell", "fault" (the controller stopped it) or "stopped" (run()'s time
         limit came first)."""
         if self.fell:
@@ -518,16 +515,15 @@ class Walker:
                 return
             tau = self._last_solution.tau_nm
             status, solve_us, iters = _HELD_CODE, float("nan"), 0
-            self._qp_tick = (status, solve_us, iters)
         else:
             self._hold_ticks = 0
             self._last_solution = sol
             tau = sol.tau_nm
             status, solve_us, iters = _SOLVED_CODE, sol.solve_time_us, sol.iterations
-            self._qp_tick = (status, solve_us, iters)
             stats.qp_solve_us.append(solve_us)
             stats.qp_update_us.append(sol.update_time_us)
             stats.qp_iterations.append(iters)
+        self._qp_tick = (status, solve_us, iters)
         tau = kernels.limit_torques(tau, self.robot.effort_limit_nm, self.params.torque_limits,
                                     stats.peak_tau_nm)
         if self._log_enabled:
