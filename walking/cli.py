@@ -8,15 +8,19 @@ its range and exits with code 2. The exit code says how the walk ended (EXIT_COD
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import time
 from dataclasses import fields
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from walking.errors import ParameterError
 from walking.params import WalkParams
 from walking.presets import PRESETS, preset
+
+if TYPE_CHECKING:
+    from walking.walker import Walker
 
 EXIT_USAGE = 2
 # Walker.outcome -> exit code. "stopped": --max-time ended the run before the walk did.
@@ -53,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--max-time", type=float, default=None,
                         help="stop after this much simulated time [s] (default: plan + 3 s)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--no-replay", action="store_true",
+                        help="skip replay.html (the walk to play in a browser, offline)")
     parser.add_argument("--no-feasibility", action="store_true",
                         help="skip the inverse-dynamics feasibility check before the walk")
     groups: dict[str, argparse._ArgumentGroup] = {}
@@ -83,6 +89,19 @@ def params_from_args(args: argparse.Namespace) -> WalkParams:
     except ParameterError as err:
         name = str(err).split(" ", 1)[0]
         raise ParameterError(f"{flag_name(name)}: {err}") from None
+
+
+def write_replay(walker: Walker, out: Path) -> None:
+    """replay.html in `out` (app.replay, drawn with viser; imported only here). A missing
+    or broken viser, or any failure to draw, is one warning line: the run's other results
+    stand."""
+    try:
+        # By name: walking/ is type-checked on its own, without the app it does not use
+        # otherwise (mypy follows a plain import into app/).
+        replay = importlib.import_module("app.replay")
+        replay.write_replay(walker, out / replay.REPLAY_FILE)
+    except Exception as err:  # noqa: BLE001 -- the replay is an extra, the run is not
+        sys.stderr.write(f"warning: no replay written: {err!r}\n")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -139,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
         report.write_metrics(metrics, out / "metrics.json")
         report.write_csv(walker, out / "trajectory.csv")
         report.write_joints_csv(walker, out / "joints.csv")
+        if not args.no_replay:
+            write_replay(walker, out)
         if not args.no_plots:
             report.write_plots(walker, out)
         print(f"  results in {out}/")

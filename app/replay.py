@@ -1,0 +1,324 @@
+"""replay.html: one file that plays a walk in a browser, with no Python and no network.
+
+A replay is drawn from the walker's per-tick log (walking.recorder: DART's state each
+tick), subsampled to FRAME_RATE_HZ of sim time, by the app's own scene code
+(`app.scene.SceneRenderer` and `app.robot_meshes.RobotMeshes`) into a viser server that
+nobody connects to, whose scene serializer records every frame. viser's
+`StateSerializer.as_html` then puts the recording (zstd-compressed, base64) into viser's
+client build, itself one HTML file with its scripts and styles inline: a page with
+play/pause, a timeline to scrub and a speed choice.
+
+What the log holds, and so what a replay shows:
+- the robot, posed from the logged joint angles and the floating base. The log keeps
+  the base's pose only through what it moves: the CoM and both foot centres, world
+  frame. The three points and the same three from forward kinematics of the logged
+  joints with the base at the origin fix the base's rotation and position (a rigid
+  fit, `base_poses`), exactly up to rounding;
+- the footprints (the walk's footsteps; done, next, planned from the logged phases);
+- the support polygon: the soles of the feet whose vertical force DART reports above
+  FOOT_CONTACT_MIN_FORCE_N;
+- the CoM, its ground projection and the desired CoM; the planned CoM and swing-foot
+  paths of each phase (its logged references) and the ZMP they ask for;
+- the vertical contact force on each foot (DART's, one arrow per foot at its centre);
+- links whose joint is at its torque or position limit.
+The log has no per-point contact forces, so the friction pyramids and the centre of
+pressure the live page draws are not in a replay.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import zipfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+import viser
+
+from app.robot_meshes import RobotMeshes
+from app.scene import (
+    CAMERA_LOOK_AT_M,
+    CAMERA_POSITION_M,
+    FORCE_HEAD_LENGTH_M,
+    FORCE_HEAD_RADIUS_M,
+    FORCE_RGB,
+    FORCE_SCALE_M_PER_N,
+    FORCE_SHAFT_M,
+    SceneRenderer,
+)
+from walking import model as M
+from walking.footsteps import Footstep
+from walking.observe import planned_zmp
+from walking.snapshot import Snapshot
+
+if TYPE_CHECKING:  # the walker (DART) is never needed to draw a replay
+    from app.runner import RunExport
+    from walking.walker import Walker
+
+REPLAY_FILE = "replay.html"
+FRAME_RATE_HZ = 30.0  # frames per second of sim time
+END_HOLD_S = 2.0  # the last frame stays this long before the replay starts over
+# A foot carries the robot (its sole is in the support polygon) above this vertical
+# force [N] (DART's, as logged).
+FOOT_CONTACT_MIN_FORCE_N = 1.0
+# As walking.walker's AT_LIMIT_FRACTION and AT_POSITION_LIMIT_RAD (tests check they
+# agree; the walker module loads DART): a joint is at its torque limit within this
+# fraction of it, at its position limit within this angle of its range's end.
+AT_TORQUE_LIMIT_FRACTION = 1e-3
+AT_POSITION_LIMIT_RAD = 1e-3
+GRAVITY_M_S2 = 9.81  # walking.sim.GRAVITY_M_S2 (tests check it)
+PLAN_POINTS = 30  # samples of a phase's planned CoM or swing path drawn
+# The camera looks at the middle of the walk from the app's direction, this much
+# further away (the whole walk in view).
+CAMERA_ZOOM_OUT = 1.2
+LABEL_HEIGHT_M = 0.55  # the clock label, this far above the CoM (over the head)
+# A replay has no opacity slider: the robot is see-through, so that the CoM and the
+# force arrows inside its legs show.
+ROBOT_OPACITY = 0.6
+PHASE_WORDS = {"stand": "standing", "dsp": "double support", "ssp_left": "left foot swings",
+               "ssp_right": "right foot swings", "fallen": "fallen"}
+
+
+@dataclass(frozen=True)
+class ReplaySource:
+    """What a replay is drawn from.
+
+    Attributes:
+        log: the walker's log, `Recorder.arrays()` (t, phase, com, com_des, left, right,
+            left_des, right_des, f_left_z, f_right_z, q_joints, tau, ...).
+        footsteps: the walk's footsteps (the last plan; completed ones first).
+        final: a snapshot at the end of the log: what the log does not hold (the
+            friction coefficient, the parameters, the outcome) comes from it.
+        steps_done_before: swings completed before the log's first row (a log that
+            starts mid-walk).
+    """
+
+    log: Mapping[str, np.ndarray]
+    footsteps: tuple[Footstep, ...]
+    final: Snapshot
+    steps_done_before: int = 0
+
+    @classmethod
+    def from_walker(cls, walker: Walker) -> ReplaySource:
+        return cls(walker.log.arrays(), tuple(walker.footsteps), walker.snapshot())
+
+
+def frame_rows(t_s: np.ndarray, rate_hz: float = FRAME_RATE_HZ) -> np.ndarray:
+    """Indices of the log rows drawn: the row at (or first after) every 1 / rate_hz of
+    sim time from the first row (n_frames,)."""
+    if len(t_s) == 0:
+        return np.zeros(0, dtype=int)
+    duration = float(t_s[-1] - t_s[0])
+    n = int(np.floor(duration * rate_hz + 1e-9)) + 1
+    times = t_s[0] + np.arange(n) / rate_hz
+    half_tick = 0.5 * float(np.median(np.diff(t_s))) if len(t_s) > 1 else 0.0
+    return np.minimum(np.searchsorted(t_s, times - half_tick), len(t_s) - 1)
+
+
+class BasePoser:
+    """The floating base's pose from the logged CoM and foot centres (world frame) and
+    the joint angles: the rigid motion that carries the three points as forward
+    kinematics places them with the base at the origin onto the logged ones."""
+
+    def __init__(self, robot: M.RobotModel | None = None) -> None:
+        self.robot = robot or M.load_robot_model()
+        self._data = self.robot.model.createData()
+
+    def configurations(self, q_joints: np.ndarray, com_m: np.ndarray, left_m: np.ndarray,
+                       right_m: np.ndarray) -> np.ndarray:
+        """Pinocchio configurations (n, nq) [p, quat xyzw, joints] of n logged rows."""
+        model, data = self.robot.model, self._data
+        foot = self.robot.foot_frame_id
+        q = np.tile(pin.neutral(model), (len(q_joints), 1))
+        q[:, M.NQ_BASE:] = q_joints
+        for i in range(len(q)):
+            # centerOfMass runs the forward kinematics the frame placements use.
+            local = np.array([pin.centerOfMass(model, data, q[i], False),
+                              pin.updateFramePlacement(model, data, foot["left"]).translation,
+                              pin.updateFramePlacement(model, data, foot["right"]).translation])
+            world = np.array([com_m[i], left_m[i], right_m[i]])
+            rotation, position = rigid_fit(local, world)
+            q[i, :3] = position
+            q[i, 3:7] = pin.Quaternion(rotation).coeffs()  # (x, y, z, w)
+        return q
+
+
+def rigid_fit(local: np.ndarray, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rotation R and translation p with world_i = R local_i + p for the points
+    (k, 3) of `local` and `world` (least squares; exact for a rigid motion of k >= 3
+    points not on a line): the Kabsch solution by SVD."""
+    local_mean, world_mean = local.mean(axis=0), world.mean(axis=0)
+    h = (local - local_mean).T @ (world - world_mean)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    rotation = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return rotation, world_mean - rotation @ local_mean
+
+
+def _blocks(phase: np.ndarray) -> np.ndarray:
+    """The index of each row's phase block (rows of one phase in a row), (n,)."""
+    if len(phase) == 0:
+        return np.zeros(0, dtype=int)
+    return np.concatenate([[0], np.cumsum(phase[1:] != phase[:-1])])
+
+
+def frame_snapshots(source: ReplaySource, rows: np.ndarray,
+                    poser: BasePoser | None = None) -> Iterator[Snapshot]:
+    """One Snapshot per drawn row: the log's values where it has them, `source.final`'s
+    for the rest (see the module's docstring for what a replay shows)."""
+    log, final = source.log, source.final
+    poser = poser or BasePoser()
+    robot = poser.robot
+    q = poser.configurations(log["q_joints"][rows], log["com"][rows], log["left"][rows],
+                             log["right"][rows])
+    phase = np.asarray(log["phase"])
+    block = _blocks(phase)
+    starts = np.flatnonzero(np.concatenate([[True], block[1:] != block[:-1]]))
+    ends = np.append(starts[1:], len(phase))
+    swing_ended = np.zeros(len(phase), dtype=int)
+    swing_ended[starts[1:]] = [p.startswith("ssp") for p in phase[starts[:-1]]]
+    steps_done = source.steps_done_before + np.cumsum(swing_ended)
+    t = log["t"]
+    com_des = log["com_des"]
+    sole = {s: robot.sole_frame_id[s] for s in M.SIDES}
+    data = robot.model.createData()
+    corners_local = M.foot_corners_in_sole()
+    effort = robot.effort_limit_nm * (1.0 - AT_TORQUE_LIMIT_FRACTION)
+    names = robot.joint_names
+    for k, row in enumerate(rows):
+        b = block[row]
+        lo, hi = starts[b], ends[b]
+        pin.framesForwardKinematics(robot.model, data, q[k])
+        corners = {}
+        for s in M.SIDES:
+            placement = data.oMf[sole[s]]
+            corners[s] = corners_local @ placement.rotation.T + placement.translation
+        force = {"left": float(log["f_left_z"][row]), "right": float(log["f_right_z"][row])}
+        plan_rows = np.unique(np.linspace(lo, hi - 1, PLAN_POINTS).astype(int))
+        side = phase[row].removeprefix("ssp_") if phase[row].startswith("ssp") else None
+        q_a = log["q_joints"][row]
+        near = np.minimum(q_a - robot.lower_position_rad, robot.upper_position_rad - q_a)
+        yield dataclasses.replace(
+            final, t=float(t[row]), phase=str(phase[row]), q=q[k],
+            com=np.array(log["com"][row]), com_des=np.array(com_des[row]),
+            footsteps=source.footsteps, next_footstep_index=int(steps_done[row]),
+            feet_in_contact=tuple(s for s in M.SIDES if force[s] > FOOT_CONTACT_MIN_FORCE_N),
+            foot_corners=corners, contact_points=np.zeros((0, 3)),
+            contact_forces=np.zeros((0, 3)), slip_ratio=np.zeros(0), cop=None,
+            com_plan=com_des[plan_rows],
+            swing_plan=log[f"{side}_des"][plan_rows] if side else np.zeros((0, 3)),
+            zmp_plan=planned_zmp(com_des[row], _acceleration(t[lo:hi], com_des[lo:hi],
+                                                             row - lo), GRAVITY_M_S2),
+            foot_des={s: np.array(log[f"{s}_des"][row]) for s in M.SIDES},
+            feet={s: np.array(log[s][row]) for s in M.SIDES}, force_z_n=force,
+            joints_at_torque_limit=tuple(
+                names[j] for j in np.flatnonzero(np.abs(log["tau"][row]) >= effort)),
+            joints_at_position_limit=tuple(
+                names[j] for j in np.flatnonzero(near < AT_POSITION_LIMIT_RAD)))
+
+
+def _acceleration(t_s: np.ndarray, positions: np.ndarray, i: int) -> np.ndarray:
+    """Second derivative of one phase's logged reference at its row i (central
+    differences; zero for a phase of fewer than 3 rows)."""
+    n = len(t_s)
+    if n < 3:
+        return np.zeros(3)
+    j = min(max(i, 1), n - 2)
+    dt0, dt1 = t_s[j] - t_s[j - 1], t_s[j + 1] - t_s[j]
+    return 2.0 * ((positions[j + 1] - positions[j]) / dt1
+                  - (positions[j] - positions[j - 1]) / dt0) / (dt0 + dt1)
+
+
+class _ReplayScene:
+    """The app's scene, plus what only a replay draws: a force arrow per foot and a
+    clock with the phase."""
+
+    def __init__(self, server: viser.ViserServer, meshes: RobotMeshes) -> None:
+        self.renderer = SceneRenderer(server, meshes)
+        self.renderer.set_robot_opacity(ROBOT_OPACITY)
+        scene = server.scene
+        self._forces = {
+            s: scene.add_arrows(f"/replay/force_{s}", np.zeros((1, 2, 3)), FORCE_RGB,
+                                shaft_radius=FORCE_SHAFT_M, head_radius=FORCE_HEAD_RADIUS_M,
+                                head_length=FORCE_HEAD_LENGTH_M, visible=False)
+            for s in M.SIDES}
+        self._label = scene.add_label("/replay/clock", "", anchor="bottom-center")
+
+    def draw(self, snap: Snapshot, outcome: str = "") -> None:
+        self.renderer.draw(snap)
+        for s, handle in self._forces.items():
+            force = snap.force_z_n[s]
+            if force > FOOT_CONTACT_MIN_FORCE_N:
+                base = np.asarray(snap.feet[s], float)
+                handle.points = np.array([[base, base + [0.0, 0.0,
+                                                         FORCE_SCALE_M_PER_N * force]]])
+                handle.visible = True
+            else:
+                handle.visible = False
+        com = np.asarray(snap.com, float)
+        self._label.position = (com[0], com[1], com[2] + LABEL_HEIGHT_M)
+        text = f"t = {snap.t:.2f} s, {PHASE_WORDS.get(snap.phase, snap.phase)}"
+        self._label.text = text + (f"; {outcome}" if outcome else "")
+
+
+def outcome_text(final: Snapshot) -> str:
+    """The walk's outcome, as the replay's last frame says it."""
+    return {"walked": "walked: standing at the end",
+            "fell": f"fell: {final.fall_reason}",
+            "fault": f"fault: {final.fault}",
+            "stopped": "stopped"}.get(final.outcome, "")
+
+
+def replay_html(source: ReplaySource, meshes: RobotMeshes | None = None,
+                rate_hz: float = FRAME_RATE_HZ) -> str:
+    """The replay page of `source`, one HTML document."""
+    meshes = meshes or RobotMeshes()
+    rows = frame_rows(source.log["t"], rate_hz)
+    # A server that only records: loopback, a free port, its banner kept off stdout.
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        scene = _ReplayScene(server, meshes)
+        com = source.log["com"]
+        if len(com):
+            middle = np.array([(com[0, 0] + com[-1, 0]) / 2, (com[0, 1] + com[-1, 1]) / 2,
+                               CAMERA_LOOK_AT_M[2]])
+            offset = (np.array(CAMERA_POSITION_M) - np.array(CAMERA_LOOK_AT_M)) \
+                * CAMERA_ZOOM_OUT
+            server.initial_camera.look_at = tuple(middle)
+            server.initial_camera.position = tuple(middle + offset)
+        serializer = server.get_scene_serializer()
+        last = len(rows) - 1
+        for k, snap in enumerate(frame_snapshots(source, rows)):
+            scene.draw(snap, outcome_text(source.final) if k == last else "")
+            serializer.insert_sleep(END_HOLD_S if k == last else 1.0 / rate_hz)
+        return serializer.as_html()
+    finally:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+
+
+def write_replay(walker: Walker, path: Path, meshes: RobotMeshes | None = None) -> int:
+    """Write the replay of `walker`'s logged walk to `path`; returns its size [bytes]."""
+    html = replay_html(ReplaySource.from_walker(walker), meshes)
+    path.write_text(html, encoding="utf-8")
+    return len(html.encode("utf-8"))
+
+
+def run_archive(export: RunExport, meshes: RobotMeshes | None = None) -> bytes:
+    """One zip of a run's files (`app.runner.RunExport`: trajectory.csv, joints.csv and
+    metrics.json as walking.report writes them) and its REPLAY_FILE."""
+    html = replay_html(ReplaySource(export.log, export.footsteps, export.final,
+                                    export.steps_done_before), meshes)
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, data in export.files.items():
+            archive.writestr(name, data)
+        # compressed already (zstd, then base64): deflate would gain little, slowly
+        archive.writestr(REPLAY_FILE, html, compress_type=zipfile.ZIP_STORED)
+    return buffer.getvalue()
