@@ -1,6 +1,6 @@
 """The stability map (walking.sweep): the grid's grammar and its errors, a small sweep
 against the direct `python -m walking` run of one of its points, the dask path on a
-LocalCluster, and the files it writes."""
+LocalCluster, the files it writes, and the map in the app's Plots tab."""
 
 from __future__ import annotations
 
@@ -307,3 +307,60 @@ def test_the_map_marks_its_point_and_every_outcome():
 def test_a_bad_point_names_itself():
     with pytest.raises(ParameterError, match="the point step_length = 0.2"):
         sweep.grid_points(PRESETS["classroom"], [Axis("step_length", (0.1, 0.2))])
+
+
+# ---------------------------------------------------------------------------- the app
+def test_the_plots_tab_opens_a_map_and_refuses_what_is_not_one(tmp_path, monkeypatch):
+    """The real app's panel (its sim process not started) over viser's websocket: the
+    maps under runs/ are listed, a damaged one and values that are not listed are
+    refused with a notice, a good one is drawn with the sliders' point."""
+    from app.panels.stability_map import NO_MAP
+    from app.server import TeachingApp
+    from app.wire_client import RawClient
+    from tests.app_helpers import free_port, wait_for
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "runs" / "demo").mkdir(parents=True)
+    (tmp_path / "runs" / "bad").mkdir()
+    write_sweep_csv(made_up_table(), tmp_path / "runs" / "demo" / "sweep.csv")
+    (tmp_path / "runs" / "bad" / "sweep.csv").write_text("not,a,sweep\n")
+    with mock.patch("viser._client_autobuild.ensure_client_is_built"):
+        app = TeachingApp(port=free_port())
+    try:
+        panel = app.plots_panel.stability_map
+        client = RawClient(app.port)
+        wait_for(lambda: len(app.server.get_clients()) >= 1, 10.0, "the client")
+        props = client.controls["sweep"]["props"]
+        assert set(props["options"]) == {NO_MAP, "demo", "bad"}
+        client.set_value("sweep", "bad")
+        wait_for(lambda: "refused" in panel.notice.content, 10.0, "the refusal")
+        assert "not a sweep.csv" in panel.notice.content and panel.dropdown.value == NO_MAP
+        # Not one of the options: the app's gate drops it before the panel sees it ...
+        for hostile in ("../../etc/passwd", 5, None):
+            client.set_value("sweep", hostile)
+            wait_for(lambda h=hostile: any(f"sweep: {h!r}" in n.text
+                                           for n in app.notices.latest(20)),
+                     10.0, f"the gate refusing {hostile!r}")
+            assert panel.dropdown.value == NO_MAP
+        # ... and the panel itself opens only what it listed.
+        for hostile in ("../../etc/passwd", str(tmp_path / "runs" / "demo" / "sweep.csv"), 5):
+            assert not panel.choose(hostile)
+            assert "not one of the maps listed" in panel.notice.content
+        assert panel.dropdown.value == NO_MAP and panel.renders == 0
+        client.set_value("sweep", "demo")
+        wait_for(lambda: "6 points" in panel.notice.content, 10.0, "the map loaded")
+
+        def drawn(params, renders):
+            """As the renderer does: update with the store's parameters, frame by frame."""
+            panel.update(params)
+            return panel.renders == renders
+
+        wait_for(lambda: drawn(PRESETS["classroom"], 1), 20.0, "the map drawn")
+        assert panel.image.image.shape[0] > 100
+        assert not drawn(PRESETS["classroom"], 2)  # the same point: not drawn again
+        moved = PRESETS["classroom"].replace(step_length=0.07)
+        wait_for(lambda: drawn(moved, 2), 20.0, "the map drawn for the moved slider")
+        assert not drawn(moved, 3)
+        client.close()
+    finally:
+        app.stop()

@@ -1,4 +1,5 @@
-"""Live plots: rolling windows of the walk's last seconds, as uPlot charts.
+"""Live plots: rolling windows of the walk's last seconds, as uPlot charts, and a
+precomputed stability map (app.panels.stability_map) in a folder above them.
 
 Each chart is a list of series read from the snapshot (desired and actual from the same
 published state), kept for PLOT_WINDOW_S of sim time and sent to the browsers at most
@@ -11,10 +12,12 @@ import collections
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import viser
 
+from app.panels.stability_map import StabilityMapPanel
 from app.runner import RunnerState
 from walking.snapshot import Snapshot
 
@@ -168,7 +171,9 @@ class PlotsPanel:
     """The Plots tab: every chart of CHARTS, fed by each new snapshot, redrawn at most
     PLOT_RATE_HZ times a second."""
 
-    def __init__(self, gui: viser.GuiApi) -> None:
+    def __init__(self, gui: viser.GuiApi, maps_dir: Path | None = None) -> None:
+        with gui.add_folder("Stability map (a precomputed sweep)", expand_by_default=False):
+            self.stability_map = StabilityMapPanel(gui, maps_dir)
         gui.add_markdown("*The last 5 s of the walk; dashed: what was planned or asked "
                          "for, solid: what DART did. See Explain for what to watch.*")
         self.charts = [RollingChart(gui, title, lines) for title, lines in CHARTS]
@@ -177,6 +182,7 @@ class PlotsPanel:
         self._unsent = False  # samples appended since the last flush
 
     def update(self, state: RunnerState) -> None:
+        self.stability_map.update(state.params)
         snap = state.snapshot
         if snap is not self._last_snapshot:
             self._last_snapshot = snap
