@@ -20,6 +20,7 @@ to the chosen speed, and checks for commands between chunks.
 from __future__ import annotations
 
 import collections
+import copy
 import dataclasses
 import enum
 import math
@@ -27,11 +28,13 @@ import multiprocessing
 import os
 import queue
 import signal
+import tempfile
 import threading
 import time
 import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -41,7 +44,11 @@ from walking.params import TIME_STEP_S, WalkParams, clamp_value
 from walking.snapshot import Snapshot
 
 if TYPE_CHECKING:  # the walker (DART, compiled kernels) is loaded by the sim process only
-    from walking.walker import Walker
+    from walking.footsteps import Footstep
+    from walking.fsm import PhaseSpec
+    from walking.model import RobotModel
+    from walking.recorder import Recorder
+    from walking.walker import Walker, WalkStats
 
 # --- pacing ---
 CHUNK_WALL_S = 0.02  # longest run of ticks before the sim loop looks for commands
@@ -58,6 +65,15 @@ STOP_TIMEOUT_S = 5.0
 NOTICE_HISTORY = 50
 # Timing history the app's walker keeps (bounded: a class session runs for hours).
 APP_HISTORY_TICKS = 10_000
+# The app's walker logs every tick (walking.recorder) for "Download this run", bounded:
+# once the log holds APP_LOG_MAX_TICKS rows (the Recorder's buffer is then full; about
+# 59 MB) it keeps its last APP_LOG_KEEP_TICKS. So a download covers the last 50 to 65 s
+# of sim time (or all of it since the last Reset, if that is shorter).
+APP_LOG_MAX_TICKS = 65_536
+APP_LOG_KEEP_TICKS = 50_000
+EXPORT_TIMEOUT_S = 60.0  # longest wait for the sim process to send a run's files
+# The run's files as the CLI names them (walking.cli writes them under --out).
+TRAJECTORY_CSV, JOINTS_CSV, METRICS_JSON = "trajectory.csv", "joints.csv", "metrics.json"
 
 
 class Speed(enum.Enum):
@@ -136,8 +152,15 @@ class Push:
     impulse_world_ns: tuple[float, float, float]
 
 
+@dataclass(frozen=True)
+class Export:
+    """Send the app the run's files (`RunExport`), as request number `request`."""
+
+    request: int
+
+
 Command = (SetParam | LoadPreset | Walk | WalkBack | Pause | Reset | SingleStep | SetSpeed
-           | Push | PauseAtPhaseChange | NextPhase)
+           | Push | PauseAtPhaseChange | NextPhase | Export)
 
 
 # --------------------------------------------------------------------------- notices
@@ -223,10 +246,127 @@ class SimThreadError(RuntimeError):
 
 
 def build_app_walker(params: WalkParams) -> Walker:
-    """The app's walker: no per-tick log, a bounded timing history."""
+    """The app's walker: a per-tick log (the sim loop bounds it, APP_LOG_MAX_TICKS) and
+    a bounded timing history."""
     from walking.walker import Walker  # in the sim process (see TYPE_CHECKING above)
 
-    return Walker(params, log=False, history_ticks=APP_HISTORY_TICKS)
+    return Walker(params, log=True, history_ticks=APP_HISTORY_TICKS)
+
+
+# --------------------------------------------------------------------------- a run's files
+def copy_of_log(log: Recorder, last_ticks: int | None = None,
+                capacity: int | None = None) -> Recorder:
+    """A new Recorder with the last `last_ticks` rows of `log` (all of them by default),
+    room for `capacity` rows (at least the rows kept).
+
+    walking.recorder has no way to drop rows, so this copies its buffers (the only code
+    outside walking.recorder that knows its fields).
+    """
+    from walking.recorder import Recorder
+
+    kept = log.n if last_ticks is None else min(log.n, last_ticks)
+    rows = max(kept, capacity or 0, 1)
+    out = Recorder(log.na)
+    for name in ("_rows", "_joints"):
+        source = getattr(log, name)
+        buffer = np.empty((rows, source.shape[1]))  # each page written once
+        buffer[:kept] = source[log.n - kept:log.n]
+        buffer[kept:] = 0.0
+        setattr(out, name, buffer)
+    out.n = kept
+    return out
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A copy of what walking.report reads of a Walker, taken between two ticks, so that
+    the report's own functions can build the run's files from it in a thread while the
+    walk goes on (they take it in the walker's place). Plus what a replay needs besides
+    the log (app.replay.ReplaySource)."""
+
+    log: Recorder
+    stats: WalkStats
+    robot: RobotModel
+    params: WalkParams
+    schedule: tuple[PhaseSpec, ...]
+    footsteps: tuple[Footstep, ...]
+    time_s: float
+    outcome: str
+    outcome_reason: str
+    outcome_time_s: float | None
+    fell: bool
+    fall_time_s: float | None
+    fall_reason: str
+    fault: str
+    final: Snapshot  # the walker now
+
+    @classmethod
+    def of(cls, walker: Walker) -> RunRecord:
+        return cls(log=copy_of_log(walker.log), stats=copy.deepcopy(walker.stats),
+                   robot=walker.robot, params=walker.params,
+                   schedule=tuple(walker.schedule), footsteps=tuple(walker.footsteps),
+                   time_s=walker.time_s, outcome=walker.outcome,
+                   outcome_reason=walker.outcome_reason,
+                   outcome_time_s=walker.outcome_time_s, fell=walker.fell,
+                   fall_time_s=walker.fall_time_s, fall_reason=walker.fall_reason,
+                   fault=walker.fault, final=walker.snapshot())
+
+
+@dataclass(frozen=True)
+class RunExport:
+    """A run's files as walking.report writes them (TRAJECTORY_CSV, JOINTS_CSV and
+    METRICS_JSON: name -> bytes) and what app.replay draws its replay from."""
+
+    files: dict[str, bytes]
+    log: dict[str, np.ndarray]  # Recorder.arrays() of the rows the files cover
+    footsteps: tuple[Footstep, ...]
+    final: Snapshot
+    steps_done_before: int
+    window_s: tuple[float, float]  # sim time of the first and the last row
+
+    @property
+    def ticks(self) -> int:
+        return len(self.log["t"])
+
+
+def build_run_export(record: RunRecord) -> RunExport:
+    """The files of `record` by walking.report's functions (those of `python -m walking
+    --out`), with what they cover said in metrics.json's "app_window". Sim process."""
+    from walking import report
+
+    arrays = record.log.arrays()
+    t = arrays["t"]
+    window = (float(t[0]), float(t[-1])) if len(t) else (record.time_s, record.time_s)
+    # The app paces the walk (its speed is the user's choice), so there is no wall time
+    # of the walk itself: NaN (null in metrics.json), and so is the real-time factor.
+    metrics = report.compute_metrics(record, math.nan, None)  # type: ignore[arg-type]
+    metrics["app_window"] = {
+        "log_start_s": window[0], "log_end_s": window[1], "log_ticks": int(len(t)),
+        "log_kept_at_most_ticks": APP_LOG_MAX_TICKS,
+        "timing_ticks": len(record.stats.tick_us),
+        "note": ("Downloaded from the app. trajectory.csv, joints.csv, replay.html and the "
+                 "distance, errors and per-joint figures here cover sim time log_start_s "
+                 "to log_end_s (the app keeps the last 50 to 65 s since the last Reset); "
+                 "steps, missed touchdowns, QP failures and peak torques count since the "
+                 "last Reset; tick and QP timings cover the last timing_ticks ticks. "
+                 "wall_time_s and real_time_factor are null: the app paces the walk."),
+    }
+    files = {}
+    with tempfile.TemporaryDirectory(prefix="icub-run-") as tmp:
+        report.write_metrics(metrics, Path(tmp) / METRICS_JSON)
+        report.write_csv(record, Path(tmp) / TRAJECTORY_CSV)  # type: ignore[arg-type]
+        report.write_joints_csv(record, Path(tmp) / JOINTS_CSV)  # type: ignore[arg-type]
+        for name in (TRAJECTORY_CSV, JOINTS_CSV, METRICS_JSON):
+            files[name] = (Path(tmp) / name).read_bytes()
+    # Swings completed by now (the snapshot's next footstep), less those the log shows
+    # ending (an SSP followed by another phase; the last row is in the phase the walker
+    # is in now): those before the log's first row.
+    phases = arrays["phase"].astype(str)  # (an empty log's is a float array)
+    ended = int(np.count_nonzero((phases[1:] != phases[:-1])
+                                 & np.char.startswith(phases[:-1], "ssp")))
+    done_before = max(0, record.final.next_footstep_index - ended)
+    replay_log = {k: v for k, v in arrays.items() if k != "dq_joints"}  # not drawn
+    return RunExport(files, replay_log, record.footsteps, record.final, done_before, window)
 
 
 class SimRunner:
@@ -250,24 +390,35 @@ class SimRunner:
         self._commands: Any = context.Queue()
         self._stop = context.Event()
         self._receive_end, self._send_end = context.Pipe(duplex=False)
+        # The run's files come on a pipe of their own: tens of MB on the states' pipe
+        # would hold the next state back while they pass.
+        self._export_receive_end, self._export_send_end = context.Pipe(duplex=False)
         self._process = context.Process(
             target=run_sim_process, name="sim",
             args=(params, self._presets, self._factory, self._commands, self._send_end,
-                  self._stop, os.getpid()),
+                  self._stop, os.getpid(), self._export_send_end),
             daemon=True)
         self._receiver = threading.Thread(target=self._receive, name="sim-receiver",
                                           daemon=True)
+        self._export_receiver = threading.Thread(target=self._receive_exports,
+                                                 name="sim-export-receiver", daemon=True)
         self._seq_lock = threading.Lock()
         self._next_seq = 1
         self._ready = threading.Event()
         self._state: RunnerState | None = None
         self._startup_error: str | None = None
+        # Export requests waiting for the sim process: number -> (done, [its reply]).
+        self._exports: dict[int, tuple[threading.Event, list[Any]]] = {}
+        self._exports_lock = threading.Lock()
+        self._next_export = 1
 
     # ------------------------------------------------------------ any thread
     def start(self) -> None:
         self._process.start()
         self._send_end.close()  # the child holds its own copy
+        self._export_send_end.close()
         self._receiver.start()
+        self._export_receiver.start()
 
     def wait_ready(self, timeout_s: float = 30.0) -> RunnerState:
         """Block until the walker is built and a first state is published."""
@@ -285,8 +436,9 @@ class SimRunner:
         if self._process.is_alive():
             self._process.terminate()
             self._process.join(timeout_s)
-        if self._receiver.is_alive():
-            self._receiver.join(timeout_s)
+        for receiver in (self._receiver, self._export_receiver):
+            if receiver.is_alive():
+                receiver.join(timeout_s)
         self._commands.close()
         self._commands.join_thread()
 
@@ -301,6 +453,30 @@ class SimRunner:
     def state(self) -> RunnerState | None:
         """The latest published state (None before the walker is built)."""
         return self._state
+
+    def export(self, timeout_s: float = EXPORT_TIMEOUT_S) -> RunExport:
+        """The run's files, built in the sim process from a copy of its walker taken
+        between two ticks (the walk goes on meanwhile). Blocks the calling thread.
+
+        Raises:
+            SimThreadError: no answer within `timeout_s`, or the sim process failed.
+        """
+        with self._exports_lock:
+            request = self._next_export
+            self._next_export += 1
+            done: threading.Event = threading.Event()
+            self._exports[request] = (done, [])
+        self.submit(Export(request))
+        try:
+            if not done.wait(timeout_s):
+                raise SimThreadError(f"the simulation sent no run within {timeout_s} s")
+            reply = self._exports[request][1][0]
+        finally:
+            with self._exports_lock:
+                del self._exports[request]
+        if isinstance(reply, str):
+            raise SimThreadError(f"the run's files could not be built: {reply}")
+        return reply
 
     @property
     def preset_names(self) -> tuple[str, ...]:
@@ -328,6 +504,23 @@ class SimRunner:
         elif not self._stop.is_set():
             self.notices.post("error", "the simulation process stopped unexpectedly")
 
+    def _receive_exports(self) -> None:
+        """Replies to `export`, until the sim process ends."""
+        while True:
+            try:
+                request, reply = self._export_receive_end.recv()
+            except (EOFError, OSError):
+                break
+            with self._exports_lock:
+                waiting = self._exports.get(request)
+            if waiting is not None:  # else its caller gave up waiting
+                waiting[1].append(reply)
+                waiting[0].set()
+        with self._exports_lock:  # nobody waits for an answer that cannot come
+            for done, reply in self._exports.values():
+                reply.append("the simulation process ended")
+                done.set()
+
 
 class _ForwardedNotices:
     """The sim process's notice board: each notice goes to the app over the pipe."""
@@ -341,12 +534,12 @@ class _ForwardedNotices:
 
 def run_sim_process(params: WalkParams, presets: Mapping[str, WalkParams],
                     factory: Callable[[WalkParams], Walker], commands: Any, conn: Any,
-                    stop: Any, parent_pid: int) -> None:
+                    stop: Any, parent_pid: int, export_conn: Any) -> None:
     """Entry point of the sim process."""
     # Ctrl+C in the terminal reaches the whole process group: the app stops this process
     # itself (stop event, then terminate), so the interrupt is not ours to handle.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _SimLoop(params, presets, factory, commands, conn, stop, parent_pid).main()
+    _SimLoop(params, presets, factory, commands, conn, stop, parent_pid, export_conn).main()
 
 
 class _SimLoop:
@@ -354,7 +547,7 @@ class _SimLoop:
 
     def __init__(self, params: WalkParams, presets: Mapping[str, WalkParams],
                  factory: Callable[[WalkParams], Walker], commands: Any, conn: Any,
-                 stop: Any, parent_pid: int) -> None:
+                 stop: Any, parent_pid: int, export_conn: Any) -> None:
         self._store = params
         self._presets = dict(presets)
         self._factory = factory
@@ -379,6 +572,8 @@ class _SimLoop:
         self._plan_thread: threading.Thread | None = None
         self._plan_result: PlanLesson | None = None  # set by the plan thread
         self._pause_at_phase_change = False
+        self._export_conn = export_conn  # replies to Export (export threads only)
+        self._export_lock = threading.Lock()  # one export thread sends at a time
 
     def _send(self, message: tuple[str, Any]) -> None:
         try:
@@ -474,6 +669,8 @@ class _SimLoop:
             case NextPhase():
                 self._pause_at_phase_change = True
                 self._start_walk(direction=1.0)
+            case Export(request=request):
+                self._start_export(request)
             case Push(impulse_world_ns=impulse):
                 impulse_array = np.asarray(impulse, dtype=float)
                 if impulse_array.shape != (3,) or not np.isfinite(impulse_array).all():
@@ -487,6 +684,25 @@ class _SimLoop:
             case _:
                 self.notices.post("warning", f"unknown command {command!r} ignored")
         return False
+
+    def _start_export(self, request: int) -> None:
+        """Copy what the run's files need now (between ticks, a few ms) and build them in
+        a thread: the walk goes on meanwhile."""
+        record = RunRecord.of(self._walker)
+
+        def work() -> None:
+            try:
+                reply: RunExport | str = build_run_export(record)
+            except Exception as err:  # noqa: BLE001 -- told to the app, which says so
+                traceback.print_exc()
+                reply = repr(err)
+            try:
+                with self._export_lock:
+                    self._export_conn.send((request, reply))
+            except (BrokenPipeError, OSError):
+                pass  # the app is gone (the loop notices)
+
+        threading.Thread(target=work, name="export", daemon=True).start()
 
     def _start_walk(self, direction: float) -> None:
         w = self._walker
@@ -535,6 +751,8 @@ class _SimLoop:
         w = self._walker
         phase_index = w.phase_index
         w.tick()
+        if len(w.log) >= APP_LOG_MAX_TICKS:  # the log's buffer is full: drop its oldest
+            w.log = copy_of_log(w.log, APP_LOG_KEEP_TICKS, APP_LOG_MAX_TICKS)
         self._ticks += 1
         self._dirty = True
         if self._pause_at_phase_change and w.phase_index != phase_index:

@@ -30,8 +30,12 @@ from app.panels.explain import ExplainPanel
 from app.panels.plan import PlanPanel
 from app.panels.plots import PlotsPanel
 from app.panels.qp import QPPanel
+from app.replay import REPLAY_FILE, run_archive
 from app.robot_meshes import RobotMeshes
 from app.runner import (
+    JOINTS_CSV,
+    METRICS_JSON,
+    TRAJECTORY_CSV,
     LoadPreset,
     NextPhase,
     Notice,
@@ -70,6 +74,7 @@ STATUS_PERIOD_S = 0.1  # the status text is rewritten at most this often
 RESYNC_GRACE_S = 0.5
 NOTICES_SHOWN = 6
 NOTICE_TOAST_S = 6.0
+DOWNLOAD_NOTICE_S = 8.0  # how long "a run is being packed already" stays up
 # --- push ---
 PUSH_DEFAULT_NS = 3.0
 PUSH_MAX_NS = 15.0
@@ -85,13 +90,15 @@ ROBOT_OPACITY_DEFAULT = 1.0  # opaque: it reads on a projector (lower it to see 
 ROBOT_OPACITY_MIN = 0.1
 ROBOT_OPACITY_STEP = 0.05
 # --- tabs: (label, parameter groups shown in it) ---
-TABS = (("Walk", ()), ("Gait", ("gait", "contact")), ("Controller", ("weights", "gains", "sim")),
+TABS = (("Walk", ()), ("Gait", ("gait", "planner", "contact")),
+        ("Controller", ("weights", "gains", "sim")),
         ("QP", ()), ("Plots", ()), ("Plan", ()), ("Explain", ()))
-GROUPS_EXPANDED = ("gait", "contact", "weights")  # the others start folded
+GROUPS_EXPANDED = ("gait", "planner", "contact", "weights")  # the others start folded
 # --- parameter controls ---
-GROUP_TITLES = {"gait": "Gait", "contact": "Contact and friction", "weights": "Task weights",
+GROUP_TITLES = {"gait": "Gait", "planner": "CoM planner", "contact": "Contact and friction",
+                "weights": "Task weights",
                 "gains": "Task gains", "sim": "Simulation model"}
-SLIDER_GROUPS = ("gait", "contact", "sim")  # other float groups get number boxes
+SLIDER_GROUPS = ("gait", "planner", "contact", "sim")  # other float groups get number boxes
 SLIDER_DIVISIONS = 100  # a slider's step is about (hi - lo) / this, rounded down to 10^k
 NUMBER_STEP = 0.001
 APPLIES_TEXT = {"tick": "next tick", "step": "next step", "reset": "on Reset"}
@@ -248,6 +255,11 @@ class TeachingApp:
         self.frames_drawn = 0
         self.draw_times_s: list[float] = []  # wall time of each scene draw (last 1000)
         self.scene: SceneRenderer | None = None
+        # "Download this run": one zip at a time, built in a thread with meshes of its
+        # own (RobotMeshes' Pinocchio data is not to be shared with the renderer).
+        self._download_busy = False  # guarded by _lock
+        self._download_meshes: RobotMeshes | None = None
+        self.downloads_sent = 0
         self._build_panel(PRESETS[preset])
         self._meshes = RobotMeshes()
 
@@ -358,6 +370,12 @@ class TeachingApp:
                                   "other change; Reset to start from it)")
         preset.on_update(self._guard("preset", lambda _e: self._on_preset(preset)))
         self._add_gui_control("__preset", preset, lambda _s: self._preset)
+        download = gui.add_button(
+            "Download this run", icon=viser.Icon.DOWNLOAD,
+            hint=f"one zip: {TRAJECTORY_CSV}, {JOINTS_CSV}, {METRICS_JSON} (as python -m "
+            f"walking writes them) and {REPLAY_FILE} (plays in any browser, offline) of "
+            "the walk since the last Reset (at most its last 50 to 65 s)")
+        download.on_click(self._guard("download", lambda event: self._on_download(event.client)))
         with gui.add_folder("Push the robot", expand_by_default=False):
             impulse = gui.add_slider("impulse [N s]", 0.0, PUSH_MAX_NS, PUSH_STEP_NS,
                                      PUSH_DEFAULT_NS,
@@ -490,6 +508,47 @@ class TeachingApp:
             return
         with self._lock:
             self._push_direction = handle.value
+
+    def _on_download(self, client: viser.ClientHandle | None) -> None:
+        """Pack the run on screen and send it to `client`, in a thread (the sim process
+        builds the files from a copy of its walker, this process the replay). One at a
+        time: a click while a zip is being packed gets a notice."""
+        if client is None:
+            return
+        with self._lock:
+            busy, self._download_busy = self._download_busy, True
+        if busy:
+            client.add_notification(
+                "Download", "A run is being packed already: its zip comes in a few "
+                "seconds; click again once it has.", auto_close_seconds=DOWNLOAD_NOTICE_S,
+                color="yellow")
+            return
+        threading.Thread(target=self._send_download, args=(client,), name="download",
+                         daemon=True).start()
+
+    def _send_download(self, client: viser.ClientHandle) -> None:
+        packing = client.add_notification("Download", "Packing the run...", loading=True,
+                                          with_close_button=False)
+        try:
+            export = self.runner.export()
+            if export.ticks == 0:
+                client.add_notification("Download", "Nothing to download yet: press Walk "
+                                        "first.", auto_close_seconds=DOWNLOAD_NOTICE_S,
+                                        color="yellow")
+                return
+            if self._download_meshes is None:
+                self._download_meshes = RobotMeshes()
+            data = run_archive(export, self._download_meshes)
+            start, end = export.window_s
+            client.send_file_download(f"icub-walk_{start:.2f}-{end:.2f}s.zip", data,
+                                      save_immediately=True)
+            self.downloads_sent += 1
+        except Exception as err:  # noqa: BLE001 -- said on the page; the app goes on
+            self.notices.post("error", f"download failed: {err!r}")
+        finally:
+            packing.remove()
+            with self._lock:
+                self._download_busy = False
 
     def _on_push(self) -> None:
         with self._lock:
