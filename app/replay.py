@@ -19,7 +19,8 @@ What the log holds, and so what a replay shows:
   FOOT_CONTACT_MIN_FORCE_N;
 - the CoM, its ground projection and the desired CoM; the planned CoM and swing-foot
   paths of each phase (its logged references) and the ZMP they ask for;
-- the vertical contact force on each foot (DART's, one arrow per foot at its centre);
+- the vertical contact force on each foot (DART's total per foot, as logged: one arrow
+  standing beside each foot, FOOT_FORCE_OFFSET_M outside its centre);
 - links whose joint is at its torque or position limit.
 The log has no per-point contact forces, so the friction pyramids and the centre of
 pressure the live page draws are not in a replay.
@@ -42,8 +43,6 @@ import viser
 
 from app.robot_meshes import RobotMeshes
 from app.scene import (
-    CAMERA_LOOK_AT_M,
-    CAMERA_POSITION_M,
     FORCE_HEAD_LENGTH_M,
     FORCE_HEAD_RADIUS_M,
     FORCE_RGB,
@@ -73,9 +72,13 @@ AT_TORQUE_LIMIT_FRACTION = 1e-3
 AT_POSITION_LIMIT_RAD = 1e-3
 GRAVITY_M_S2 = 9.81  # walking.sim.GRAVITY_M_S2 (tests check it)
 PLAN_POINTS = 30  # samples of a phase's planned CoM or swing path drawn
-# The camera looks at the middle of the walk from the app's direction, this much
-# further away (the whole walk in view).
-CAMERA_ZOOM_OUT = 1.2
+# The camera looks at the middle of the walk (at this height) from its right and a
+# little ahead, this far from it: the walk goes left to right across the page.
+CAMERA_LOOK_AT_HEIGHT_M = 0.38
+CAMERA_OFFSET_M = (0.55, -1.2, 0.45)
+# Each foot's vertical force is drawn as an arrow standing this far outside the foot's
+# centre (beside the foot, where the leg does not hide it).
+FOOT_FORCE_OFFSET_M = 0.06
 LABEL_HEIGHT_M = 0.55  # the clock label, this far above the CoM (over the head)
 # A replay has no opacity slider: the robot is see-through, so that the CoM and the
 # force arrows inside its legs show.
@@ -254,7 +257,10 @@ class _ReplayScene:
         for s, handle in self._forces.items():
             force = snap.force_z_n[s]
             if force > FOOT_CONTACT_MIN_FORCE_N:
-                base = np.asarray(snap.feet[s], float)
+                corners = snap.foot_corners[s]  # sole corners (x-y-, x+y-, x+y+, x-y+)
+                outward = corners[3] - corners[0]  # the sole's +y: outward for the left
+                outward *= (1.0 if s == "left" else -1.0) / np.linalg.norm(outward)
+                base = np.asarray(snap.feet[s], float) + FOOT_FORCE_OFFSET_M * outward
                 handle.points = np.array([[base, base + [0.0, 0.0,
                                                          FORCE_SCALE_M_PER_N * force]]])
                 handle.visible = True
@@ -287,11 +293,9 @@ def replay_html(source: ReplaySource, meshes: RobotMeshes | None = None,
         com = source.log["com"]
         if len(com):
             middle = np.array([(com[0, 0] + com[-1, 0]) / 2, (com[0, 1] + com[-1, 1]) / 2,
-                               CAMERA_LOOK_AT_M[2]])
-            offset = (np.array(CAMERA_POSITION_M) - np.array(CAMERA_LOOK_AT_M)) \
-                * CAMERA_ZOOM_OUT
+                               CAMERA_LOOK_AT_HEIGHT_M])
             server.initial_camera.look_at = tuple(middle)
-            server.initial_camera.position = tuple(middle + offset)
+            server.initial_camera.position = tuple(middle + np.array(CAMERA_OFFSET_M))
         serializer = server.get_scene_serializer()
         last = len(rows) - 1
         for k, snap in enumerate(frame_snapshots(source, rows)):
@@ -322,3 +326,55 @@ def run_archive(export: RunExport, meshes: RobotMeshes | None = None) -> bytes:
         # compressed already (zstd, then base64): deflate would gain little, slowly
         archive.writestr(REPLAY_FILE, html, compress_type=zipfile.ZIP_STORED)
     return buffer.getvalue()
+
+
+SCREENSHOT_SETTLE_S = 3.0  # after the page shows its timeline, and after the time is set
+
+
+def screenshot(page: Path, out_png: Path, at_s: float) -> None:
+    """A picture of replay page `page` paused at `at_s` of its walk, taken by Debian's
+    chromium (headless, software WebGL) through Playwright (a test dependency), as
+    app.screenshot takes the app's."""
+    import shutil
+    import time
+
+    from playwright.sync_api import sync_playwright
+
+    from app.screenshot import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
+
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        raise RuntimeError("chromium is not installed")
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+        tab = browser.new_page(viewport=VIEWPORT)
+        tab.set_default_timeout(PAGE_TIMEOUT_MS)
+        tab.goto(page.resolve().as_uri())
+        time_box = tab.locator("input").first  # the playback bar's time, in seconds
+        time_box.wait_for()
+        time.sleep(SCREENSHOT_SETTLE_S)
+        for close in tab.locator(".mantine-Notification-closeButton").all():
+            close.dispatch_event("click")  # the "software WebGL" notice
+        time_box.fill(f"{at_s:g}")  # the player jumps there and pauses
+        time.sleep(SCREENSHOT_SETTLE_S)
+        tab.screenshot(path=str(out_png))
+        browser.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m app.replay",
+        description="photograph a replay page (the README's assets/replay.png)")
+    parser.add_argument("page", type=Path, help="a replay.html")
+    parser.add_argument("out", type=Path, help="PNG file to write")
+    parser.add_argument("--at", type=float, default=0.0, help="time of the walk [s]")
+    args = parser.parse_args(argv)
+    screenshot(args.page, args.out, args.at)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
