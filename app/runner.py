@@ -864,9 +864,7 @@ def compute_plan_lesson(params: WalkParams) -> PlanLesson:
     from walking.params import SWING_RULES
     from walking.trajectories import mid_walk_swing
 
-    steps = max(1, min(PLAN_CHECK_MAX_STEPS, math.ceil(params.distance / params.step_length)))
-    report = check_feasibility(params.replace(distance=min(params.distance,
-                                                           steps * params.step_length)))
+    report = check_feasibility(params, max_steps=PLAN_CHECK_MAX_STEPS)
     broken = {v.requirement: v for v in report.violations}
     swing = report.swing_pelvis_still
     checks = (
@@ -886,7 +884,10 @@ def compute_plan_lesson(params: WalkParams) -> PlanLesson:
          not any(r.startswith("unilateral") for r in broken),
          f"vertical force {swing.min_vertical_force_n:.0f} .. "
          f"{swing.max_vertical_force_n:.0f} N; {swing.worst_joint} "
-         f"{swing.worst_joint_torque_nm:.0f} of {swing.worst_joint_limit_nm:.0f} N m"),
+         f"{swing.worst_joint_torque_nm:.0f} of {swing.worst_joint_limit_nm:.0f} N m"
+         if swing is not None else
+         f"plan {report.min_vertical_force_n:.0f} .. {report.max_vertical_force_n:.0f} N; "
+         "the swing alone not checked (out of reach with the pelvis still)"),
     )
     curves = {}
     for rule in SWING_RULES:

@@ -18,7 +18,7 @@ import viser
 from app.robot_meshes import MeshPoses, RobotMeshes
 from walking import model as M
 from walking.contacts import cone_edges_world
-from walking.footsteps import Footstep
+from walking.footsteps import Footstep, yaw_rotation
 from walking.snapshot import Snapshot
 
 # --- colours (RGB) ---
@@ -36,6 +36,11 @@ FORCE_RGB = (200, 0, 120)
 GROUND_RGB = (246, 246, 242)
 COP_RGB = (0, 170, 160)  # the centre of pressure DART measures (teal)
 ZMP_PLAN_RGB = (235, 90, 0)  # the ZMP the CoM plan asks for (dark orange)
+# The zmp-preview planner's prediction from the phase start on: the ZMP reference it
+# tracks (on the ground, the plan ZMP pin's colour: the pin runs along it) and the linear
+# inverted pendulum's CoM (the "ghost").
+ZMP_REFERENCE_RGB = ZMP_PLAN_RGB
+GHOST_RGB = (120, 150, 255)
 AT_TORQUE_LIMIT_RGB = (230, 20, 20)  # a link whose joint is at its torque limit
 AT_POSITION_LIMIT_RGB = (255, 150, 0)  # a link whose joint is at its position limit
 # Friction cones coloured by the slip ratio |f_t| / (mu f_n): these colours at 0, 0.5
@@ -51,6 +56,7 @@ OUTLINE_DARKEN = 0.6  # outline colour = this times the fill colour
 SUPPORT_LIFT_M = 0.005  # above the footprints
 SUPPORT_LINE_M = 0.006
 CURVE_LINE_M = 0.005
+GHOST_LINE_M = 0.005
 CONE_LINE_M = 0.0025
 CONE_HEIGHT_M = 0.06
 CONE_SEGMENTS = 8  # lines drawn per pyramid: its 4 edges and the 4 sides of its rim
@@ -83,8 +89,9 @@ TRAIL_LINE_M = 0.003
 CAMERA_FOLLOW_STEP_M = 0.02
 GRID_CELL_M = 0.1
 GRID_SECTION_M = 0.5
-GRID_SIZE_M = (6.0, 3.0)
-GRID_CENTRE_M = (1.5, 0.0, 0.0)
+# Under every walk: up to 20 m from the start, whichever way it turns.
+GRID_SIZE_M = (42.0, 42.0)
+GRID_CENTRE_M = (0.0, 0.0, 0.0)
 CAMERA_POSITION_M = (0.85, -0.85, 0.95)  # from above the front left: the ground shows
 CAMERA_LOOK_AT_M = (0.2, 0.0, 0.22)
 # A link pose is re-sent when it moved more than this (well below a pixel).
@@ -98,7 +105,7 @@ MAX_SUPPORT_VERTICES = 2 * 4
 class _FootprintKey:
     """What the footprints show; they are rebuilt when this changes."""
 
-    steps: tuple[tuple[str, float, float], ...]
+    steps: tuple[tuple[str, float, float, float], ...]  # side, x, y, yaw
     next_index: int
 
 
@@ -147,11 +154,16 @@ def friction_cone_segments(apexes_world_m: np.ndarray, mu_tilde: float,
     return np.array(segments).reshape(-1, 2, 3)
 
 
-def footprint_outline_world(centre_world_m: np.ndarray) -> np.ndarray:
+def footprint_outline_world(centre_world_m: np.ndarray, yaw_rad: float = 0.0) -> np.ndarray:
     """The 4 ground corners of a footprint whose support rectangle is centred at
-    `centre_world_m`, foot along +x, (4, 3)."""
-    return M.foot_corners_in_centre_frame() + np.array([centre_world_m[0], centre_world_m[1],
-                                                        0.0])
+    `centre_world_m`, the foot heading `yaw_rad` from +x, (4, 3)."""
+    return (M.foot_corners_in_centre_frame() @ yaw_rotation(yaw_rad).T
+            + np.array([centre_world_m[0], centre_world_m[1], 0.0]))
+
+
+def yaw_wxyz(yaw_rad: float) -> np.ndarray:
+    """The quaternion (w, x, y, z) of a rotation by `yaw_rad` about +z."""
+    return np.array([np.cos(yaw_rad / 2), 0.0, 0.0, np.sin(yaw_rad / 2)])
 
 
 def slip_color(ratio: float) -> tuple[int, int, int]:
@@ -251,6 +263,11 @@ class SceneRenderer:
         self._swing_plan = scene.add_line_segments(
             "/plan/swing", unit_square, SWING_PLAN_RGB, thickness=CURVE_LINE_M,
             visible=False)
+        self._ghost = scene.add_line_segments("/plan/ghost_com", unit_square, GHOST_RGB,
+                                              thickness=GHOST_LINE_M, visible=False)
+        self._zmp_reference = scene.add_line_segments(
+            "/plan/zmp_reference", unit_square, ZMP_REFERENCE_RGB, thickness=GHOST_LINE_M,
+            visible=False)
         self._cones = scene.add_line_segments("/contacts/cones", unit_square, CONE_RGB,
                                               thickness=CONE_LINE_M, visible=False)
         self._forces = scene.add_arrows(
@@ -314,7 +331,8 @@ class SceneRenderer:
 
     def _draw_footprints(self, footsteps: tuple[Footstep, ...], next_index: int) -> None:
         key = _FootprintKey(tuple((s.side, round(float(s.position_world_m[0]), 6),
-                                   round(float(s.position_world_m[1]), 6))
+                                   round(float(s.position_world_m[1]), 6),
+                                   round(float(s.yaw_rad), 6))
                                   for s in footsteps), next_index)
         if key == self._footprint_key:
             return
@@ -333,12 +351,12 @@ class SceneRenderer:
         vertices, faces = self._footprint_mesh
         self._footprints = self._server.scene.add_batched_meshes_simple(
             "/footsteps/fill", vertices, faces,
-            batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+            batched_wxyzs=np.array([yaw_wxyz(s.yaw_rad) for s in footsteps]),
             batched_positions=positions, batched_colors=colors, side="double",
             cast_shadow=False, receive_shadow=False)
-        outlines = [polyline_segments(footprint_outline_world(p)
+        outlines = [polyline_segments(footprint_outline_world(p, s.yaw_rad)
                                       + [0.0, 0.0, p[2] + FOOTPRINT_THICKNESS_M], closed=True)
-                    for p in positions]
+                    for p, s in zip(positions, footsteps, strict=True)]
         outline_colors = np.repeat((colors * OUTLINE_DARKEN).astype(np.uint8), 4 * 2,
                                    axis=0).reshape(-1, 2, 3)
         self._footprint_outlines = self._server.scene.add_line_segments(
@@ -373,8 +391,11 @@ class SceneRenderer:
         self._com_desired.position = np.asarray(snap.com_des, float)
 
     def _draw_plans(self, snap: Snapshot) -> None:
+        zmp_reference = np.asarray(snap.zmp_reference, float).reshape(-1, 3)
+        zmp_reference = zmp_reference + [0.0, 0.0, MARKER_LIFT_M]  # above the polygon
         for handle, plan in ((self._com_plan, snap.com_plan),
-                             (self._swing_plan, snap.swing_plan)):
+                             (self._swing_plan, snap.swing_plan),
+                             (self._ghost, snap.com_ghost), (self._zmp_reference, zmp_reference)):
             if len(plan) >= 2:
                 handle.points = polyline_segments(plan)
                 handle.visible = True

@@ -1,6 +1,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from walking.cli import EXIT_CODES, build_parser, main, params_from_args
@@ -22,6 +23,10 @@ def run_cli(*args):
     (["--swing-rule", "magic"], "--swing-rule"),
     (["--preset", "nope"], "--preset"),
     (["--spread", "abc"], "--spread"),
+    (["--com-planner", "dcm"], "--com-planner"),
+    (["--preview-horizon", "-0.5"], "--preview-horizon"),
+    (["--distance", "0.1", "--turn-deg", "90"], "--turn-deg"),  # the feet would cross
+    (["--turn-deg", "400"], "--turn-deg"),
 ])
 def test_bad_flags_one_line_exit_2(args, flag):
     res = run_cli(*args)
@@ -95,14 +100,19 @@ def test_seed_run_writes_everything_and_reports_the_fall(tmp_path):
     assert params["step_length"] == 0.08 and params["swing_height"] == 0.1
     assert params["com_height"] == 0.47 and params["t_dsp"] == 0.1
     lines = (out / "trajectory.csv").read_text().splitlines()
-    assert lines[0] == ISSUE_CSV_COLUMNS
+    # the issue's columns first, then the feet's headings (desired and DART's) [rad]
+    assert lines[0] == ISSUE_CSV_COLUMNS + ",lfoot_yaw_des,lfoot_yaw,rfoot_yaw_des,rfoot_yaw"
     n_ticks = round(metrics["sim_time_s"] / 0.001)
     assert abs(len(lines) - 1 - n_ticks) <= 1
     # joints.csv: a row per tick (the same ticks as trajectory.csv), every actuated joint
     joint_lines = (out / "joints.csv").read_text().splitlines()
     robot = load_robot_model()
     assert joint_lines[0].split(",") == joints_csv_columns(robot.joint_names)
-    assert len(joint_lines[0].split(",")) == 1 + 3 * robot.na
+    # t, the floating base (position, quaternion), then q, dq and tau of every joint
+    assert len(joint_lines[0].split(",")) == 1 + 7 + 3 * robot.na
+    base = np.array([r.split(",")[1:8] for r in joint_lines[1:]], dtype=float)
+    assert np.allclose(np.linalg.norm(base[:, 3:], axis=1), 1.0, atol=1e-5)  # unit quaternions
+    assert abs(base[0, 2] - 0.58) < 0.05  # the pelvis stands about 0.58 m up at the start
     assert len(joint_lines) == len(lines)
     assert [r.split(",")[0] for r in joint_lines[1:]] == [r.split(",")[0] for r in lines[1:]]
     for name, j in metrics["joints"].items():

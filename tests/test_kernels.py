@@ -178,10 +178,20 @@ def test_log_row_kernel_follows_the_recorder_layout(rng):
                                          "right")}
     tau = rng.normal(size=3)
     q_state, v_state = rng.normal(size=7 + 3), rng.normal(size=6 + 3)  # base, then 3 joints
+    from walking.footsteps import yaw_rotation
+
+    placements = np.tile(np.eye(4), (4, 1, 1))
+    placements[0, :3, :3], placements[1, :3, :3] = yaw_rotation(0.3), yaw_rotation(-2.0)
+    desired = np.array([yaw_rotation(0.25), yaw_rotation(1.5), np.eye(3), np.eye(3)])
     log.append(0.25, Phase.DSP, v["com_des"], v["com"], {"left": v["left_des"],
                "right": v["right_des"]}, {"left": v["left"], "right": v["right"]},
-               {"left": 12.5, "right": 3.25}, 87.5, "HELD", 4, q_state, v_state, tau)
+               {"left": 12.5, "right": 3.25}, 87.5, "HELD", 4, q_state, v_state, tau,
+               placements, desired)
     a = log.arrays()
+    assert a["left_yaw"][0] == pytest.approx(0.3) and a["right_yaw"][0] == pytest.approx(-2.0)
+    assert a["left_yaw_des"][0] == pytest.approx(0.25)
+    assert a["right_yaw_des"][0] == pytest.approx(1.5)
+    assert np.array_equal(a["q_base"][0], q_state[:7])
     for k, x in v.items():
         assert np.array_equal(a[k][0], x)
     assert a["t"][0] == 0.25 and a["phase"][0] == Phase.DSP.value

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from walking.trajectories import com_target, com_trajectory, midpoint_velocity, swing_trajectory
+from walking.trajectories import midpoint_velocity, swing_trajectory
 
 P0 = np.array([0.0, -0.06, 0.0])
 P1 = np.array([0.16, -0.06, 0.0])
@@ -47,13 +47,3 @@ def test_swing_passes_apex_and_rests_at_the_ends(rule):
     zs = [traj.evaluate(t).position[2] for t in np.linspace(0, 0.3, 61)]
     assert max(zs) == pytest.approx(0.05, abs=1e-9)
     assert min(zs) >= -1e-12
-
-
-def test_com_trajectory_rest_to_rest_and_target_offset():
-    target = com_target("left", np.array([0.1, 0.06, 0.0]), 0.05, 0.47)
-    assert np.allclose(target, [0.1, 0.01, 0.47])
-    target = com_target("right", np.array([0.1, -0.06, 0.0]), 0.02, 0.47)
-    assert np.allclose(target, [0.1, -0.04, 0.47])
-    c = com_trajectory(np.array([0, 0, 0.47]), target, 0.5)
-    assert np.allclose(c.evaluate(0.0)[1], 0) and np.allclose(c.evaluate(0.5)[1], 0)
-    assert np.allclose(c.evaluate(0.5)[0], target)

@@ -140,3 +140,74 @@ def test_grid_walks(name):
     w, m, arr = walk(p)
     fast = p.t_ssp < 0.4
     assert_walked(w, m, arr, p, COM_Z_BAND_FAST_M if fast else COM_Z_BAND_CALM_M)
+
+
+# --- the zmp-preview planner (walking.com_planners) ---
+FAST_SPEED_M_S = 0.3  # issue 13's bar for the `fast` preset, CoM travel over time
+FAST_COM_RMS_M = 0.010
+FAST_SWING_RMS_M = 0.005
+
+
+def steady_speed_m_s(arr, skip_steps=2):
+    """The CoM's mean horizontal speed between the lift-off of step skip_steps + 1 and
+    the last touchdown but skip_steps (the steady gait, without starting and stopping)."""
+    swinging = np.array([ph.startswith("ssp") for ph in arr["phase"]])
+    lifts = np.flatnonzero(swinging[1:] & ~swinging[:-1]) + 1
+    lands = np.flatnonzero(~swinging[1:] & swinging[:-1]) + 1
+    i0, i1 = lifts[skip_steps], lands[-1 - skip_steps]
+    travel = np.linalg.norm(arr["com"][i1, :2] - arr["com"][i0, :2])
+    return travel / (arr["t"][i1] - arr["t"][i0])
+
+
+@pytest.mark.timeout(180)
+def test_fast_walks_at_its_speed_and_tracks_its_plan():
+    p = PRESETS["fast"].replace(distance=1.3)
+    w, m, arr = walk(p)
+    assert_walked(w, m, arr, p)
+    assert m["com_rms_error_m"] <= FAST_COM_RMS_M
+    assert max(m["lfoot_swing_rms_error_m"], m["rfoot_swing_rms_error_m"]) <= FAST_SWING_RMS_M
+    assert steady_speed_m_s(arr) >= FAST_SPEED_M_S
+
+
+FAST_GRID = {
+    "step 0.14 m": dict(step_length=0.14),
+    "T_SSP 0.3 s": dict(t_ssp=0.3),
+    "wide, low friction": dict(spread=0.07, mu=0.5),
+    "CoM at 0.47 m, apex 0.03 m": dict(com_height=0.47, swing_height=0.03),
+}
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize("name", sorted(FAST_GRID))
+def test_fast_neighbours_walk(name):
+    p = PRESETS["fast"].replace(distance=1.0, **FAST_GRID[name])
+    w, m, arr = walk(p)
+    assert_walked(w, m, arr, p)
+    assert m["com_rms_error_m"] <= FAST_COM_RMS_M
+
+
+def test_the_fast_gait_on_the_methods_planner_falls():
+    """Same robot, same QP, same gait: the rest-to-rest Hermite CoM plan cannot walk it."""
+    w, m, _ = walk(PRESETS["fast"].replace(distance=1.0, com_planner="hermite"))
+    assert w.fell and m["outcome"] == "fell"
+
+
+TURN_HEADING_TOLERANCE_DEG = 5.0
+
+
+@pytest.mark.timeout(180)
+@pytest.mark.parametrize("turn_deg", [90.0, -60.0])
+def test_a_turning_walk_ends_heading_the_turn(turn_deg):
+    p = PRESETS["fast"].replace(distance=1.0, turn_deg=turn_deg)
+    w = Walker(p)
+    w.run()
+    m, arr = compute_metrics(w, 1.0, None), log_arrays(w)
+    assert m["outcome"] == "walked", m["outcome_reason"]
+    assert m["steps_completed"] == m["steps_planned"] > 0
+    assert_within_limits(w, arr)
+    for side in ("left", "right"):
+        heading = np.degrees(arr[f"{side}_yaw"][-1])  # DART's state, as trajectory.csv has it
+        assert heading == pytest.approx(turn_deg, abs=TURN_HEADING_TOLERANCE_DEG)
+        planned = [s for s in w.footsteps if s.side == side][-1]
+        assert np.linalg.norm(arr[side][-1][:2] - planned.position_world_m[:2]) < 0.015
+    assert m["com_rms_error_m"] <= FAST_COM_RMS_M

@@ -175,3 +175,17 @@ def test_a_walk_that_runs_past_its_plan_is_a_fault(monkeypatch):
     assert w.outcome == "fault" and "had not ended" in w.outcome_reason
     assert w.time_s == pytest.approx(0.2) and w.outcome_time_s == pytest.approx(0.2)
     assert not w.standing_at_end
+
+
+@pytest.mark.slow
+def test_walking_again_off_the_ground_is_refused(monkeypatch):
+    """A walk whose path would leave DART's ground box does not start."""
+    w = Walker(PRESETS["classroom"].replace(distance=0.0), log=False)
+    w.run()
+    assert w.outcome == "walked"
+    w.params = w.params.replace(distance=0.5)
+    monkeypatch.setattr(walking.walker, "WALK_AREA_HALF_M", 0.3)
+    assert not w.walk_again(1.0) and "leave the ground" in w.message
+    assert w.walk_again(-1.0) is False  # 0.5 m back is outside too
+    monkeypatch.setattr(walking.walker, "WALK_AREA_HALF_M", 1.0)
+    assert w.walk_again(1.0)

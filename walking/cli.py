@@ -139,7 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     missed = metrics["missed_touchdowns"]
     print(f"  steps {metrics['steps_completed']}/{metrics['steps_planned']} landed"
           f"{f', {missed} swings timed out in the air' if missed else ''}, "
-          f"CoM travel {metrics['distance_walked_m']:.3f} m, sim {metrics['sim_time_s']:.2f} s, "
+          f"CoM travel {metrics['distance_walked_m']:.3f} m at "
+          f"{metrics['walking_speed_m_s']:.3f} m/s (first lift-off to last touchdown), "
+          f"heading {metrics['final_heading_deg']:.1f} deg, sim {metrics['sim_time_s']:.2f} s, "
           f"wall {wall:.2f} s, real-time factor {metrics['real_time_factor']:.2f}")
     print(f"  CoM RMS error {metrics['com_rms_error_m'] * 1000:.1f} mm, "
           f"swing-foot RMS error L {metrics['lfoot_swing_rms_error_m'] * 1000:.1f} mm / "

@@ -23,27 +23,35 @@ Each check reports its worst value, where (time and phase) and by how much it br
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from walking import model as M
+from walking.com_planners import CoMPlanner, CoMTrajectory, PlanContext, make_planner
 from walking.contacts import pyramid_mu
-from walking.errors import ModelError
-from walking.footsteps import generate_footsteps, initial_feet
+from walking.footsteps import generate_footsteps, initial_feet, yaw_rotation
 from walking.fsm import INITIAL_STAND_S, Phase, build_schedule
 from walking.params import WalkParams
 from walking.sim import GRAVITY_M_S2
-from walking.trajectories import phase_trajectories, swing_trajectory
+from walking.trajectories import swing_trajectory, swing_yaw_trajectory
 
 SAMPLE_DT_S = 0.002
 IK_ITERATIONS = 30
 IK_TOLERANCE = 1e-12
 IK_DAMPING = 1e-10
+# The walk's IK is damped so that a pose out of reach ends at the nearest one instead of
+# diverging; a residual above IK_REACH_M is reported as out of reach.
+IK_PLAN_DAMPING = 1e-6
+IK_REACH_M = 1e-3
 IK_REACH_TOLERANCE = 1e-8
 FINAL_STAND_S = 0.2
+# Steps of a walk the check covers (then the walk stops): the start, the steady gait and
+# the stop are all in them, and later steps repeat the steady ones.
+FEASIBILITY_MAX_STEPS = 12
 
 
 @dataclass(frozen=True)
@@ -83,7 +91,10 @@ class FeasibilityReport:
     max_torque_joint: str
     max_torque_nm: float
     peak_com_horizontal_acc_m_s2: float
-    swing_pelvis_still: SwingAloneReport
+    checked_distance_m: float  # the plan checked: the walk's first steps (check_feasibility)
+    # None when the swing foot cannot reach step_length behind or ahead of a still pelvis
+    # (long steps): the walk's own plan, checked above, moves the pelvis along.
+    swing_pelvis_still: SwingAloneReport | None
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -91,49 +102,77 @@ class FeasibilityReport:
         return d
 
     def summary(self) -> str:
+        over = f" (checked over the walk's first {self.checked_distance_m:g} m)"
         if self.feasible:
-            return "feasibility: tracking the plan exactly meets every requirement"
-        lines = ["feasibility: tracking the plan exactly would break (the controller must "
-                 "deviate from it):"]
+            lines = [f"feasibility: tracking the plan exactly meets every requirement{over}"]
+        else:
+            lines = ["feasibility: tracking the plan exactly would break (the controller "
+                     f"must deviate from it){over}:"]
         for v in self.violations:
             when = f"at t = {v.time_s:.3f} s, " if np.isfinite(v.time_s) else ""
             lines.append(f"  - {v.requirement}: {v.detail} ({when}{v.phase})")
+        if self.swing_pelvis_still is None:
+            lines.append("  (the swing alone with the pelvis held still is not checked: the "
+                         "foot cannot reach step_length behind and ahead of a still pelvis)")
         return "\n".join(lines)
 
 
-def nominal_plan(params: WalkParams) -> list[tuple[float, Phase, tuple, dict[str, np.ndarray]]]:
-    """The ideal walk (perfect tracking), sampled every SAMPLE_DT_S: a list of
-    (t, phase, CoM (position, velocity, acceleration), {side: foot centre position})."""
+class PlanSample(NamedTuple):
+    """One instant of the nominal plan."""
+
+    t: float  # [s]
+    phase: Phase
+    com: np.ndarray  # (3, 3): CoM position, velocity, acceleration
+    feet: dict[str, np.ndarray]  # each foot's centre (3,)
+    feet_yaw: dict[str, float]  # each foot's heading [rad]
+
+
+def nominal_plan(params: WalkParams, planner: CoMPlanner | None = None) -> list[PlanSample]:
+    """The ideal walk (perfect tracking), sampled every SAMPLE_DT_S: the same footsteps,
+    schedule, CoM planner (`params.com_planner` unless given) and swing trajectories as
+    the walker, with every phase lasting exactly its duration."""
     p = params
+    planner = planner or make_planner(p.com_planner)
     feet0 = initial_feet(p.spread)
     feet = {s: feet0[s].position_world_m.copy() for s in M.SIDES}
-    steps = generate_footsteps(p.distance, p.step_length, p.spread)
-    schedule = build_schedule(steps, p.t_dsp, p.t_ssp, initial_stand_s=INITIAL_STAND_S)
+    yaw = {s: 0.0 for s in M.SIDES}
+    steps = generate_footsteps(p.distance, p.step_length, p.spread, turn_rad=p.turn_rad)
+    schedule = tuple(build_schedule(steps, p.t_dsp, p.t_ssp, initial_stand_s=INITIAL_STAND_S))
     com = np.array([0.0, 0.0, p.com_height])
-    com_hold = None
+    velocity = np.zeros(3)
+    previous: CoMTrajectory | None = None
+    elapsed = 0.0
     t0 = 0.0
     samples = []
-    for spec in schedule:
+    for index, spec in enumerate(schedule):
         duration = spec.duration_s if np.isfinite(spec.duration_s) else FINAL_STAND_S
-        kind = {Phase.DSP: "dsp", Phase.STAND: "stand"}.get(spec.phase, "ssp")
-        com_traj, swing = phase_trajectories(
-            kind, duration, spec.support_side, spec.phase.swing_side,
-            spec.footstep.position_world_m if spec.footstep is not None else None,
-            com, com_hold, feet, p)
-        n = round(duration / SAMPLE_DT_S)
+        plan = planner.phase_plan(PlanContext(p, schedule, index, com, velocity, dict(feet),
+                                              dict(yaw), previous, elapsed))
         swing_side = spec.phase.swing_side
+        swing = swing_yaw = None
+        if swing_side is not None and spec.footstep is not None:
+            swing = swing_trajectory(feet[swing_side], spec.footstep.position_world_m,
+                                     p.swing_height, duration, p.swing_rule)
+            swing_yaw = swing_yaw_trajectory(yaw[swing_side], spec.footstep.yaw_rad, duration)
+        n = round(duration / SAMPLE_DT_S)
         for k in range(n):
             t = k * SAMPLE_DT_S
-            c = com_traj.evaluate(t)
+            c = plan.evaluate(t)
             foot_pos = {s: feet[s].copy() for s in M.SIDES}
+            foot_yaw = dict(yaw)
             if swing is not None and swing_side is not None:
                 foot_pos[swing_side] = swing.evaluate(t).position
-            samples.append((t0 + t, spec.phase, c, foot_pos))
+                if swing_yaw is not None:
+                    foot_yaw[swing_side] = float(swing_yaw.evaluate(t)[0][0])
+            samples.append(PlanSample(t0 + t, spec.phase, np.array(c), foot_pos, foot_yaw))
         t0 += n * SAMPLE_DT_S
-        com = com_traj.p1.copy()
-        com_hold = com_traj.p1.copy()
-        if swing is not None and swing_side is not None:
-            feet[swing_side] = swing.second.p1.copy()
+        elapsed = n * SAMPLE_DT_S
+        end = plan.evaluate(elapsed)
+        com, velocity = end.position.copy(), end.velocity.copy()
+        previous = plan
+        if swing_side is not None and spec.footstep is not None:
+            feet[swing_side] = spec.footstep.position_world_m.copy()
+            yaw[swing_side] = spec.footstep.yaw_rad
     return samples
 
 
@@ -148,8 +187,11 @@ def _leg_and_base_dofs(robot: M.RobotModel) -> np.ndarray:
 
 
 def _ik(robot: M.RobotModel, data: pin.Data, q: np.ndarray, com: np.ndarray,
-        feet: dict[str, np.ndarray], R_pelvis: np.ndarray, free: np.ndarray) -> np.ndarray:
-    """Gauss-Newton on feet poses, CoM position and pelvis orientation (18 unknowns)."""
+        feet: dict[str, np.ndarray], feet_yaw: dict[str, float], R_pelvis: np.ndarray,
+        free: np.ndarray) -> tuple[np.ndarray, float]:
+    """Damped Gauss-Newton on feet poses, CoM position and pelvis orientation (18
+    unknowns). Returns q and the norm of what is left of the error (0 when the pose is
+    reached; a pose out of the legs' reach ends at the nearest one)."""
     model = robot.model
     for _ in range(IK_ITERATIONS):
         pin.computeJointJacobians(model, data, q)
@@ -157,7 +199,7 @@ def _ik(robot: M.RobotModel, data: pin.Data, q: np.ndarray, com: np.ndarray,
         errs, jacs = [], []
         for s in M.SIDES:
             fid = robot.foot_frame_id[s]
-            target = pin.SE3(np.eye(3), feet[s])
+            target = pin.SE3(yaw_rotation(feet_yaw[s]), feet[s])
             errs.append(pin.log6(data.oMf[fid].actInv(target)).vector)
             jacs.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL))
         errs.append(com - pin.centerOfMass(model, data, q))
@@ -170,13 +212,27 @@ def _ik(robot: M.RobotModel, data: pin.Data, q: np.ndarray, com: np.ndarray,
             break
         J = np.vstack(jacs)[:, free]
         dq = np.zeros(model.nv)
-        dq[free] = np.linalg.lstsq(J, e, rcond=None)[0]
+        dq[free] = J.T @ np.linalg.solve(J @ J.T + IK_PLAN_DAMPING * np.eye(len(e)), e)
         q = pin.integrate(model, q, dq)
-    return q
+    return q, float(np.sqrt(e @ e))
 
 
-def check_feasibility(params: WalkParams) -> FeasibilityReport:
-    """Inverse dynamics of `params`' nominal plan; see the module docstring."""
+def checked_walk(params: WalkParams, max_steps: int) -> WalkParams:
+    """`params` shortened to at most `max_steps` steps, turning as tightly: the same start,
+    steady gait and stop, since every later step repeats the steady ones."""
+    steps = max(1, min(max_steps, math.ceil(params.distance / params.step_length)))
+    distance = min(params.distance, steps * params.step_length)
+    if distance >= params.distance:
+        return params
+    return params.replace(distance=distance,
+                          turn_deg=params.turn_deg * distance / params.distance)
+
+
+def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
+                      ) -> FeasibilityReport:
+    """Inverse dynamics of `params`' nominal plan over its first `max_steps` steps (then
+    the stop); see the module docstring."""
+    params = checked_walk(params, max_steps)
     robot = M.load_robot_model()
     model = robot.model
     data = model.createData()
@@ -186,8 +242,14 @@ def check_feasibility(params: WalkParams) -> FeasibilityReport:
     free = _leg_and_base_dofs(robot)
     samples = nominal_plan(params)
     qs = []
-    for _t, _phase, com, feet in samples:
-        q = _ik(robot, data, q, com[0], feet, R_pelvis, free)
+    reach = (0.0, 0)  # the largest IK residual and where
+    for k, sample in enumerate(samples):
+        # The pelvis at the feet's mean heading, as the walker's pelvis task has it.
+        heading = (sample.feet_yaw["left"] + sample.feet_yaw["right"]) / 2
+        q, residual = _ik(robot, data, q, sample.com[0], sample.feet, sample.feet_yaw,
+                          yaw_rotation(heading) @ R_pelvis, free)
+        if residual > reach[0]:
+            reach = (residual, k)
         qs.append(q)
     dt = SAMPLE_DT_S
     n = len(qs)
@@ -213,7 +275,7 @@ def check_feasibility(params: WalkParams) -> FeasibilityReport:
         qk = qs[k]
         ak = (d12 - d01) / (dt * dt)
         vk = (d01 + d12) / (2 * dt) + ak * (k - i1) * dt
-        t, phase, com, _feet = samples[k]
+        phase = samples[k].phase
         tau = pin.rnea(model, data, qk, vk, ak)
         pin.computeCentroidalMomentumTimeVariation(model, data, qk, vk, ak)
         dh = data.dhg.vector  # rate of centroidal momentum: (linear, angular) about the CoM
@@ -258,9 +320,15 @@ def check_feasibility(params: WalkParams) -> FeasibilityReport:
     names = [model.names[i] for i in range(2, model.njoints)]
 
     def at(k: int) -> tuple[float, str]:
-        return samples[k][0], samples[k][1].value
+        return samples[k].t, samples[k].phase.value
 
     violations = []
+    if reach[0] > IK_REACH_M:
+        violations.append(Violation(
+            "reach", reach[0], f"<= {IK_REACH_M * 1000:g} mm", *at(reach[1]),
+            f"the planned feet, CoM and upright pelvis are out of the legs' reach by "
+            f"{reach[0] * 1000:.0f} mm (with the arms and torso in their posture); the "
+            "rest is checked on the nearest pose"))
     fz, k = worst["fz_min"]
     if fz < 0:
         violations.append(Violation(
@@ -284,7 +352,7 @@ def check_feasibility(params: WalkParams) -> FeasibilityReport:
             "joint torque", tr, "<= 1 x URDF limit", *at(k),
             f"{names[j]} needs {abs(tj):.0f} N m, limit {effort[j]:.0f} N m ({tr:.1f}x)"))
     swing = swing_alone(params)
-    if swing.min_vertical_force_n < 0:
+    if swing is not None and swing.min_vertical_force_n < 0:
         violations.append(Violation(
             "unilateral contact (swing alone)", swing.min_vertical_force_n, ">= 0 N",
             float("nan"), "ssp",
@@ -298,12 +366,13 @@ def check_feasibility(params: WalkParams) -> FeasibilityReport:
         min_vertical_force_n=worst["fz_min"][0], max_vertical_force_n=worst["fz_max"][0],
         max_friction_ratio=worst["friction"][0], max_zmp_outside_m=worst["zmp"][0],
         max_torque_ratio=tr, max_torque_joint=names[j] if tr > 0 else "",
-        max_torque_nm=abs(tj), peak_com_horizontal_acc_m_s2=worst["acc"][0])
+        max_torque_nm=abs(tj), peak_com_horizontal_acc_m_s2=worst["acc"][0],
+        checked_distance_m=params.distance)
 
 
-def swing_alone(params: WalkParams) -> SwingAloneReport:
+def swing_alone(params: WalkParams) -> SwingAloneReport | None:
     """Inverse dynamics of one swing with the floating base (pelvis) and the stance foot
-    still; see SwingAloneReport."""
+    still; see SwingAloneReport. None when the swing foot is out of reach."""
     robot = M.load_robot_model()
     model = robot.model
     data = model.createData()
@@ -332,8 +401,7 @@ def swing_alone(params: WalkParams) -> SwingAloneReport:
             dq[leg] = np.linalg.solve(J.T @ J + IK_DAMPING * np.eye(len(leg)), J.T @ e)
             q = pin.integrate(model, q, dq)
         if e @ e > IK_REACH_TOLERANCE:
-            raise ModelError(f"swing foot out of reach with the pelvis still at t = {t:.3f} s "
-                             f"(step_length {params.step_length} m)")
+            return None
         qs.append(q.copy())
     fz, peak = [], np.zeros(robot.na)
     effort = robot.effort_limit_nm

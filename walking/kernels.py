@@ -259,8 +259,8 @@ def log3(R: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def walking_task_rows(J_com, com, com_drift, frame_jacobians, frame_placements,
-                      frame_drifts, rotations_desired, references, q_reference_a, q_a, v,
-                      kp, kd, J_out, error_out, target_out) -> None:
+                      frame_drifts, rotations_desired, angular_references, references,
+                      q_reference_a, q_a, v, kp, kd, J_out, error_out, target_out) -> None:
     """Fill the rows of walking.tasks.WalkingTasks in place.
 
     Rows: CoM (3), left foot pose (6), right foot pose (6), chest orientation (3), pelvis
@@ -270,7 +270,9 @@ def walking_task_rows(J_com, com, com_drift, frame_jacobians, frame_placements,
 
     Args:
         frame_jacobians (4, 6, nv), frame_placements (4, 4, 4), frame_drifts (4, 6),
-            rotations_desired (4, 3, 3): of the left foot, right foot, chest and pelvis.
+            rotations_desired (4, 3, 3), angular_references (4, 2, 3) (desired angular
+            velocity and acceleration, world axes): of the left foot, right foot, chest
+            and pelvis.
         references: (9, 3), position, velocity and acceleration of the CoM, the left
             foot and the right foot, in that order.
     """
@@ -294,12 +296,18 @@ def walking_task_rows(J_com, com, com_drift, frame_jacobians, frame_placements,
             feedforward[r0 + i] = references[ref + 2, i]
         e[r0 + 3:r0 + 6] = log3(_times_transpose(rotations_desired[foot],
                                                  frame_placements[foot, :3, :3]))
+        for i in range(3):
+            ref_velocity[r0 + 3 + i] = angular_references[foot, 0, i]
+            feedforward[r0 + 3 + i] = angular_references[foot, 1, i]
         drift[r0:r0 + 6] = frame_drifts[foot]
     for k in range(2):  # chest, pelvis: orientation only
         r0 = 15 + 3 * k
         J_out[r0:r0 + 3] = frame_jacobians[2 + k, 3:]
         e[r0:r0 + 3] = log3(_times_transpose(rotations_desired[2 + k],
                                              frame_placements[2 + k, :3, :3]))
+        for i in range(3):
+            ref_velocity[r0 + i] = angular_references[2 + k, 0, i]
+            feedforward[r0 + i] = angular_references[2 + k, 1, i]
         drift[r0:r0 + 3] = frame_drifts[2 + k, 3:]
     na = q_a.shape[0]
     for i in range(na):
@@ -353,20 +361,22 @@ def _hermite_at(control: np.ndarray, duration_s: float, t: float, out: np.ndarra
 
 
 @njit(cache=True)
-def walking_references(com_control: np.ndarray, com_duration_s: float,
+def walking_references(com_samples: np.ndarray, dt_s: float,
                        swing_first: np.ndarray, swing_second: np.ndarray,
                        swing_half_s: float, swing_row: int, t: float,
                        descent_m_s: float, out: np.ndarray) -> None:
     """The walker's references at phase time t into `out` (9, 3), the rows of
     walking.tasks.WalkingTasks: position, velocity, acceleration of the CoM, the left foot
-    and the right foot. As Walker._references computes them:
+    and the right foot.
 
-    - the CoM spline at min(t, T);
+    - the CoM: the phase plan's sample nearest t (`com_samples` (n, 3, 3), one every dt_s
+      from the phase start, CoMTrajectory.samples), its last one beyond the end;
     - the swing foot (rows swing_row..+3; -1 when no foot swings) on its two segments at
       min(t, 2 half), then, once overdue, descending at `descent_m_s` from there;
     - the other foot's rows are left as they are (the phase's anchor, set at its start).
     """
-    _hermite_at(com_control, com_duration_s, min(t, com_duration_s), out[0:3])
+    k = min(int(t / dt_s + 0.5), com_samples.shape[0] - 1)
+    out[0:3] = com_samples[k]
     if swing_row < 0:
         return
     duration = swing_half_s + swing_half_s
@@ -383,6 +393,51 @@ def walking_references(com_control: np.ndarray, com_duration_s: float,
             rows[1, j] = 0.0
             rows[2, j] = 0.0
         rows[1, 2] = -descent_m_s
+
+
+@njit(cache=True)
+def hermite_samples(control: np.ndarray, duration_s: float, ts: np.ndarray) -> np.ndarray:
+    """(len(ts), 3, d): position, velocity, acceleration at many times (_hermite_at)."""
+    out = np.empty((ts.shape[0], 3, control.shape[1]))
+    for i in range(ts.shape[0]):
+        _hermite_at(control, duration_s, ts[i], out[i])
+    return out
+
+
+@njit(cache=True)
+def preview_rollout(A: np.ndarray, B: np.ndarray, K: np.ndarray, preview: np.ndarray,
+                    zmp_ref: np.ndarray, x0: np.ndarray, n: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """n steps of the ZMP preview controller (walking.com_planners) from x0, both
+    horizontal axes at once.
+
+    u[k] = -K x[k] + sum_{j=1..N} preview[j-1] zmp_ref[k+j];  x[k+1] = A x[k] + B u[k].
+
+    Args:
+        A (3, 3), B (3,), K (3,): the cart-table model and its state feedback.
+        preview (N,): the preview gains f_1..f_N.
+        zmp_ref (>= n + N + 1, 2): the reference, one row per sample from now.
+        x0 (3, 2): rows c, c', c'' of the x and y axes.
+
+    Returns:
+        states (n + 1, 3, 2) and jerks (n, 2).
+    """
+    N = preview.shape[0]
+    states = np.empty((n + 1, 3, 2))
+    jerks = np.empty((n, 2))
+    states[0] = x0
+    for k in range(n):
+        for axis in range(2):
+            w = 0.0
+            for j in range(N):
+                w += preview[j] * zmp_ref[k + 1 + j, axis]
+            x = states[k, :, axis]
+            u = w - (K[0] * x[0] + K[1] * x[1] + K[2] * x[2])
+            jerks[k, axis] = u
+            for r in range(3):
+                states[k + 1, r, axis] = (A[r, 0] * x[0] + A[r, 1] * x[1] + A[r, 2] * x[2]
+                                          + B[r] * u)
+    return states, jerks
 
 
 @njit(cache=True)
@@ -527,11 +582,14 @@ def fill_log_row(row: np.ndarray, t_s: float, phase_code: float, com_des: np.nda
                  com: np.ndarray, left_des: np.ndarray, left: np.ndarray,
                  right_des: np.ndarray, right: np.ndarray, force_left_z_n: float,
                  force_right_z_n: float, qp_solve_us: float, qp_status_code: float,
-                 qp_iterations: float, joint_row: np.ndarray, q: np.ndarray, v: np.ndarray,
-                 tau_nm: np.ndarray) -> None:
+                 qp_iterations: float, frame_placements: np.ndarray,
+                 rotations_desired: np.ndarray, joint_row: np.ndarray, q: np.ndarray,
+                 v: np.ndarray, tau_nm: np.ndarray) -> None:
     """One row of walking.recorder's layout (t, phase, com_des, com, left_des, left,
-    right_des, right, f_left_z, f_right_z, qp_solve_us, qp_status, qp_iterations), and
-    the joints' row (positions q[7:], velocities v[6:], torques; na each)."""
+    right_des, right, f_left_z, f_right_z, qp_solve_us, qp_status, qp_iterations, then the
+    feet's headings: left desired, left, right desired, right, atan2(R_10, R_00) of the
+    desired rotation and of the foot's in `frame_placements`), and the joints' row (the
+    floating base's q[:7], then positions q[7:], velocities v[6:], torques; na each)."""
     row[0] = t_s
     row[1] = phase_code
     for i in range(3):
@@ -546,8 +604,15 @@ def fill_log_row(row: np.ndarray, t_s: float, phase_code: float, com_des: np.nda
     row[22] = qp_solve_us
     row[23] = qp_status_code
     row[24] = qp_iterations
+    for foot in range(2):
+        R_des = rotations_desired[foot]
+        R = frame_placements[foot]
+        row[25 + 2 * foot] = np.arctan2(R_des[1, 0], R_des[0, 0])
+        row[26 + 2 * foot] = np.arctan2(R[1, 0], R[0, 0])
     na = tau_nm.shape[0]
+    for i in range(7):
+        joint_row[i] = q[i]
     for i in range(na):
-        joint_row[i] = q[7 + i]
-        joint_row[na + i] = v[6 + i]
-        joint_row[2 * na + i] = tau_nm[i]
+        joint_row[7 + i] = q[7 + i]
+        joint_row[7 + na + i] = v[6 + i]
+        joint_row[7 + 2 * na + i] = tau_nm[i]

@@ -14,11 +14,14 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from walking.errors import ParameterError
+from walking.footsteps import check_turn
 
 TIME_STEP_S = 0.001  # control and physics period [s] (1 kHz)
+GRAVITY_M_S2 = 9.81  # DART's gravity and the planners' pendulum [m/s^2]
 PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long [s]
 
 SWING_RULES = ("finite-difference", "continuous-acceleration")
+COM_PLANNERS = ("hermite", "zmp-preview")  # walking.com_planners
 CONE_CHOICES = ("inner", "outer")
 
 
@@ -54,7 +57,7 @@ class WalkParams:
     """All parameters of one walk. Units are SI (m, s, N, N m); weights are unitless."""
 
     # --- gait (applies from the next step) ---
-    distance: float = _num(0.5, 0.0, 3.0, "m", "distance to walk forward", "gait")
+    distance: float = _num(0.5, 0.0, 20.0, "m", "distance to walk (along the path)", "gait")
     step_length: float = _num(0.08, 0.01, 0.15, "m", "forward travel of one footstep", "gait")
     spread: float = _num(0.06, 0.05, 0.10, "m",
                          "lateral distance of each foot from the walking line", "gait")
@@ -67,6 +70,25 @@ class WalkParams:
     t_ssp: float = _num(0.1, 0.05, 2.0, "s", "single-support (swing) duration", "gait")
     swing_rule: str = _choice("continuous-acceleration", SWING_RULES,
                               "swing-foot mid-point velocity rule", "gait")
+    turn_deg: float = _num(0.0, -175.0, 175.0, "deg",
+                           "how far the path turns over the distance (positive: left); the "
+                           "feet, pelvis and chest follow its heading", "gait")
+
+    # --- CoM planner (applies from the next step) ---
+    com_planner: str = _choice("hermite", COM_PLANNERS,
+                               "hermite: the method's rest-to-rest cubic per phase; "
+                               "zmp-preview: preview control of the ZMP on the linear "
+                               "inverted pendulum (walking.com_planners)", "planner")
+    preview_horizon: float = _num(1.6, 0.2, 3.0, "s",
+                                  "how far ahead the zmp-preview planner sees the ZMP "
+                                  "reference", "planner")
+    zmp_forward_offset: float = _num(0.0, -0.05, 0.05, "m",
+                                     "zmp-preview: where the ZMP reference sits on the stance "
+                                     "sole, ahead of its centre (the ankle is 0.031 m behind "
+                                     "it)", "planner")
+    preview_feedback: bool = _flag(False, "zmp-preview: re-plan at every phase start from "
+                                   "DART's CoM position and velocity (otherwise from where "
+                                   "the plan itself had got to)", "planner")
 
     # --- contact model ---
     mu: float = _num(0.7, 0.1, 1.5, "", "friction coefficient used by the QP cones", "contact",
@@ -127,10 +149,15 @@ class WalkParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             validate_value(f, getattr(self, f.name))
+        check_turn(self.distance, math.radians(self.turn_deg), self.spread)
         if self.step_length > 0 and self.distance > 0 and self.distance / self.step_length > 200:
             raise ParameterError(
                 f"distance/step_length = {self.distance / self.step_length:.0f} steps; "
                 "at most 200 steps per walk")
+
+    @property
+    def turn_rad(self) -> float:
+        return math.radians(self.turn_deg)
 
     @property
     def cone_mu(self) -> float:

@@ -17,8 +17,10 @@ STATUS_CODE = {s: i for i, s in enumerate(QP_STATUSES)}
 COLUMNS = {
     "t": 1, "phase": 1, "com_des": 3, "com": 3, "left_des": 3, "left": 3, "right_des": 3,
     "right": 3, "f_left_z": 1, "f_right_z": 1, "qp_solve_us": 1, "qp_status": 1,
-    "qp_iterations": 1,
+    "qp_iterations": 1, "left_yaw_des": 1, "left_yaw": 1, "right_yaw_des": 1,
+    "right_yaw": 1,
 }
+BASE_WIDTH = 7  # the floating base's part of Pinocchio's q: position, quaternion (x y z w)
 _SLICES = {}
 _start = 0
 for _name, _width in COLUMNS.items():
@@ -31,13 +33,13 @@ INITIAL_ROWS = 4096
 class Recorder:
     """Rows appended by `append`, read back by `arrays` (views trimmed to the rows).
 
-    Besides the COLUMNS, every row keeps the actuated joints' positions, velocities (from
-    DART's state) and the torques applied, na each.
+    Besides the COLUMNS, every row keeps the floating base's pose and the actuated
+    joints' positions and velocities (from DART's state) and the torques applied.
     """
 
     def __init__(self, n_joints: int) -> None:
         self._rows = np.zeros((INITIAL_ROWS, ROW_WIDTH))
-        self._joints = np.zeros((INITIAL_ROWS, 3 * n_joints))
+        self._joints = np.zeros((INITIAL_ROWS, BASE_WIDTH + 3 * n_joints))
         self.na = n_joints
         self.n = 0
 
@@ -47,19 +49,22 @@ class Recorder:
     def append(self, t: float, phase: Phase, com_des: np.ndarray, com: np.ndarray,
                foot_des: dict[str, np.ndarray], foot: dict[str, np.ndarray],
                force_z: dict[str, float], qp_solve_us: float, qp_status: str,
-               qp_iterations: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
-        """One tick: q, v the whole Pinocchio state (the joints' parts are kept), tau the
-        actuated torques applied."""
+               qp_iterations: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+               frame_placements: np.ndarray, rotations_desired: np.ndarray) -> None:
+        """One tick: q, v the whole Pinocchio state, tau the actuated torques applied;
+        frame_placements (>= 2, 4, 4) and rotations_desired (>= 2, 3, 3) of the left and
+        right foot (their headings are logged)."""
         self.append_row(t, PHASE_CODE[phase], com_des, com, foot_des["left"], foot["left"],
                         foot_des["right"], foot["right"], force_z["left"], force_z["right"],
                         qp_solve_us, STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"]),
-                        qp_iterations, q, v, tau)
+                        qp_iterations, q, v, tau, frame_placements, rotations_desired)
 
     def append_row(self, t: float, phase_code: int, com_des: np.ndarray, com: np.ndarray,
                    left_des: np.ndarray, left: np.ndarray, right_des: np.ndarray,
                    right: np.ndarray, force_left_z_n: float, force_right_z_n: float,
                    qp_solve_us: float, qp_status_code: int, qp_iterations: int,
-                   q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
+                   q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                   frame_placements: np.ndarray, rotations_desired: np.ndarray) -> None:
         """`append` with the phase and status as codes (PHASE_CODE, STATUS_CODE) and the
         feet as arrays: the walker's per-tick form."""
         if self.n == len(self._rows):
@@ -67,7 +72,8 @@ class Recorder:
             self._joints = np.concatenate([self._joints, np.zeros_like(self._joints)])
         kernels.fill_log_row(self._rows[self.n], t, phase_code, com_des, com, left_des, left,
                              right_des, right, force_left_z_n, force_right_z_n, qp_solve_us,
-                             qp_status_code, qp_iterations, self._joints[self.n], q, v, tau)
+                             qp_status_code, qp_iterations, frame_placements,
+                             rotations_desired, self._joints[self.n], q, v, tau)
         self.n += 1
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -77,10 +83,11 @@ class Recorder:
         out["phase"] = np.array([PHASES[int(c)].value for c in out["phase"]])
         out["qp_status"] = np.array([QP_STATUSES[int(c)] for c in out["qp_status"]])
         joints = self._joints[: self.n]
-        na = self.na
-        out["q_joints"] = joints[:, :na]
-        out["dq_joints"] = joints[:, na:2 * na]
-        out["tau"] = joints[:, 2 * na:]
+        na, b = self.na, BASE_WIDTH
+        out["q_base"] = joints[:, :b]
+        out["q_joints"] = joints[:, b:b + na]
+        out["dq_joints"] = joints[:, b + na:b + 2 * na]
+        out["tau"] = joints[:, b + 2 * na:]
         return out
 
 

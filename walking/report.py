@@ -22,14 +22,18 @@ CSV_COLUMNS = (
     + [f"lfoot_des_{a}" for a in "xyz"] + [f"lfoot_{a}" for a in "xyz"]
     + [f"rfoot_des_{a}" for a in "xyz"] + [f"rfoot_{a}" for a in "xyz"]
     + ["f_left_z", "f_right_z", "qp_solve_us", "qp_status"]
+    + ["lfoot_yaw_des", "lfoot_yaw", "rfoot_yaw_des", "rfoot_yaw"]
 )
+# joints.csv's floating-base columns: Pinocchio's q[:7] from DART's state (position [m],
+# orientation quaternion x y z w).
+BASE_COLUMNS = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
 
 
 def joints_csv_columns(joint_names: tuple[str, ...]) -> list[str]:
-    """joints.csv's header: t, then q_<joint>, dq_<joint>, tau_<joint> for every actuated
-    joint (URDF names, the model's order)."""
-    return (["t"] + [f"q_{n}" for n in joint_names] + [f"dq_{n}" for n in joint_names]
-            + [f"tau_{n}" for n in joint_names])
+    """joints.csv's header: t, the floating base (BASE_COLUMNS), then q_<joint>,
+    dq_<joint>, tau_<joint> for every actuated joint (URDF names, the model's order)."""
+    return (["t", *BASE_COLUMNS] + [f"q_{n}" for n in joint_names]
+            + [f"dq_{n}" for n in joint_names] + [f"tau_{n}" for n in joint_names])
 
 
 SWING_FIGURE_SAMPLES = 400  # points of each swing figure's curves
@@ -44,6 +48,21 @@ def rms(a: np.ndarray, b: np.ndarray) -> float:
     if len(a) == 0:
         return float("nan")
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
+
+
+def walking_speed_m_s(t_s: np.ndarray, phases: np.ndarray, com_m: np.ndarray) -> float:
+    """The walk's average speed: the CoM's horizontal displacement (DART's) from the first
+    lift-off to the last touchdown, over that time. NaN without a completed swing."""
+    swinging = np.char.startswith(phases.astype(str), "ssp")
+    if swinging.sum() < 2:
+        return float("nan")
+    first = int(np.argmax(swinging))
+    last = len(swinging) - 1 - int(np.argmax(swinging[::-1]))  # the last swinging tick
+    last = min(last + 1, len(swinging) - 1)  # touchdown: the tick after it
+    elapsed = t_s[last] - t_s[first]
+    if elapsed <= 0:
+        return float("nan")
+    return float(np.linalg.norm(com_m[last, :2] - com_m[first, :2]) / elapsed)
 
 
 def compute_metrics(walker: Walker, wall_time_s: float,
@@ -72,7 +91,13 @@ def compute_metrics(walker: Walker, wall_time_s: float,
         "fall_reason": walker.fall_reason,
         "fault": walker.fault,
         "finished_standing": walker.outcome == "walked",
-        "distance_walked_m": float(com[-1, 0] - com[0, 0]) if len(com) else 0.0,
+        # the CoM's horizontal displacement over the run, from DART
+        "distance_walked_m": float(np.linalg.norm(com[-1, :2] - com[0, :2])) if len(com)
+        else 0.0,
+        "walking_speed_m_s": walking_speed_m_s(arr["t"], arr["phase"], com),
+        # the feet's mean heading at the end (DART's state) [deg]
+        "final_heading_deg": float(np.degrees((arr["left_yaw"][-1] + arr["right_yaw"][-1]) / 2))
+        if len(com) else float("nan"),
         # swings that ended with DART reporting the foot on the ground / in the air
         "steps_completed": stats.steps_completed,
         "missed_touchdowns": stats.missed_touchdowns,
@@ -162,16 +187,20 @@ def write_csv(walker: Walker, path: Path) -> None:
                 [f"{a['t'][i]:.4f}", a["phase"][i]]
                 + [f"{v:.6f}" for v in numbers[i]]
                 + [f"{a['f_left_z'][i]:.3f}", f"{a['f_right_z'][i]:.3f}",
-                   f"{a['qp_solve_us'][i]:.1f}", a["qp_status"][i]])
+                   f"{a['qp_solve_us'][i]:.1f}", a["qp_status"][i]]
+                + [f"{a[k][i]:.6f}" for k in ("left_yaw_des", "left_yaw", "right_yaw_des",
+                                              "right_yaw")])
 
 
 def write_joints_csv(walker: Walker, path: Path) -> None:
-    """joints.csv: one row per tick, t then every actuated joint's position [rad] and
-    velocity [rad/s] from DART's state and the torque applied [N m]."""
+    """joints.csv: one row per tick, t, the floating base's pose, then every actuated
+    joint's position [rad] and velocity [rad/s] from DART's state and the torque applied
+    [N m]."""
     a = walker.log.arrays()
-    table = np.column_stack([a["t"], a["q_joints"], a["dq_joints"], a["tau"]])
+    table = np.column_stack([a["t"], a["q_base"], a["q_joints"], a["dq_joints"], a["tau"]])
     na = walker.robot.na
-    fmt = ["%.4f"] + ["%.6f"] * na + ["%.5f"] * na + ["%.4f"] * na
+    fmt = (["%.4f"] + ["%.6f"] * len(BASE_COLUMNS) + ["%.6f"] * na + ["%.5f"] * na
+           + ["%.4f"] * na)
     np.savetxt(path, table, fmt=fmt, delimiter=",",
                header=",".join(joints_csv_columns(walker.robot.joint_names)), comments="")
 

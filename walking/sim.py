@@ -41,10 +41,11 @@ import numpy as np
 from walking import kernels, urdf
 from walking import model as M
 from walking.errors import ModelError
-from walking.params import TIME_STEP_S
+from walking.params import GRAVITY_M_S2, TIME_STEP_S
 
-GROUND_SIZE_M = (20.0, 20.0, 0.1)
-GRAVITY_M_S2 = 9.81
+# Centred on the origin; wider than twice the longest walk (WalkParams.distance <= 20 m),
+# so no walk, straight or turning, forward or back, reaches an edge.
+GROUND_SIZE_M = (50.0, 50.0, 0.1)
 # Bodies whose origins near the ground mean a non-foot contact (a fall; the walker checks).
 NON_FOOT_BODIES = ("l_hand", "r_hand", "l_lower_leg", "r_lower_leg", "root_link", "head",
                    "l_forearm", "r_forearm", "chest")

@@ -6,7 +6,7 @@ snapshots, does not load the simulation (DART) or the compiled kernels.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,3 +52,8 @@ class Snapshot:
     joints_at_torque_limit: tuple[str, ...]  # the QP's torque within 0.1% of the limit
     joints_at_position_limit: tuple[str, ...]  # within 1 mrad of the range's end
     params: WalkParams
+    # What the CoM planner predicts from the phase's start on (the LIPM "ghost" of the
+    # zmp-preview planner, empty for the Hermite one): CoM positions and the ZMP reference,
+    # (n, 3) each, on the same times.
+    com_ghost: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    zmp_reference: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))

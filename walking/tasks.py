@@ -131,6 +131,9 @@ def stack_terms(terms: list[TaskTerm]) -> TaskStack:
                                      for t in active]))
 
 
+_NO_ANGULAR_REFERENCES = np.zeros((4, 2, 3))
+_NO_ANGULAR_REFERENCES.flags.writeable = False
+
 # WalkingTasks' tasks in the order of their rows and of the walker's weights.
 TASK_NAMES = ("com", "left_foot", "right_foot", "chest", "pelvis", "posture")
 
@@ -207,19 +210,24 @@ class WalkingTasks:
         references = np.array((com_ref.position, com_ref.velocity, com_ref.acceleration,
                                left.position, left.velocity, left.acceleration,
                                right.position, right.velocity, right.acceleration))
-        return self.update_rows(references, rotations_desired, q_reference, gains, weights)
+        return self.update_rows(references, rotations_desired, q_reference, gains, weights,
+                                _NO_ANGULAR_REFERENCES)
 
     def update_rows(self, references: np.ndarray, rotations_desired: np.ndarray,
                     q_reference: np.ndarray, gains: tuple[float, float, float, float],
-                    weights: tuple[float, float, float, float, float, float]) -> TaskStack:
+                    weights: tuple[float, float, float, float, float, float],
+                    angular_references: np.ndarray) -> TaskStack:
         """`update` with the references as rows (9, 3): position, velocity and
-        acceleration of the CoM, the left foot and the right foot (the walker's form)."""
+        acceleration of the CoM, the left foot and the right foot (the walker's form);
+        `angular_references` (4, 2, 3): the desired angular velocity and acceleration of
+        the feet, chest and pelvis (turning)."""
         kin = self.kin
         self._set_gains(*gains)
         self._set_weights(weights)
         kernels.walking_task_rows(
             kin.J_com, kin.com, kin.com_drift, kin.frame_jacobians, kin.frame_placements,
-            kin.frame_drifts, rotations_desired, references, q_reference[NQ_BASE:],
+            kin.frame_drifts, rotations_desired, angular_references, references,
+            q_reference[NQ_BASE:],
             kin.q[NQ_BASE:], kin.v, self._kp, self._kd, self.jacobian, self.error,
             self.target)
         return self.stack

@@ -1,4 +1,5 @@
-"""Reference trajectories: the CoM and the swing foot, built from cubic Hermite splines."""
+"""Reference trajectories of the swing foot, built from cubic Hermite splines (the CoM's are
+walking.com_planners')."""
 
 from __future__ import annotations
 
@@ -8,7 +9,6 @@ from typing import NamedTuple
 import numpy as np
 
 from walking.errors import ParameterError
-from walking.footsteps import lateral_sign
 from walking.splines import CubicHermite
 
 
@@ -18,24 +18,6 @@ class Reference(NamedTuple):
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
-
-
-def com_target(support_side: str, support_foot_centre_world_m: np.ndarray, offset_m: float,
-               com_height_m: float) -> np.ndarray:
-    """Where the CoM goes when `support_side` carries the robot: above the support foot's
-    centre, moved `offset_m` toward the walking line (y = 0), at `com_height_m`."""
-    target = np.array(support_foot_centre_world_m, dtype=float).copy()
-    target[1] -= lateral_sign(support_side) * offset_m
-    target[2] = com_height_m
-    return target
-
-
-def com_trajectory(com_start_world_m: np.ndarray, com_end_world_m: np.ndarray,
-                   duration_s: float) -> CubicHermite:
-    """Rest-to-rest CoM motion (zero velocity at both ends), one cubic per axis."""
-    zero = np.zeros(3)
-    return CubicHermite(np.asarray(com_start_world_m, float), zero,
-                        np.asarray(com_end_world_m, float), zero, duration_s)
 
 
 def midpoint_velocity(p0: np.ndarray, p1: np.ndarray, t_ssp_s: float, rule: str) -> np.ndarray:
@@ -109,37 +91,12 @@ def mid_walk_swing(step_length_m: float, spread_m: float, swing_height_m: float,
             np.array([r.acceleration for r in refs]))
 
 
-def phase_trajectories(phase_kind: str, duration_s: float, support_side: str | None,
-                       swing_side: str | None, swing_target_world_m: np.ndarray | None,
-                       com_start_world_m: np.ndarray, com_hold_world_m: np.ndarray | None,
-                       feet_world_m: dict[str, np.ndarray], params) -> tuple[
-                           CubicHermite, SwingTrajectory | None]:
-    """The CoM trajectory (and swing trajectory) of one FSM phase.
-
-    - "dsp" before a step: from the CoM now to `com_target` over the support foot.
-    - "dsp" at the end of the walk (`support_side` None): to the middle of the feet.
-    - "ssp": the CoM holds `com_hold_world_m` (where the DSP put it); the swing foot goes
-      from where it is to `swing_target_world_m`.
-    - "stand": the CoM holds `com_hold_world_m` (or the CoM now at the very start).
-
-    Args:
-        feet_world_m: the feet's current centre positions (world).
-        params: a WalkParams.
-    """
-    p = params
-    hold = com_start_world_m if com_hold_world_m is None else com_hold_world_m
-    if phase_kind == "dsp":
-        if support_side is not None:
-            target = com_target(support_side, feet_world_m[support_side], p.offset,
-                                p.com_height)
-        else:
-            mid = (feet_world_m["left"] + feet_world_m["right"]) / 2
-            target = np.array([mid[0], mid[1], p.com_height])
-        return com_trajectory(com_start_world_m, target, duration_s), None
-    if phase_kind == "ssp":
-        if swing_side is None or swing_target_world_m is None:
-            raise ValueError("a single support needs its swing side and target")
-        swing = swing_trajectory(feet_world_m[swing_side], swing_target_world_m,
-                                 p.swing_height, duration_s, p.swing_rule)
-        return com_trajectory(hold, hold, duration_s), swing
-    return com_trajectory(hold, hold, duration_s if np.isfinite(duration_s) else 1.0), None
+def swing_yaw_trajectory(yaw_start_rad: float, yaw_end_rad: float, t_ssp_s: float
+                         ) -> CubicHermite | None:
+    """The swing foot's heading over a swing: rest to rest from the lift-off heading to
+    the footstep's (one cubic), None when it does not turn."""
+    if yaw_end_rad == yaw_start_rad:
+        return None
+    zero = np.zeros(1)
+    return CubicHermite(np.array([yaw_start_rad]), zero, np.array([yaw_end_rad]), zero,
+                        t_ssp_s)

@@ -13,13 +13,16 @@ import numpy as np
 
 from walking import kernels
 from walking import model as M
+from walking.com_planners import CoMPlanner, CoMTrajectory, PlanContext, make_planner
 from walking.contacts import pyramid_mu
 from walking.errors import ParameterError, QPError, TaskError, WalkingError
 from walking.footsteps import (
     FIRST_SWING_SIDE,
-    generate_footsteps,
+    WalkPath,
     initial_feet,
     plan_footsteps,
+    turning_path,
+    yaw_rotation,
 )
 from walking.fsm import Phase, PhaseSpec, build_schedule
 from walking.kinematics import Kinematics
@@ -40,7 +43,7 @@ from walking.recorder import (
     Series,
     SeriesTable,
 )
-from walking.sim import GRAVITY_M_S2, NON_FOOT_BODIES, DartSim
+from walking.sim import GRAVITY_M_S2, GROUND_SIZE_M, NON_FOOT_BODIES, DartSim
 from walking.snapshot import Snapshot
 from walking.splines import CubicHermite
 from walking.tasks import (
@@ -55,7 +58,12 @@ from walking.tasks import (
     posture_task,
     stack_with_tasks,
 )
-from walking.trajectories import Reference, SwingTrajectory, phase_trajectories
+from walking.trajectories import (
+    Reference,
+    SwingTrajectory,
+    swing_trajectory,
+    swing_yaw_trajectory,
+)
 
 # --- fall detection ---
 FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
@@ -65,6 +73,8 @@ NON_FOOT_CONTACT_M = 0.05  # a NON_FOOT_BODIES origin this close to the ground
 # 20 ms); height, tilt and finiteness every tick.
 NON_FOOT_CHECK_EVERY_TICKS = 10
 GROUND_CONTACT_TOLERANCE_M = 1e-3  # a foot this close to the ground at t = 0 stands on it
+# Walks stay this far from the ground's centre (its edge less a margin for the feet) [m].
+WALK_AREA_HALF_M = min(GROUND_SIZE_M[:2]) / 2 - 0.5
 # --- end of a walk ---
 FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finished
 # --- faults ---
@@ -124,7 +134,8 @@ class Walker:
 
     def __init__(self, params: WalkParams | None = None, log: bool = True,
                  eliminate_torques: bool = True, history_ticks: int | None = None,
-                 extra_tasks: list[Task] | tuple[Task, ...] = ()) -> None:
+                 extra_tasks: list[Task] | tuple[Task, ...] = (),
+                 com_planner: CoMPlanner | None = None) -> None:
         """Args:
             params: the walk's parameters (defaults: the method's, i.e. the seed preset).
             log: record every tick (walking.recorder) for metrics, CSV and plots.
@@ -133,12 +144,18 @@ class Walker:
                 app); None keeps all.
             extra_tasks: tasks of your own (walking.tasks.Task), added to the QP's
                 objective at every tick beside the walker's own.
+            com_planner: a CoM planner of your own (walking.com_planners.CoMPlanner); by
+                default the one `params.com_planner` names.
         """
         for task in extra_tasks:
             if not callable(getattr(task, "rows", None)):
                 raise TaskError(f"extra task {task!r} has no rows(kin) method (subclass "
                                 "walking.tasks.Task)")
         self.extra_tasks = tuple(extra_tasks)
+        if com_planner is not None and not callable(getattr(com_planner, "phase_plan", None)):
+            raise ParameterError(f"com_planner {com_planner!r} has no phase_plan(ctx) method "
+                                 "(subclass walking.com_planners.CoMPlanner)")
+        self._own_planner = com_planner
         self._history_ticks = history_ticks
         self.robot = M.load_robot_model()
         self.params = params or WalkParams()
@@ -169,20 +186,22 @@ class Walker:
         for qp in self.controllers.values():
             qp.reset_warm_start()
         self.kin.update(*self.sim.state())
-        self.R_chest_des = self.kin.rotation(self.robot.chest_frame_id).copy()
-        self.R_pelvis_des = self.kin.rotation(self.robot.pelvis_frame_id).copy()
-        self.R_foot_des = {s: self.kin.rotation(self.robot.foot_frame_id[s]).copy()
-                           for s in M.SIDES}
-        # In WalkingTasks' order: left foot, right foot, chest, pelvis.
-        self._rotations_desired = np.array([self.R_foot_des["left"], self.R_foot_des["right"],
-                                            self.R_chest_des, self.R_pelvis_des])
+        # The orientations at yaw 0, in WalkingTasks' order: left foot, right foot, chest,
+        # pelvis. Turning rotates them about the world z axis (_fill_rotation_rows).
+        self._rotations_at_zero_yaw = np.array(
+            [self.kin.rotation(self.robot.foot_frame_id["left"]),
+             self.kin.rotation(self.robot.foot_frame_id["right"]),
+             self.kin.rotation(self.robot.chest_frame_id),
+             self.kin.rotation(self.robot.pelvis_frame_id)])
+        self._rotations_desired = self._rotations_at_zero_yaw.copy()
+        # Angular velocity and acceleration references of the same frames (4, 2, 3).
+        self._angular_rows = np.zeros((4, 2, 3))
         feet = initial_feet(p.spread)
-        self._walk_start_x = 0.0
-        self._direction = 1.0
-        self._goal_x = p.distance
-        self.footsteps = generate_footsteps(p.distance, p.step_length, p.spread)
-        self.schedule: list[PhaseSpec] = build_schedule(self.footsteps, p.t_dsp, p.t_ssp)
         self._feet_landed = {s: feet[s].position_world_m.copy() for s in M.SIDES}
+        self._feet_yaw = {s: 0.0 for s in M.SIDES}
+        self._start_path(1.0, p)
+        self.schedule: list[PhaseSpec] = build_schedule(self.footsteps, p.t_dsp, p.t_ssp)
+        self.planner = self._own_planner or make_planner(p.com_planner)
         self.phase_index = 0
         self.phase_time = 0.0
         self.fell = False
@@ -207,8 +226,11 @@ class Walker:
         self._anchor_refs: dict[str, Reference] = {}
         self._mu_key: tuple[float, str] | None = None  # (mu, cone) of _mu_tilde
         self._mu_tilde = 0.0
-        self._com_traj: CubicHermite | None = None
+        self._com_plan: CoMTrajectory | None = None
+        self._com_samples = np.zeros((1, 3, 3))  # the phase's CoM plan every tick
+        self._last_phase_s = 0.0  # how long the phase before this one lasted
         self._swing: SwingTrajectory | None = None
+        self._swing_yaw: CubicHermite | None = None  # the swing foot's heading [rad]
         # Rows of WalkingTasks' references (CoM, left foot, right foot; p, v, a each).
         self._reference_rows = np.zeros((9, 3))
         self._start_phase()
@@ -285,17 +307,45 @@ class Walker:
             return
         p = self._pending_params
         self._pending_params = None
+        old = self.params
         self.params = p
-        self._goal_x = self._walk_start_x + self._direction * p.distance
+        if self._own_planner is None and p.com_planner != old.com_planner:
+            self.planner = make_planner(p.com_planner)
+        if (p.turn_deg, p.distance) != (old.turn_deg, old.distance):
+            # A new path from where the feet are, bent as a fresh walk of these values
+            # would be, over what is left of the distance.
+            travelled = abs(self._path_s_now() - self._path_start_s)
+            self._start_path(self._direction, p, remaining_m=max(0.0, p.distance - travelled))
         next_step = self.spec.footstep
         self._replan(next_step.side if next_step is not None else FIRST_SWING_SIDE)
+
+    def _path_s_now(self) -> float:
+        """Where the landed feet are along the path (mean arc length) [m]."""
+        return float(np.mean([self.path.coordinates(self._feet_landed[s])[0]
+                              for s in M.SIDES]))
+
+    def _start_path(self, direction: float, p: WalkParams,
+                    remaining_m: float | None = None) -> None:
+        """A path from the landed feet's mid-point and mean heading, turning as `p` says;
+        the goal `remaining_m` (default: the whole distance) along it, forward
+        (direction +1) or back (-1)."""
+        mid = (self._feet_landed["left"] + self._feet_landed["right"]) / 2
+        heading = float(np.mean([self._feet_yaw[s] for s in M.SIDES]))
+        distance = p.distance if remaining_m is None else remaining_m
+        curvature_source = p.distance if p.distance > 0 else 1.0
+        self.path: WalkPath = turning_path(mid, heading, curvature_source, p.turn_rad)
+        self._direction = 1.0 if direction >= 0 else -1.0
+        self._path_start_s = 0.0
+        self._goal_s = self._direction * distance
+        self.footsteps = plan_footsteps(self._feet_landed, self._goal_s, p.step_length,
+                                        p.spread, FIRST_SWING_SIDE, self.path)
 
     def _replan(self, first_side: str) -> None:
         """Replace the schedule from the current phase on with a walk from the landed feet
         to the goal. The current phase must be a DSP or the final STAND."""
         p = self.params
-        steps = plan_footsteps(self._feet_landed, self._goal_x, p.step_length, p.spread,
-                               first_side)
+        steps = plan_footsteps(self._feet_landed, self._goal_s, p.step_length, p.spread,
+                               first_side, self.path)
         done = self.schedule[: self.phase_index]
         completed = [s.footstep for s in done if s.phase.swing_side and s.footstep]
         self.footsteps = completed + steps
@@ -304,15 +354,23 @@ class Walker:
     def walk_again(self, direction: float = 1.0) -> bool:
         """After a walk ends standing: walk `distance` again, forward (+1) or back (-1).
 
-        Returns False (and does nothing) unless the robot is standing at the end of a walk.
+        Returns False (and does nothing) unless the robot is standing at the end of a walk
+        and the walk stays on the ground (WALK_AREA_HALF_M; `message` says why not).
         """
         if self.fell or self.fault or self.phase_index != len(self.schedule) - 1:
             return False
+        p = self.params
+        mid = (self._feet_landed["left"] + self._feet_landed["right"]) / 2
+        heading = float(np.mean([self._feet_yaw[s] for s in M.SIDES]))
+        path = turning_path(mid, heading, p.distance if p.distance > 0 else 1.0, p.turn_rad)
+        end = path.point((1.0 if direction >= 0 else -1.0) * p.distance)
+        if np.abs(end[:2]).max() > WALK_AREA_HALF_M:
+            self.message = (f"a walk to ({end[0]:.1f}, {end[1]:.1f}) m would leave the "
+                            f"ground (+-{WALK_AREA_HALF_M:g} m): walk back, or Reset")
+            return False
         self.finish_time_s = None
         self.stopped_reason = ""
-        self._direction = 1.0 if direction >= 0 else -1.0
-        self._walk_start_x = float(np.mean([self._feet_landed[s][0] for s in M.SIDES]))
-        self._goal_x = self._walk_start_x + self._direction * self.params.distance
+        self._start_path(direction, p)
         self._replan(FIRST_SWING_SIDE)
         self.phase_time = 0.0
         self._start_phase()
@@ -330,12 +388,23 @@ class Walker:
             self._anchor[s] = kin.position(self.robot.foot_frame_id[s]).copy()
         # Feet that do not swing hold where the phase found them.
         self._anchor_refs = {s: Reference(self._anchor[s], _ZERO3, _ZERO3) for s in M.SIDES}
-        kind = {Phase.DSP: "dsp", Phase.STAND: "stand"}.get(spec.phase, "ssp")
-        self._com_traj, self._swing = phase_trajectories(
-            kind, spec.duration_s, spec.support_side, spec.phase.swing_side,
-            spec.footstep.position_world_m if spec.footstep is not None else None,
-            kin.com.copy(), self._com_traj.p1 if self._com_traj is not None else None,
-            self._anchor, self.params)
+        p = self.params
+        ctx = PlanContext(p, tuple(self.schedule), self.phase_index, kin.com.copy(),
+                          kin.com_velocity.copy(),
+                          dict(self._anchor), dict(self._feet_yaw), self._com_plan,
+                          self._last_phase_s)
+        self._com_plan = self.planner.phase_plan(ctx)
+        self._com_samples = np.ascontiguousarray(self._com_plan.samples(TIME_STEP_S))
+        side = spec.phase.swing_side
+        self._swing = self._swing_yaw = None
+        if side is not None:
+            if spec.footstep is None:
+                raise WalkingError("a single support needs its footstep")
+            self._swing = swing_trajectory(self._anchor[side], spec.footstep.position_world_m,
+                                           p.swing_height, spec.duration_s, p.swing_rule)
+            self._swing_yaw = swing_yaw_trajectory(self._feet_yaw[side],
+                                                   spec.footstep.yaw_rad, spec.duration_s)
+        self._fill_rotation_rows()
         # What tick() needs of this phase, looked up once: the reference rows (the feet's
         # anchors now; kernels.walking_references refills the CoM and swing rows), the
         # splines' control values and the log's phase code.
@@ -343,7 +412,7 @@ class Walker:
         for k, s in enumerate(M.SIDES):
             refs[3 + 3 * k] = self._anchor[s]
             refs[4 + 3 * k: 6 + 3 * k] = 0.0
-        swing, side = self._swing, spec.phase.swing_side
+        swing = self._swing
         if swing is not None and side is not None:
             if swing.second.duration_s != swing.first.duration_s:
                 raise WalkingError("the swing's two segments must last equally long")
@@ -359,11 +428,13 @@ class Walker:
         spec = self.spec
         if spec.phase.swing_side and spec.footstep is not None:
             self._feet_landed[spec.phase.swing_side] = spec.footstep.position_world_m.copy()
+            self._feet_yaw[spec.phase.swing_side] = spec.footstep.yaw_rad
             if touched_down:
                 self.stats.steps_completed += 1
             else:
                 self.stats.missed_touchdowns += 1
         self.phase_index += 1
+        self._last_phase_s = self.phase_time
         self.phase_time = 0.0
         if self.spec.phase is Phase.DSP:
             self._apply_pending_params()
@@ -371,33 +442,48 @@ class Walker:
 
     # ------------------------------------------------------------------ control
     def _references(self) -> tuple[Reference, dict[str, Reference]]:
-        t = self.phase_time
-        com_traj = self._com_traj
-        if com_traj is None:
-            raise WalkingError("no phase has started")  # _start_phase runs in reset()
-        com_ref = Reference(*com_traj.evaluate(min(t, com_traj.duration_s)))
-        feet = dict(self._anchor_refs)
-        side = self.spec.phase.swing_side
-        if self._swing is not None and side is not None:
-            feet[side] = self._swing.evaluate(min(t, self._swing.duration_s))
-            overdue = t - self._swing.duration_s
-            if overdue > 0:
-                feet[side] = Reference(feet[side].position + overdue * _DESCENT_M_S,
-                                       _DESCENT_M_S, _ZERO3)
+        """The CoM's and the feet's references now, as Reference tuples (copies of
+        `_fill_reference_rows`, the rows the loop uses)."""
+        rows = self._fill_reference_rows().copy()
+        com_ref = Reference(rows[0], rows[1], rows[2])
+        feet = {s: Reference(rows[3 + 3 * k], rows[4 + 3 * k], rows[5 + 3 * k])
+                for k, s in enumerate(M.SIDES)}
         return com_ref, feet
 
     def _fill_reference_rows(self) -> np.ndarray:
-        """`_references` as the rows WalkingTasks.update_rows takes (9, 3): CoM, left
-        foot, right foot (position, velocity, acceleration each); a view, refilled at
-        every call."""
-        com_traj = self._com_traj
-        if com_traj is None:
-            raise WalkingError("no phase has started")  # _start_phase runs in reset()
+        """The references of the tick, as the rows WalkingTasks.update_rows takes (9, 3):
+        CoM, left foot, right foot (position, velocity, acceleration each), a view refilled
+        at every call. The CoM row is the phase plan's sample at the phase time, the
+        swing foot's its spline's (walking.trajectories), and once the swing is overdue
+        the foot keeps descending at TOUCHDOWN_DESCENT_M_S until it touches down."""
         first, second, half_s, swing_row = self._swing_splines
-        kernels.walking_references(com_traj.control, com_traj.duration_s, first, second,
-                                   half_s, swing_row, self.phase_time,
-                                   TOUCHDOWN_DESCENT_M_S, self._reference_rows)
+        kernels.walking_references(self._com_samples, TIME_STEP_S, first, second, half_s,
+                                   swing_row, self.phase_time, TOUCHDOWN_DESCENT_M_S,
+                                   self._reference_rows)
         return self._reference_rows
+
+    def _fill_rotation_rows(self) -> None:
+        """The desired orientations (and their angular velocity and acceleration about z)
+        of the feet, chest and pelvis now: each foot at its heading (the swing foot's
+        turning on a rest-to-rest cubic over the swing), the chest and pelvis at the mean
+        of the feet's headings."""
+        yaw = dict(self._feet_yaw)
+        rate = {s: 0.0 for s in M.SIDES}
+        rate_dot = {s: 0.0 for s in M.SIDES}
+        side = self.spec.phase.swing_side
+        if self._swing_yaw is not None and side is not None:
+            y, yd, ydd = self._swing_yaw.evaluate(min(self.phase_time,
+                                                      self._swing_yaw.duration_s))
+            yaw[side], rate[side], rate_dot[side] = float(y[0]), float(yd[0]), float(ydd[0])
+        yaws = (yaw["left"], yaw["right"], (yaw["left"] + yaw["right"]) / 2)
+        rates = (rate["left"], rate["right"], (rate["left"] + rate["right"]) / 2)
+        rates_dot = (rate_dot["left"], rate_dot["right"],
+                     (rate_dot["left"] + rate_dot["right"]) / 2)
+        for k in range(4):
+            j = min(k, 2)  # chest and pelvis share the mean heading
+            self._rotations_desired[k] = yaw_rotation(yaws[j]) @ self._rotations_at_zero_yaw[k]
+            self._angular_rows[k, 0, 2] = rates[j]
+            self._angular_rows[k, 1, 2] = rates_dot[j]
 
     def _weights(self) -> tuple[float, float, float, float, float, float]:
         """Task weights of this phase: CoM, left foot, right foot, chest, pelvis, posture."""
@@ -416,8 +502,11 @@ class Walker:
 
     def task_stack(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> TaskStack:
         """The QP's tasks at the state in `kin` (walking.tasks.WalkingTasks)."""
-        return self.tasks.update(com_ref, foot_refs, self._rotations_desired, self.q0,
-                                 self._gains(), self._weights())
+        return self.tasks.update_rows(
+            np.array([com_ref.position, com_ref.velocity, com_ref.acceleration,
+                      *(r for s in M.SIDES for r in foot_refs[s])]),
+            self._rotations_desired, self.q0, self._gains(), self._weights(),
+            self._angular_rows)
 
     def _gains(self) -> tuple[float, float, float, float]:
         """Task stiffnesses: CoM, feet, orientations, posture [1/s^2]."""
@@ -430,12 +519,13 @@ class Walker:
         w_com, w_left, w_right, w_chest, w_pelvis, w_posture = self._weights()
         w_feet = {"left": w_left, "right": w_right}
         terms = [com_task(kin, com_ref, p.kp_com, w_com)]
-        for s in M.SIDES:
-            terms.append(pose_task(kin, robot.foot_frame_id[s], foot_refs[s], self.R_foot_des[s],
+        rotations = self._rotations_desired
+        for k, s in enumerate(M.SIDES):
+            terms.append(pose_task(kin, robot.foot_frame_id[s], foot_refs[s], rotations[k],
                                    p.kp_foot, w_feet[s], f"{s}_foot"))
-        terms.append(orientation_task(kin, robot.chest_frame_id, self.R_chest_des,
+        terms.append(orientation_task(kin, robot.chest_frame_id, rotations[2],
                                       p.kp_orientation, w_chest, "chest"))
-        terms.append(orientation_task(kin, robot.pelvis_frame_id, self.R_pelvis_des,
+        terms.append(orientation_task(kin, robot.pelvis_frame_id, rotations[3],
                                       p.kp_orientation, w_pelvis, "pelvis"))
         terms.append(posture_task(kin, self.q0, p.kp_posture, w_posture))
         return terms
@@ -496,8 +586,10 @@ class Walker:
             if side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
                 self._advance_phase(landed)
         refs = self._fill_reference_rows()
+        if self._swing_yaw is not None:
+            self._fill_rotation_rows()
         tasks = self.tasks.update_rows(refs, self._rotations_desired, self.q0, self._gains(),
-                                       self._weights())
+                                       self._weights(), self._angular_rows)
         if self.extra_tasks:
             extra = [checked_rows(task, kin) for task in self.extra_tasks]
             self._extra_rows = tuple(len(rows.acceleration) for rows in extra)
@@ -532,7 +624,7 @@ class Walker:
             self.log.append_row(
                 sim.time_s, self._phase_code, refs[0], kin.com, refs[3], placements[0, :3, 3],
                 refs[6], placements[1, :3, 3], force_left, force_right, solve_us, status,
-                iters, q, v, tau)
+                iters, q, v, tau, placements, self._rotations_desired)
         t4 = clock()
         sim.step(tau)
         t5 = clock()
@@ -627,7 +719,7 @@ STEP_FIELDS = step_fields()
 PLAN_SAMPLES = 30  # points of a drawn trajectory
 
 
-def _sample(traj: CubicHermite | SwingTrajectory) -> np.ndarray:
+def _sample(traj: CoMTrajectory | SwingTrajectory) -> np.ndarray:
     return traj.positions(np.linspace(0.0, traj.duration_s, PLAN_SAMPLES))
 
 
@@ -681,6 +773,7 @@ def make_snapshot(w: Walker) -> Snapshot:
     forces = np.vstack([contacts[s].point_forces_world_n for s in M.SIDES])
     done = sum(1 for s in w.schedule[: w.phase_index] if s.phase.swing_side)
     com_ref, foot_refs = w._references()
+    ghost_com, ghost_zmp = w.planner.ghost()
     robot = w.robot
     at_torque_limit: tuple[str, ...] = ()
     if w._last_solution is not None:
@@ -697,7 +790,8 @@ def make_snapshot(w: Walker) -> Snapshot:
         next_footstep_index=done, feet_in_contact=in_contact, foot_corners=corners,
         contact_points=points, contact_forces=forces,
         mu_tilde=pyramid_mu(w.params.mu, w.params.cone),
-        com_plan=_sample(w._com_traj) if w._com_traj is not None else np.zeros((0, 3)),
+        com_plan=_sample(w._com_plan) if w._com_plan is not None else np.zeros((0, 3)),
+        com_ghost=ghost_com.copy(), zmp_reference=ghost_zmp.copy(),
         swing_plan=_sample(w._swing) if w._swing is not None else np.zeros((0, 3)),
         fell=w.fell, fall_reason=w.fall_reason, fault=w.fault, finished=w.finished,
         message=w.message, outcome=w.outcome, steps_landed=w.stats.steps_completed,

@@ -28,6 +28,14 @@ NOTES: tuple[tuple[str, str], ...] = (
      "its plan, on the cart-table model: p = c - (c_z / g) c_ddot. A plan that accelerates "
      "the CoM hard pushes this point far outside the feet: then no controller can follow "
      "the plan exactly. Try a short T_DSP and watch it fly off."),
+    ("Two CoM planners (Gait tab, CoM planner)", "hermite, the method's: each double "
+     "support moves the CoM rest to rest over the next foot, ignoring that the robot is a "
+     "pendulum. zmp-preview: the CoM comes out of a ZMP reference that steps from foot to "
+     "foot (the dark orange line on the ground; the ZMP pin runs along it), through the "
+     "linear inverted pendulum c_ddot = (g / z) (c - p), with the reference seen 1.6 s "
+     "ahead; its predicted CoM is the light blue 'ghost' line. Its plan's ZMP stays on the "
+     "feet, so the QP can follow it: load the preset fast, walk it, then switch the "
+     "planner to hermite, Reset and walk again."),
     ("Centre of pressure (teal pin, its trail on the ground)", "Where DART's contact "
      "forces act on average: p = sum f_z,i p_i / sum f_z,i over the contact points. It "
      "can never leave the support polygon; when the plan's ZMP is outside, the controller "

@@ -1,0 +1,413 @@
+"""CoM planners: where the CoM should be at every instant of a walk.
+
+A planner is asked for the CoM trajectory of each FSM phase when the phase starts
+(`CoMPlanner.phase_plan`), given what it needs to know then (`PlanContext`: the schedule,
+the CoM and feet now, the last phase's plan). Two planners ship, and a student can write
+a third (subclass `CoMPlanner`, pass it as `Walker(params, com_planner=...)`):
+
+- `HermitePlanner`, the method's: a rest-to-rest cubic Hermite per phase. In a DSP the CoM
+  goes from where it is to above the next support foot (moved `offset` toward the walking
+  line); in an SSP it holds. It ignores the pendulum: moving the CoM by d in a DSP of T
+  peaks at 6 d / T^2, a ZMP offset of a h / g far outside the feet at short T.
+- `ZMPPreviewPlanner`: Kajita et al.'s (2003) preview control on the cart-table model (the
+  linear inverted pendulum). Per horizontal axis the state is x = (c, c', c'') and the input
+  the jerk u, sampled every PREVIEW_DT_S:
+      x[k+1] = A x[k] + B u[k],  A = [[1, dt, dt^2/2], [0, 1, dt], [0, 0, 1]],
+                                 B = [dt^3/6, dt^2/2, dt],
+      zmp[k] = C x[k],           C = [1, 0, -h/g]   (h the CoM height, g gravity).
+  The jerk minimises sum_k Qe (zmp[k] - zmp_ref[k])^2 + R u[k]^2 over an infinite horizon
+  with the reference known `preview_horizon` ahead (N samples) and taken to hold
+  beyond. With P the discrete Riccati solution for (A, B, C^T Qe C, R),
+  K = (R + B^T P B)^-1 B^T P A and Ac = A - B K:
+      u[k] = -K x[k] + sum_{j=1..N} f_j zmp_ref[k+j],
+      f_j = (R + B^T P B)^-1 B^T (Ac^T)^(j-1) C^T Qe  (f_N also takes all j > N).
+  The ZMP reference sits on the stance foot in single support (`zmp_forward_offset` ahead
+  of its centre) and moves linearly from foot to foot in double support; at the start and
+  the end of the walk it is between the feet. Because the planned CoM satisfies the
+  pendulum, its ZMP c - h c'' / g follows that reference: inside the feet.
+  Within a PREVIEW_DT_S interval the jerk is constant, so the plan is exact at every 1 ms
+  control tick, not interpolated.
+
+Each phase's plan is a `CoMTrajectory`: position, velocity and acceleration at any time of
+the phase, and held at its end beyond it (a swing that waits for touchdown).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from walking import kernels
+from walking.errors import ParameterError
+from walking.footsteps import lateral_sign, left_normal
+from walking.fsm import Phase, PhaseSpec
+from walking.params import COM_PLANNERS, GRAVITY_M_S2, WalkParams
+from walking.splines import CubicHermite
+from walking.trajectories import Reference
+
+PREVIEW_DT_S = 0.005  # the preview controller's sample period [s] (Kajita et al. used 5 ms)
+PREVIEW_ZMP_WEIGHT = 1.0  # Qe
+PREVIEW_JERK_WEIGHT = 1e-6  # R [1/(m/s^3)^2, relative to Qe]
+RICCATI_TOLERANCE = 1e-12  # relative change of P at which the Riccati iteration stops
+RICCATI_MAX_ITERATIONS = 100_000
+# How long past its nominal end a phase's plan reaches (a swing may wait for touchdown up
+# to walking.walker.TOUCHDOWN_WAIT_MAX_S); beyond it the plan holds.
+PLAN_OVERRUN_S = 0.2
+# The final stand's plan: long enough for the pendulum to come to rest [s].
+FINAL_STAND_PLAN_S = 2.0
+# Drawn preview (the "ghost"): this far ahead of the phase start [s].
+GHOST_AHEAD_S = 1.5
+
+
+class CoMTrajectory(Protocol):
+    """A phase's CoM plan (world frame, SI)."""
+
+    @property
+    def duration_s(self) -> float: ...
+
+    def evaluate(self, t: float) -> Reference:
+        """Position, velocity, acceleration at phase time t (held beyond the end)."""
+        ...
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        """Positions at many times (len(ts), 3), for drawing."""
+        ...
+
+    def samples(self, dt_s: float) -> np.ndarray:
+        """(n, 3, 3): position, velocity, acceleration at t = k dt_s for k = 0..n-1, the
+        last sample at or past the plan's end (what the control loop indexes)."""
+        ...
+
+
+@dataclass(frozen=True)
+class PlanContext:
+    """What a planner knows when a phase starts."""
+
+    params: WalkParams
+    schedule: tuple[PhaseSpec, ...]
+    index: int  # the phase starting now
+    com_world_m: np.ndarray  # the CoM now (DART's in the walker; the plan's in feasibility)
+    com_velocity_m_s: np.ndarray  # its velocity, likewise
+    feet_world_m: dict[str, np.ndarray]  # each foot's centre now
+    feet_yaw_rad: dict[str, float]  # each foot's heading now
+    previous: CoMTrajectory | None  # the last phase's plan (None at the walk's start)
+    previous_elapsed_s: float  # how long the last phase actually lasted
+
+    @property
+    def spec(self) -> PhaseSpec:
+        return self.schedule[self.index]
+
+
+class CoMPlanner:
+    """The interface: a CoM trajectory for each phase as it starts."""
+
+    name = "planner"
+
+    def phase_plan(self, ctx: PlanContext) -> CoMTrajectory:
+        raise NotImplementedError
+
+    def ghost(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the planner last predicted, for drawing: (CoM positions (n, 3), ZMP
+        reference (n, 3)) from the last phase start on; empty when it predicts nothing
+        beyond the phase."""
+        return np.zeros((0, 3)), np.zeros((0, 3))
+
+
+def _hold_state(previous: CoMTrajectory | None, elapsed_s: float, com_now: np.ndarray
+                ) -> Reference:
+    if previous is None:
+        return Reference(np.asarray(com_now, float).copy(), np.zeros(3), np.zeros(3))
+    return previous.evaluate(elapsed_s)
+
+
+# ---------------------------------------------------------------------------- Hermite
+class HermiteCoM:
+    """A CubicHermite as a CoMTrajectory."""
+
+    def __init__(self, spline: CubicHermite) -> None:
+        self.spline = spline
+
+    @property
+    def duration_s(self) -> float:
+        return self.spline.duration_s
+
+    @property
+    def end_position(self) -> np.ndarray:
+        return self.spline.p1
+
+    def evaluate(self, t: float) -> Reference:
+        return Reference(*self.spline.evaluate(min(t, self.spline.duration_s)))
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        return self.spline.positions(ts)
+
+    def samples(self, dt_s: float) -> np.ndarray:
+        n = int(round(self.spline.duration_s / dt_s)) + 1
+        return kernels.hermite_samples(self.spline.control, self.spline.duration_s,
+                                       dt_s * np.arange(n))
+
+
+def com_target(support_side: str, support_foot_centre_world_m: np.ndarray,
+               support_yaw_rad: float, offset_m: float, com_height_m: float) -> np.ndarray:
+    """Where the method puts the CoM when `support_side` carries the robot: above the
+    support foot's centre, moved `offset_m` toward the walking line (across the foot, to
+    its inner side), at `com_height_m`."""
+    target = np.array(support_foot_centre_world_m, dtype=float).copy()
+    target -= lateral_sign(support_side) * offset_m * left_normal(support_yaw_rad)
+    target[2] = com_height_m
+    return target
+
+
+class HermitePlanner(CoMPlanner):
+    """The method's CoM plan (module docstring)."""
+
+    name = "hermite"
+
+    def phase_plan(self, ctx: PlanContext) -> CoMTrajectory:
+        p = ctx.params
+        spec = ctx.spec
+        zero = np.zeros(3)
+        if spec.phase is Phase.DSP:
+            feet = ctx.feet_world_m
+            if spec.support_side is not None:
+                target = com_target(spec.support_side, feet[spec.support_side],
+                                    ctx.feet_yaw_rad[spec.support_side], p.offset,
+                                    p.com_height)
+            else:
+                mid = (feet["left"] + feet["right"]) / 2
+                target = np.array([mid[0], mid[1], p.com_height])
+            start = np.asarray(ctx.com_world_m, float)
+            return HermiteCoM(CubicHermite(start, zero, target, zero, spec.duration_s))
+        # SSP and STAND hold where the last phase's plan ended (the CoM now at the start).
+        if ctx.previous is None:
+            hold = np.asarray(ctx.com_world_m, float).copy()
+        else:
+            hold = ctx.previous.evaluate(ctx.previous.duration_s).position
+        duration = spec.duration_s if math.isfinite(spec.duration_s) else 1.0
+        return HermiteCoM(CubicHermite(hold, zero, hold, zero, duration))
+
+
+# ---------------------------------------------------------------------------- preview
+@dataclass(frozen=True)
+class PreviewGains:
+    """The preview controller's gains (module docstring) for one CoM height and horizon."""
+
+    A: np.ndarray  # (3, 3)
+    B: np.ndarray  # (3,)
+    C: np.ndarray  # (3,)
+    K: np.ndarray  # (3,) state feedback
+    preview: np.ndarray  # (N,) f_1 .. f_N
+
+
+def cart_table(dt_s: float, com_height_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A, B, C of the cart-table model (module docstring)."""
+    A = np.array([[1.0, dt_s, dt_s ** 2 / 2], [0.0, 1.0, dt_s], [0.0, 0.0, 1.0]])
+    B = np.array([dt_s ** 3 / 6, dt_s ** 2 / 2, dt_s])
+    C = np.array([1.0, 0.0, -com_height_m / GRAVITY_M_S2])
+    return A, B, C
+
+
+_GAINS: dict[tuple[float, float, int], PreviewGains] = {}
+
+
+def preview_gains(com_height_m: float, horizon_s: float, dt_s: float = PREVIEW_DT_S
+                  ) -> PreviewGains:
+    """The gains for CoM height h and a preview of `horizon_s` (cached)."""
+    if not horizon_s > 0:
+        raise ParameterError(f"preview horizon {horizon_s!r} s must be > 0")
+    n = max(1, int(round(horizon_s / dt_s)))
+    key = (com_height_m, dt_s, n)
+    if key in _GAINS:
+        return _GAINS[key]
+    A, B, C = cart_table(dt_s, com_height_m)
+    Q = PREVIEW_ZMP_WEIGHT * np.outer(C, C)
+    R = PREVIEW_JERK_WEIGHT
+    P = Q.copy()
+    for _ in range(RICCATI_MAX_ITERATIONS):
+        PB = P @ B
+        P_next = A.T @ P @ A - np.outer(A.T @ PB, PB @ A) / (R + B @ PB) + Q
+        if np.abs(P_next - P).max() <= RICCATI_TOLERANCE * np.abs(P_next).max():
+            P = P_next
+            break
+        P = P_next
+    else:
+        raise ParameterError("the preview controller's Riccati iteration did not converge")
+    gain = 1.0 / (R + B @ P @ B)
+    K = gain * (B @ P @ A)
+    Ac_T = (A - np.outer(B, K)).T
+    f = np.empty(n)
+    column = PREVIEW_ZMP_WEIGHT * C  # (Ac^T)^(j-1) C^T Qe
+    for j in range(n):
+        f[j] = gain * (B @ column)
+        column = Ac_T @ column
+    # The reference is taken to hold its last previewed value beyond the horizon: the
+    # gains of all later samples, sum_{j>N} = gain B^T (Ac^T)^N (I - Ac^T)^-1 C^T Qe, go to
+    # the last one. Without this the truncated sum falls short of K[0] and the plan stops
+    # short of a still reference by that fraction of its distance from the origin.
+    f[-1] += gain * (B @ np.linalg.solve(np.eye(3) - Ac_T, column))
+    gains = PreviewGains(A, B, C, K, f)
+    _GAINS[key] = gains
+    return gains
+
+
+def zmp_reference(ctx: PlanContext, dt_s: float, length_s: float) -> np.ndarray:
+    """The ZMP reference from the phase starting now, sampled every dt_s for length_s
+    ((n, 2), world x y; module docstring). Phases beyond the schedule hold its last point.
+    """
+    p = ctx.params
+    feet = {s: np.asarray(v, float)[:2].copy() for s, v in ctx.feet_world_m.items()}
+    yaw = dict(ctx.feet_yaw_rad)
+
+    def on_foot(side: str) -> np.ndarray:
+        ahead = np.array([math.cos(yaw[side]), math.sin(yaw[side])])
+        return feet[side] + p.zmp_forward_offset * ahead
+
+    def between() -> np.ndarray:
+        return (on_foot("left") + on_foot("right")) / 2
+
+    def end_of(spec: PhaseSpec) -> np.ndarray:
+        if spec.phase is Phase.STAND:
+            return between()
+        if spec.support_side is not None:
+            return on_foot(spec.support_side)
+        return between()
+
+    schedule = ctx.schedule
+    i = ctx.index
+    # Where the reference is as this phase starts: where the last phase left it.
+    if i > 0 and schedule[i - 1].phase.swing_side is None:
+        start = end_of(schedule[i - 1])
+    elif i > 0:
+        start = on_foot(schedule[i - 1].support_side or "left")
+    else:
+        start = between()
+    n_total = int(math.ceil(length_s / dt_s)) + 1
+    out = np.empty((n_total, 2))
+    k = 0
+    while k < n_total:
+        spec = schedule[i] if i < len(schedule) else None
+        if spec is None or not math.isfinite(spec.duration_s):
+            out[k:] = between()
+            break
+        n = max(1, int(round(spec.duration_s / dt_s)))
+        m = min(n, n_total - k)
+        if spec.phase is Phase.DSP:
+            end = end_of(spec)
+            s = np.arange(m) / n  # the end is the next phase's first sample
+            out[k:k + m] = start + s[:, None] * (end - start)
+            start = end
+        elif spec.phase.swing_side is not None:
+            out[k:k + m] = on_foot(spec.support_side or "left")
+            if spec.footstep is not None:  # the swing foot lands on its footstep
+                feet[spec.phase.swing_side] = spec.footstep.position_world_m[:2].copy()
+                yaw[spec.phase.swing_side] = spec.footstep.yaw_rad
+            start = on_foot(spec.support_side or "left")
+        else:  # the initial stand
+            out[k:k + m] = start
+        k += m
+        i += 1
+    return out
+
+
+class PreviewCoM:
+    """A preview-control plan as a CoMTrajectory: the cart-table state at PREVIEW_DT_S
+    knots and the constant jerk of each interval."""
+
+    def __init__(self, states: np.ndarray, jerks: np.ndarray, dt_s: float, duration_s: float,
+                 height_m: float) -> None:
+        """states: (n + 1, 3, 2) rows c, c', c'' per horizontal axis; jerks (n, 2)."""
+        self.states = states
+        self.jerks = jerks
+        self.dt_s = dt_s
+        self._duration_s = duration_s
+        self.height_m = height_m
+        self._end_s = dt_s * len(jerks)
+
+    @property
+    def duration_s(self) -> float:
+        return self._duration_s
+
+    def _at(self, ts: np.ndarray) -> np.ndarray:
+        """(len(ts), 3, 3): rows position, velocity, acceleration (x, y, z) at phase times."""
+        ts = np.clip(np.asarray(ts, float), 0.0, self._end_s)
+        k = np.minimum((ts / self.dt_s).astype(int), len(self.jerks) - 1)
+        tau = ts - k * self.dt_s
+        x = self.states[k]  # (n, 3, 2)
+        j = self.jerks[k]  # (n, 2)
+        out = np.zeros((len(ts), 3, 3))
+        tau2 = tau[:, None]
+        out[:, 0, :2] = x[:, 0] + x[:, 1] * tau2 + x[:, 2] * tau2 ** 2 / 2 + j * tau2 ** 3 / 6
+        out[:, 1, :2] = x[:, 1] + x[:, 2] * tau2 + j * tau2 ** 2 / 2
+        out[:, 2, :2] = x[:, 2] + j * tau2
+        out[:, 0, 2] = self.height_m
+        return out
+
+    def evaluate(self, t: float) -> Reference:
+        row = self._at(np.array([t]))[0]
+        return Reference(row[0], row[1], row[2])
+
+    def positions(self, ts: np.ndarray) -> np.ndarray:
+        return self._at(ts)[:, 0]
+
+    def samples(self, dt_s: float) -> np.ndarray:
+        n = int(round(self._end_s / dt_s)) + 1
+        return self._at(dt_s * np.arange(n))
+
+    def zmp(self, ts: np.ndarray) -> np.ndarray:
+        """The cart-table ZMP c - h c'' / g of the plan at phase times (len(ts), 2)."""
+        at = self._at(ts)
+        return at[:, 0, :2] - self.height_m / GRAVITY_M_S2 * at[:, 2, :2]
+
+
+class ZMPPreviewPlanner(CoMPlanner):
+    """Preview control of the ZMP on the cart-table model (module docstring).
+
+    Each phase start re-plans from the state the last plan reached (so the schedule may
+    change: new gait parameters, a walk back, a late touchdown) over the phase and
+    PLAN_OVERRUN_S beyond it, with the reference of the phases ahead.
+    """
+
+    name = "zmp-preview"
+
+    def __init__(self) -> None:
+        self._ghost = (np.zeros((0, 3)), np.zeros((0, 3)))
+        self.last_plan: PreviewCoM | None = None  # the plan of the last phase started
+
+    def phase_plan(self, ctx: PlanContext) -> CoMTrajectory:
+        p = ctx.params
+        h = p.com_height
+        gains = preview_gains(h, p.preview_horizon)
+        dt = PREVIEW_DT_S
+        spec = ctx.spec
+        duration = spec.duration_s if math.isfinite(spec.duration_s) else FINAL_STAND_PLAN_S
+        plan_s = max(duration + PLAN_OVERRUN_S, GHOST_AHEAD_S)
+        n_plan = int(math.ceil(plan_s / dt))
+        n_pre = len(gains.preview)
+        ref = zmp_reference(ctx, dt, (n_plan + n_pre) * dt)
+        start = _hold_state(ctx.previous, ctx.previous_elapsed_s, ctx.com_world_m)
+        if p.preview_feedback:  # from where the CoM is, at the speed it has
+            start = Reference(ctx.com_world_m, ctx.com_velocity_m_s, start.acceleration)
+        x0 = np.array([start.position[:2], start.velocity[:2], start.acceleration[:2]])
+        states, jerks = kernels.preview_rollout(gains.A, gains.B, gains.K,
+                                                gains.preview, ref, x0, n_plan)
+        plan = PreviewCoM(states, jerks, dt, duration, h)
+        ahead = np.arange(0.0, min(GHOST_AHEAD_S, plan_s), dt * 4)
+        zmp_drawn = np.column_stack([ref[(ahead / dt).astype(int)], np.zeros(len(ahead))])
+        self._ghost = (plan.positions(ahead), zmp_drawn)
+        self.last_plan = plan
+        return plan
+
+    def ghost(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._ghost
+
+
+def make_planner(name: str) -> CoMPlanner:
+    """A fresh planner by its WalkParams.com_planner name."""
+    if name == "hermite":
+        return HermitePlanner()
+    if name == "zmp-preview":
+        return ZMPPreviewPlanner()
+    raise ParameterError(f"CoM planner {name!r}: expected one of {list(COM_PLANNERS)}")
