@@ -11,7 +11,6 @@ from walking.contacts import contact_points_local, pyramid_mu
 from walking.kinematics import Kinematics
 from walking.presets import PRESETS
 from walking.qp import WholeBodyQP
-from walking.tasks import stack_terms
 from walking.walker import TOUCHDOWN_DESCENT_M_S, Walker
 
 
@@ -33,7 +32,8 @@ def test_log3_matches_pinocchio(rng, angle_rad):
             assert np.allclose(got, pin.log3(R), atol=1e-9)
 
 
-def test_contact_jacobian_matches_point_jacobians(robot, rng):
+def test_contact_jacobian_by_finite_differences(robot, rng):
+    """The contact points' world velocities are the rows of the contact Jacobian times v."""
     kin = Kinematics(robot)
     pts = contact_points_local()
     q, v = random_state(robot, rng)
@@ -42,8 +42,13 @@ def test_contact_jacobian_matches_point_jacobians(robot, rng):
     out = np.zeros((3 * len(pts) * 2, robot.nv))
     kernels.contact_jacobian(np.array([kin.jacobian(f) for f in frames]),
                              np.array([kin.rotation(f) for f in frames]), pts, out)
-    expected = np.vstack([kin.point_jacobians(f, pts) for f in frames])
-    assert np.allclose(out, expected, atol=1e-12)
+    h = 1e-6
+    k_plus, k_minus = Kinematics(robot), Kinematics(robot)
+    k_plus.update(pin.integrate(robot.model, q, v * h), v)
+    k_minus.update(pin.integrate(robot.model, q, -v * h), v)
+    velocity = np.concatenate([(k_plus.points_world(f, pts) - k_minus.points_world(f, pts))
+                               .reshape(-1) / (2 * h) for f in frames])
+    assert np.allclose(out @ v, velocity, atol=1e-6)
 
 
 def walker_mid_walk(preset, ticks):
@@ -51,20 +56,6 @@ def walker_mid_walk(preset, ticks):
     for _ in range(ticks):
         w.tick()
     return w
-
-
-@pytest.mark.parametrize("ticks", [0, 700, 1100])  # standing, double support, single support
-def test_walking_tasks_match_task_terms(ticks):
-    w = walker_mid_walk("classroom", ticks)
-    com_ref, foot_refs = w._references()
-    stack = w.task_stack(com_ref, foot_refs)
-    terms = w.task_terms(com_ref, foot_refs)
-    reference = stack_terms(terms)  # all weights are positive on this preset
-    assert np.allclose(stack.jacobian, reference.jacobian, atol=1e-12)
-    assert np.allclose(stack.target, reference.target, rtol=1e-10, atol=1e-9)
-    assert np.array_equal(stack.sqrt_weight, reference.sqrt_weight)
-    errors = np.concatenate([t.error for t in terms])
-    assert np.allclose(w.tasks.error, errors, atol=1e-12)
 
 
 @pytest.mark.parametrize("sides", [("left", "right"), ("left",), ("right",)])
@@ -96,20 +87,6 @@ def test_reduced_qp_kernel_matches_numpy(robot, rng, sides):
     assert np.allclose(qp._l_tau, -tau_max - kin.h[M.NV_BASE:], atol=1e-12)
     assert np.allclose(qp._u_tau, tau_max - kin.h[M.NV_BASE:], atol=1e-12)
     assert f0 == nv
-
-
-def test_state_conversion_matches_model(robot, rng):
-    for angle_rad in (0.0, 1e-13, 0.4, 3.0):
-        q, v = random_state(robot, rng)
-        rotvec = random_rotation(rng, angle_rad)
-        q[3:7] = pin.Quaternion(rotvec).coeffs()  # (x, y, z, w)
-        q_dart = M.q_pin_to_dart(q)
-        v_dart = M.v_pin_to_dart(v, M.base_rotation_from_q_pin(q))
-        q_fast, v_fast = kernels.dart_to_pinocchio_state(q_dart, v_dart)
-        q_ref = M.q_dart_to_pin(q_dart)
-        assert np.allclose(q_fast, q_ref, atol=1e-12)
-        assert np.allclose(v_fast, M.v_dart_to_pin(v_dart, M.base_rotation_from_q_pin(q_ref)),
-                           atol=1e-12)
 
 
 def test_symmetrize_upper(rng):

@@ -3,6 +3,7 @@ import pinocchio as pin
 import pytest
 
 from tests.conftest import random_state
+from walking import kernels
 from walking import model as M
 from walking.sim import DartSim
 
@@ -12,23 +13,21 @@ def test_model_sizes(robot):
     assert abs(robot.mass_kg - 28.347) < 1e-3
 
 
-def test_quaternion_rule_matches_pinocchio(rng):
-    for _ in range(20):
-        rotvec = rng.normal(size=3)
-        quat = M.quat_xyzw_from_rotvec(rotvec)
-        R = pin.Quaternion(quat[3], *quat[:3]).toRotationMatrix()
-        assert np.allclose(R, pin.exp3(rotvec), atol=1e-12)
-    assert np.allclose(M.quat_xyzw_from_rotvec(np.zeros(3)), [0, 0, 0, 1])
-
-
 def test_state_round_trips(robot, rng):
-    for _ in range(20):
+    """Pinocchio -> DART (walking.model) -> Pinocchio (the loop's kernel) is the identity,
+    at rotations near zero and near pi too."""
+    for k in range(24):
         q, v = random_state(robot, rng)
-        q_back = M.q_dart_to_pin(M.q_pin_to_dart(q))
+        if k % 4 == 0:  # near-degenerate rotations of the base
+            angle = (0.0, 1e-13, np.pi - 1e-9)[k // 4 % 3]
+            axis = rng.normal(size=3)
+            q[3:7] = pin.Quaternion(pin.exp3(angle * axis / np.linalg.norm(axis))).coeffs()
+        R = M.base_rotation_from_q_pin(q)
+        q_back, v_back = kernels.dart_to_pinocchio_state(M.q_pin_to_dart(q),
+                                                         M.v_pin_to_dart(v, R))
         # q and -q are the same rotation
         assert np.allclose(pin.difference(robot.model, q, q_back), 0, atol=1e-10)
-        R = M.base_rotation_from_q_pin(q)
-        assert np.allclose(M.v_dart_to_pin(M.v_pin_to_dart(v, R), R), v, atol=1e-12)
+        assert np.allclose(v_back, v, atol=1e-10)
 
 
 def test_dart_and_pinocchio_agree_on_poses_and_velocities(robot, rng):

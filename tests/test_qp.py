@@ -5,9 +5,8 @@ from walking import model as M
 from walking.contacts import pyramid_mu
 from walking.errors import QPError
 from walking.kinematics import Kinematics
-from walking.qp import WholeBodyQP
-from walking.tasks import TaskTerm, com_task, orientation_task, pose_task, posture_task
-from walking.trajectories import Reference
+from walking.qp import QP_MAX_ITER, QP_MAX_ITER_IN, WholeBodyQP
+from walking.tasks import TaskStack, WalkingTasks
 
 MU = pyramid_mu(0.7, "inner")
 
@@ -21,18 +20,23 @@ def standing(robot):
     return q, kin
 
 
+GAINS = (100.0, 100.0, 100.0, 10.0)  # CoM, feet, orientations, posture [1/s^2]
+WEIGHTS = (10.0, 100.0, 100.0, 1.0, 0.0, 0.01)  # CoM, feet, chest, pelvis (off), posture
+
+
 def tasks_for(robot, kin, q0, com_offset=(0.0, 0.0, 0.0)):
-    zero = np.zeros(3)
-    com_ref = Reference(np.array([0.0, 0.0, 0.47]) + np.array(com_offset), zero, zero)
-    terms = [com_task(kin, com_ref, 100.0, 10.0)]
-    for s in M.SIDES:
-        fid = robot.foot_frame_id[s]
-        ref = Reference(kin.position(fid).copy(), zero, zero)
-        terms.append(pose_task(kin, fid, ref, np.eye(3), 100.0, 100.0, s))
-    terms.append(orientation_task(kin, robot.chest_frame_id, kin.rotation(robot.chest_frame_id),
-                                  100.0, 1.0, "chest"))
-    terms.append(posture_task(kin, q0, 10.0, 0.01))
-    return terms
+    """The walker's tasks (walking.tasks.WalkingTasks): the CoM to com_offset from
+    (0, 0, 0.47), the feet, chest and pelvis held where they are, the posture q0."""
+    references = np.zeros((9, 3))
+    references[0] = np.array([0.0, 0.0, 0.47]) + np.array(com_offset)
+    references[3] = kin.position(robot.foot_frame_id["left"])
+    references[6] = kin.position(robot.foot_frame_id["right"])
+    rotations = np.array([kin.rotation(f) for f in (robot.foot_frame_id["left"],
+                                                    robot.foot_frame_id["right"],
+                                                    robot.chest_frame_id, robot.pelvis_frame_id)])
+    stack = WalkingTasks(kin).update_rows(references, rotations, q0, GAINS, WEIGHTS,
+                                          np.zeros((4, 2, 3)))
+    return TaskStack(stack.jacobian.copy(), stack.target.copy(), stack.sqrt_weight.copy())
 
 
 @pytest.mark.parametrize("sides", [("left", "right"), ("left",), ("right",)])
@@ -78,17 +82,17 @@ def test_torque_limits_bind_when_asked_for_too_much(robot, standing):
 
 def test_nan_data_raises(robot, standing):
     q0, kin = standing
-    terms = tasks_for(robot, kin, q0)
-    bad = TaskTerm("bad", terms[0].jacobian, np.full(3, np.nan), 1.0, np.zeros(3))
+    tasks = tasks_for(robot, kin, q0)
+    tasks.target[:3] = np.nan
     with pytest.raises(QPError) as err:
-        WholeBodyQP(robot, ("left",)).solve(kin, [*terms, bad], MU, 1e-6, True)
+        WholeBodyQP(robot, ("left",)).solve(kin, tasks, MU, 1e-6, True)
     assert err.value.status == "NON_FINITE"
 
 
 def test_extreme_weights_still_finite_or_raise(robot, standing):
     q0, kin = standing
     terms = tasks_for(robot, kin, q0, (0.0, 0.5, 0.0))
-    heavy = [TaskTerm(t.name, t.jacobian, t.target, t.weight * 1e8, t.error) for t in terms]
+    heavy = TaskStack(terms.jacobian, terms.target, terms.sqrt_weight * 1e4)  # weights x 1e8
     try:
         sol = WholeBodyQP(robot, ("right",)).solve(kin, heavy, MU, 1e-9, True)
     except QPError as err:
@@ -101,8 +105,6 @@ def test_extreme_weights_still_finite_or_raise(robot, standing):
 def test_contradictory_constraints_raise(robot, standing, monkeypatch):
     """Bounds that cannot hold together (a friction face both >= 1 kN and <= 0 N) give a
     QPError within the bounded iterations, never a solution."""
-    import time
-
     from walking import contacts
 
     def impossible(mu_tilde, n_points):
@@ -117,11 +119,13 @@ def test_contradictory_constraints_raise(robot, standing, monkeypatch):
     monkeypatch.setattr("walking.qp.friction_pyramid", impossible)
     q0, kin = standing
     qp = WholeBodyQP(robot, ("left", "right"))
-    start = time.perf_counter()
     with pytest.raises(QPError) as err:
         qp.solve(kin, tasks_for(robot, kin, q0), MU, 1e-6, True)
     assert err.value.status != "SOLVED"
-    assert time.perf_counter() - start < 1.0  # bounded: max_iter, not minutes
+    # bounded by the solver's iteration limits, not by how long it is let run
+    info = qp._qp.results.info
+    # (proxsuite counts each outer iteration and its inner ones)
+    assert info.iter_ext <= QP_MAX_ITER and info.iter <= QP_MAX_ITER * (QP_MAX_ITER_IN + 1)
 
 
 def test_unloaded_points_left_out_give_the_whole_qps_solution():

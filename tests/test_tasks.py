@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from tests.conftest import random_state
-from walking.contacts import contact_points_local
+from walking import model as M
 from walking.errors import ModelError, TaskError
 from walking.kinematics import Kinematics
 from walking.model import joint_index
@@ -44,18 +44,88 @@ def test_frame_and_com_jacobians_and_drifts(robot, rng):
             assert np.allclose(dJv, kin.drift(fid), atol=1e-4)
 
 
-def test_contact_point_jacobians(robot, rng):
-    kin = Kinematics(robot)
-    pts = contact_points_local()
-    q, v = random_state(robot, rng)
-    kin.update(q, v)
-    fid = robot.foot_frame_id["left"]
-    Jp = kin.point_jacobians(fid, pts)
-    k_plus, k_minus = Kinematics(robot), Kinematics(robot)
-    k_plus.update(pin.integrate(robot.model, q, v * H), v)
-    k_minus.update(pin.integrate(robot.model, q, -v * H), v)
-    d = (k_plus.points_world(fid, pts) - k_minus.points_world(fid, pts)) / (2 * H)
-    assert np.allclose(d.reshape(-1), Jp @ v, atol=1e-6)
+# How far along the motion each finite difference looks [s]: small enough for the
+# second-order path, large enough for double precision.
+H_PATH_S = 1e-4
+
+
+def _along(robot, q, v, dv, s_values):
+    """Kinematics at q(s) = q + s v + s^2 / 2 dv (Pinocchio's integration): a motion that
+    has velocity v and acceleration dv at s = 0."""
+    out = []
+    for s in s_values:
+        k = Kinematics(robot)
+        k.update(pin.integrate(robot.model, q, s * v + 0.5 * s * s * dv), v)
+        out.append(k)
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("ticks", [0, 700, 1100])  # standing, double support, single support
+def test_each_walking_task_asks_for_its_pd_acceleration(ticks):
+    """Moving with a dv that meets a task block's rows exactly, the task's point or frame
+    accelerates (finite differences of the kinematics along that motion) as the PD law
+    with feed-forward says: a = a_ref + Kp e + Kd (v_ref - v), e the position error or
+    log3(R_d R^T), v from the same finite differences. A turning walk, so the feet's and
+    the pelvis' angular references are not zero."""
+    from walking.presets import PRESETS
+    from walking.walker import Walker
+
+    w = Walker(PRESETS["classroom"].replace(turn_deg=40.0))
+    for _ in range(ticks):
+        w.tick()
+    robot, kin = w.robot, w.kin
+    q, v = kin.q.copy(), kin.v.copy()
+    com_ref, foot_refs = w._references()
+    stack = w.task_stack(com_ref, foot_refs)
+    p = w.params
+    h = H_PATH_S
+    frames = {"left_foot": (0, robot.foot_frame_id["left"], foot_refs["left"]),
+              "right_foot": (1, robot.foot_frame_id["right"], foot_refs["right"]),
+              "chest": (2, robot.chest_frame_id, None), "pelvis": (3, robot.pelvis_frame_id,
+                                                                   None)}
+    kd = {n: critically_damped_kd(k) for n, k in (("com", p.kp_com), ("foot", p.kp_foot),
+                                                   ("orientation", p.kp_orientation),
+                                                   ("posture", p.kp_posture))}
+    for name, rows in w.tasks.blocks.items():
+        J, target = stack.jacobian[rows], stack.target[rows]
+        dv = np.linalg.lstsq(J, target, rcond=None)[0]
+        assert np.allclose(J @ dv, target, atol=1e-9)  # the block is met exactly
+        k_m2, k_m1, k_0, k_p1, k_p2 = _along(robot, q, v, dv, (-2 * h, -h, 0.0, h, 2 * h))
+        if name == "posture":
+            q_a = q[M.NQ_BASE:]
+            expected = p.kp_posture * (w.q0[M.NQ_BASE:] - q_a) - kd["posture"] * v[M.NV_BASE:]
+            assert np.allclose(dv[M.NV_BASE:], expected, atol=1e-9)
+            continue
+        checks = []
+        if name == "com":
+            x = [k.com for k in (k_m1, k_0, k_p1)]
+            checks.append((x, com_ref, p.kp_com, kd["com"]))
+        else:
+            index, fid, ref = frames[name]
+            kp_rot = p.kp_foot if ref is not None else p.kp_orientation
+            kd_rot = kd["foot"] if ref is not None else kd["orientation"]
+            if ref is not None:
+                x = [k.position(fid) for k in (k_m1, k_0, k_p1)]
+                checks.append((x, ref, p.kp_foot, kd["foot"]))
+            # angular velocity at -h, 0, +h from the rotations around them
+            R = [k.rotation(fid) for k in (k_m2, k_m1, k_0, k_p1, k_p2)]
+            omega = [pin.log3(R[i + 1] @ R[i - 1].T) / (2 * h) for i in (1, 2, 3)]
+            alpha = (omega[2] - omega[0]) / (2 * h)
+            R_des = w._rotations_desired[index]
+            omega_ref, alpha_ref = w._angular_rows[index]
+            error = pin.log3(R_des @ R[2].T)
+            expected = alpha_ref + kp_rot * error + kd_rot * (omega_ref - omega[1])
+            assert np.allclose(alpha, expected, rtol=1e-4, atol=1e-3 * (1 + np.abs(
+                expected).max())), name
+        for x, ref, kp, kd_lin in checks:
+            velocity = (x[2] - x[0]) / (2 * h)
+            acceleration = (x[2] - 2 * x[1] + x[0]) / (h * h)
+            expected = ref.acceleration + kp * (ref.position - x[1]) + kd_lin * (
+                ref.velocity - velocity)
+            assert np.allclose(acceleration, expected, rtol=1e-4,
+                               atol=1e-3 * (1 + np.abs(expected).max())), name
 
 
 def test_mass_matrix_symmetric_and_matches_crba(robot, rng):

@@ -5,10 +5,11 @@ reduced QP's data and torques, the DART-to-Pinocchio state, spline evaluation, t
 limiting and the log row. At 1 kHz the loop's cost was not arithmetic but the number of
 numpy calls: each costs a microsecond or more once the physics step has run in between
 (cold caches), and assembling the QP alone took about 25 of them. Each kernel replaces
-such a sequence with one call. The readable definitions stay where they are
-(walking.tasks' TaskTerm functions, Kinematics.point_jacobians, walking.model's state
-conversion, walking.qp's full QP), and tests/test_kernels.py checks that the kernels
-compute the same numbers.
+such a sequence with one call, and is the one definition of its math: its docstring says
+what it computes. The tests check them against finite differences of the kinematics
+(tests/test_tasks.py), round trips through DART's state (tests/test_kernels.py) and the
+QP's full form (walking.qp's eliminate_torques=False: the same problem before the torques
+are eliminated).
 
 Compiled on first use, once per machine (a few seconds), and cached next to this file
 (numba's `cache=True`).
@@ -466,8 +467,8 @@ _ROTVEC_ZERO_RAD = 1e-12
 @njit(cache=True)
 def dart_to_pinocchio_state(q_dart: np.ndarray, v_dart: np.ndarray
                             ) -> tuple[np.ndarray, np.ndarray]:
-    """DART's free-floating state to Pinocchio's, as walking.model.q_dart_to_pin and
-    v_dart_to_pin compute it, in one call.
+    """DART's free-floating state to Pinocchio's, in one call: walking.model.q_pin_to_dart
+    and v_pin_to_dart inverted.
 
     q: [log3(R), p, joints] -> [p, quat xyzw, joints] (theta = |a|, q = (a/theta
     sin(theta/2), cos(theta/2))); v: [omega_world, v_world, joints] ->

@@ -165,22 +165,6 @@ class Kinematics:
                     np.array([self.rotation(f) for f in frame_ids]))
         return views
 
-    def point_jacobians(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
-        """Linear Jacobians of points fixed in a frame, stacked: (3k) x nv.
-
-        v_p = v_o + omega x r = v_o - [r]x omega, with r = R p_local (world axes).
-        """
-        J = self.jacobian(frame_id)
-        r = points_local_m @ self.rotation(frame_id).T  # (k, 3)
-        J_lin, J_ang = J[:3], J[3:]
-        # -[r]x J_ang, row by row: (r_z w_y - r_y w_z, r_x w_z - r_z w_x, r_y w_x - r_x w_y)
-        cross = np.empty((len(r), 3, J.shape[1]))
-        cross[:, 0] = r[:, 2, None] * J_ang[1] - r[:, 1, None] * J_ang[2]
-        cross[:, 1] = r[:, 0, None] * J_ang[2] - r[:, 2, None] * J_ang[0]
-        cross[:, 2] = r[:, 1, None] * J_ang[0] - r[:, 0, None] * J_ang[1]
-        cross += J_lin
-        return cross.reshape(3 * len(r), J.shape[1])
-
     def points_world(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
         T = self._homogeneous(frame_id)
         return points_local_m @ T[:3, :3].T + T[:3, 3]

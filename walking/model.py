@@ -13,7 +13,6 @@ State conventions (measured; see the project's facts note):
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -165,22 +164,6 @@ def joint_index(robot: RobotModel, joint_name: str) -> int:
 # State conversion. R is the base rotation (world <- base).
 
 
-def quat_xyzw_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
-    """The method's axis-angle -> quaternion rule: theta = |a|, q = (a/theta sin(theta/2),
-    cos(theta/2)); the unit quaternion for theta = 0."""
-    ax, ay, az = float(rotvec[0]), float(rotvec[1]), float(rotvec[2])
-    theta = math.sqrt(ax * ax + ay * ay + az * az)
-    if theta < 1e-12:
-        return np.array([0.0, 0.0, 0.0, 1.0])
-    s = math.sin(theta / 2.0) / theta
-    return np.array([ax * s, ay * s, az * s, math.cos(theta / 2.0)])
-
-
-def q_dart_to_pin(q_dart: np.ndarray) -> np.ndarray:
-    """DART positions [log3(R), p, joints] -> Pinocchio q [p, quat xyzw, joints]."""
-    return np.concatenate([q_dart[3:6], quat_xyzw_from_rotvec(q_dart[0:3]), q_dart[6:]])
-
-
 def q_pin_to_dart(q_pin: np.ndarray) -> np.ndarray:
     quat = pin.Quaternion(q_pin[6], q_pin[3], q_pin[4], q_pin[5])  # (w, x, y, z)
     quat.normalize()
@@ -191,12 +174,6 @@ def base_rotation_from_q_pin(q_pin: np.ndarray) -> np.ndarray:
     quat = pin.Quaternion(q_pin[6], q_pin[3], q_pin[4], q_pin[5])
     quat.normalize()
     return quat.toRotationMatrix()
-
-
-def v_dart_to_pin(v_dart: np.ndarray, rotation_base_to_world: np.ndarray) -> np.ndarray:
-    """DART [omega_world, v_world, joints] -> Pinocchio [v_local, omega_local, joints]."""
-    R = rotation_base_to_world
-    return np.concatenate([R.T @ v_dart[3:6], R.T @ v_dart[0:3], v_dart[6:]])
 
 
 def v_pin_to_dart(v_pin: np.ndarray, rotation_base_to_world: np.ndarray) -> np.ndarray:

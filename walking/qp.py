@@ -58,7 +58,7 @@ from walking.joints import JOINT_BRAKE_RAD_S2, acceleration_bounds, damped_dynam
 from walking.kinematics import Kinematics
 from walking.model import NQ_BASE, NV_BASE, RobotModel
 from walking.params import TIME_STEP_S
-from walking.tasks import TaskStack, TaskTerm, stack_terms
+from walking.tasks import TaskStack
 
 # Bounded solver effort: one tick must never stall the loop.
 QP_MAX_ITER = 200
@@ -207,7 +207,7 @@ class WholeBodyQP:
         kernels.contact_jacobian(J_feet, R_feet, self.points_local, self._Jc)
         return self._Jc
 
-    def solve(self, kin: Kinematics, tasks: TaskStack | list[TaskTerm], mu_tilde: float,
+    def solve(self, kin: Kinematics, stack: TaskStack, mu_tilde: float,
               regularization: float, torque_limits: bool, joint_limits: bool = True,
               joint_damping_nms_rad: float = 0.0) -> QPSolution:
         """Solve at the state in `kin`. Raises QPError when there is no usable solution.
@@ -219,7 +219,6 @@ class WholeBodyQP:
                 it (walking.joints.damped_dynamics).
         """
         nv, na, f0 = self.nv, self.na, self._f0
-        stack = tasks if isinstance(tasks, TaskStack) else stack_terms(tasks)
         M, h, Jc = self._M, self._h, self._Jc_dynamics
         damped_dynamics(kin.M, kin.h, kin.v, self._fill_contact_jacobian(kin),
                         joint_damping_nms_rad, TIME_STEP_S, M, h, Jc)

@@ -46,18 +46,7 @@ from walking.recorder import (
 from walking.sim import GRAVITY_M_S2, GROUND_SIZE_M, NON_FOOT_BODIES, DartSim
 from walking.snapshot import Snapshot
 from walking.splines import CubicHermite
-from walking.tasks import (
-    Task,
-    TaskStack,
-    TaskTerm,
-    WalkingTasks,
-    checked_rows,
-    com_task,
-    orientation_task,
-    pose_task,
-    posture_task,
-    stack_with_tasks,
-)
+from walking.tasks import Task, TaskStack, WalkingTasks, checked_rows, stack_with_tasks
 from walking.trajectories import (
     Reference,
     SwingTrajectory,
@@ -513,23 +502,6 @@ class Walker:
         p = self.params
         return p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture
 
-    def task_terms(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> list[TaskTerm]:
-        """The same tasks as `task_stack`, one readable TaskTerm each (tests compare them)."""
-        p, kin, robot = self.params, self.kin, self.robot
-        w_com, w_left, w_right, w_chest, w_pelvis, w_posture = self._weights()
-        w_feet = {"left": w_left, "right": w_right}
-        terms = [com_task(kin, com_ref, p.kp_com, w_com)]
-        rotations = self._rotations_desired
-        for k, s in enumerate(M.SIDES):
-            terms.append(pose_task(kin, robot.foot_frame_id[s], foot_refs[s], rotations[k],
-                                   p.kp_foot, w_feet[s], f"{s}_foot"))
-        terms.append(orientation_task(kin, robot.chest_frame_id, rotations[2],
-                                      p.kp_orientation, w_chest, "chest"))
-        terms.append(orientation_task(kin, robot.pelvis_frame_id, rotations[3],
-                                      p.kp_orientation, w_pelvis, "pelvis"))
-        terms.append(posture_task(kin, self.q0, p.kp_posture, w_posture))
-        return terms
-
     def _solve(self, tasks: TaskStack) -> QPSolution | None:
         p = self.params
         qp = self._qp_now
@@ -555,11 +527,11 @@ class Walker:
         """One control tick and one 1 ms physics step. After the walk the robot keeps
         standing under control; after a fall or a fault nothing happens.
 
-        The readable pieces (`_references`, `task_stack`, Recorder.append)
-        have per-tick forms here that compute the same numbers with fewer Python steps
-        (tests/test_kernels.py and tests/test_walker.py check that they agree): at 1 kHz,
-        right after the physics step has evicted the caches, each Python-level step costs
-        about a microsecond.
+        Each piece of math runs once, in its one definition: the references
+        (`_fill_reference_rows`), the tasks (walking.kernels.walking_task_rows), the QP
+        (walking.qp), the log row (walking.kernels.fill_log_row). At 1 kHz, right after the
+        physics step has evicted the caches, each Python-level step costs about a
+        microsecond, so the loop makes few of them.
         """
         if self.fell or self.fault:
             return
