@@ -227,6 +227,43 @@ def test_nan_inf_and_wrong_types_are_rejected(fresh, client):
     assert app.server.get_clients(), "the bad values must not drop the client"
 
 
+# Each change re-runs the Plan tab's feasibility check in the sim process, which competes
+# with the walk for the machine's cores: these waits allow for it.
+PLAN_WAIT_S = 30.0
+
+
+def test_planner_switch_turn_and_their_bad_values(fresh, client):
+    """The CoM planner and the turn are controls like any other: a switch applies from
+    the next step and the zmp-preview plan's ghost and ZMP reference reach the snapshot;
+    a turn that crosses the feet and an unknown planner name are refused with a notice."""
+    app = fresh
+    client.set_value(label_of("com_planner"), "zmp-preview")
+    wait_for(lambda: app.runner.state().snapshot.params.com_planner == "zmp-preview",
+             PLAN_WAIT_S, what="the planner in the walker (at rest: at once)")
+    client.set_value(label_of("turn_deg"), 45.0)
+    wait_for(lambda: app.runner.state().snapshot.params.turn_deg == 45.0, PLAN_WAIT_S,
+             what="the turn in the walker")
+    client.click("Walk")
+    wait_for(lambda: len(app.runner.state().snapshot.com_ghost) > 0, PLAN_WAIT_S,
+             what="the LIPM ghost")
+    snap = app.runner.state().snapshot
+    assert snap.zmp_reference.shape == snap.com_ghost.shape
+    assert abs(snap.footsteps[-1].yaw_rad - math.radians(45.0)) < 1e-9
+    client.click("Pause")
+    app.notices.post("info", "--")
+    client.set_value(label_of("distance"), 0.05)  # 45 deg over 0.05 m: the feet would cross
+    wait_for(lambda: any("feet would cross" in t for t in notice_texts(app)), PLAN_WAIT_S,
+             what="the crossing turn refused")
+    client.set_value(label_of("com_planner"), "dcm")
+    wait_for(lambda: any("rejected: com planner" in t and "dcm" in t
+                         for t in notice_texts(app)), PLAN_WAIT_S,
+             what="the unknown planner refused")
+    state = app.runner.state()
+    assert state.params.distance == PRESETS["classroom"].distance
+    assert state.params.com_planner == "zmp-preview"
+    assert app.server.get_clients(), "the bad values must not drop the client"
+
+
 def test_out_of_range_is_clamped_and_resynced(fresh, client):
     app = fresh
     hi = param_field("t_ssp").metadata["hi"]

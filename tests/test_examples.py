@@ -53,3 +53,13 @@ def test_custom_task_beyond_the_joint_range_is_not_reached():
     assert res.returncode == 1, res.stdout + res.stderr
     end = float(re.search(r"at the end ([+-][0-9.]+) rad", res.stdout).group(1))
     assert end <= 0.087 + 0.001
+
+
+def test_custom_planner_walks_on_quintics():
+    import re
+
+    res = run(EXAMPLES / "custom_planner.py", "--distance", "0.1")
+    assert res.returncode == 0, res.stdout + res.stderr
+    jumps = [float(x) for x in re.findall(r"acceleration jump in 2 ms: ([0-9.]+)", res.stdout)]
+    assert len(jumps) == 2 and res.stdout.count("walked") == 2
+    assert jumps[1] < 0.1 * jumps[0]  # the quintic's plan does not jump where phases meet
