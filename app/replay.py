@@ -9,11 +9,8 @@ client build, itself one HTML file with its scripts and styles inline: a page wi
 play/pause, a timeline to scrub and a speed choice.
 
 What the log holds, and so what a replay shows:
-- the robot, posed from the logged joint angles and the floating base. The log keeps
-  the base's pose only through what it moves: the CoM and both foot centres, world
-  frame. The three points and the same three from forward kinematics of the logged
-  joints with the base at the origin fix the base's rotation and position (a rigid
-  fit, `base_poses`), exactly up to rounding;
+- the robot, posed from DART's logged configuration (the floating base and the joint
+  angles, as in joints.csv);
 - the footprints (the walk's footsteps; done, next, planned from the logged phases);
 - the support polygon: the soles of the feet whose vertical force DART reports above
   FOOT_CONTACT_MIN_FORCE_N;
@@ -23,7 +20,8 @@ What the log holds, and so what a replay shows:
   standing beside each foot, FOOT_FORCE_OFFSET_M outside its centre);
 - links whose joint is at its torque or position limit.
 The log has no per-point contact forces, so the friction pyramids and the centre of
-pressure the live page draws are not in a replay.
+pressure the live page draws are not in a replay; nor the zmp-preview planner's
+prediction (its ZMP reference and "ghost" CoM), which the log does not hold either.
 """
 
 from __future__ import annotations
@@ -123,46 +121,6 @@ def frame_rows(t_s: np.ndarray, rate_hz: float = FRAME_RATE_HZ) -> np.ndarray:
     return np.minimum(np.searchsorted(t_s, times - half_tick), len(t_s) - 1)
 
 
-class BasePoser:
-    """The floating base's pose from the logged CoM and foot centres (world frame) and
-    the joint angles: the rigid motion that carries the three points as forward
-    kinematics places them with the base at the origin onto the logged ones."""
-
-    def __init__(self, robot: M.RobotModel | None = None) -> None:
-        self.robot = robot or M.load_robot_model()
-        self._data = self.robot.model.createData()
-
-    def configurations(self, q_joints: np.ndarray, com_m: np.ndarray, left_m: np.ndarray,
-                       right_m: np.ndarray) -> np.ndarray:
-        """Pinocchio configurations (n, nq) [p, quat xyzw, joints] of n logged rows."""
-        model, data = self.robot.model, self._data
-        foot = self.robot.foot_frame_id
-        q = np.tile(pin.neutral(model), (len(q_joints), 1))
-        q[:, M.NQ_BASE:] = q_joints
-        for i in range(len(q)):
-            # centerOfMass runs the forward kinematics the frame placements use.
-            local = np.array([pin.centerOfMass(model, data, q[i], False),
-                              pin.updateFramePlacement(model, data, foot["left"]).translation,
-                              pin.updateFramePlacement(model, data, foot["right"]).translation])
-            world = np.array([com_m[i], left_m[i], right_m[i]])
-            rotation, position = rigid_fit(local, world)
-            q[i, :3] = position
-            q[i, 3:7] = pin.Quaternion(rotation).coeffs()  # (x, y, z, w)
-        return q
-
-
-def rigid_fit(local: np.ndarray, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The rotation R and translation p with world_i = R local_i + p for the points
-    (k, 3) of `local` and `world` (least squares; exact for a rigid motion of k >= 3
-    points not on a line): the Kabsch solution by SVD."""
-    local_mean, world_mean = local.mean(axis=0), world.mean(axis=0)
-    h = (local - local_mean).T @ (world - world_mean)
-    u, _, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(vt.T @ u.T))
-    rotation = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    return rotation, world_mean - rotation @ local_mean
-
-
 def _blocks(phase: np.ndarray) -> np.ndarray:
     """The index of each row's phase block (rows of one phase in a row), (n,)."""
     if len(phase) == 0:
@@ -171,14 +129,12 @@ def _blocks(phase: np.ndarray) -> np.ndarray:
 
 
 def frame_snapshots(source: ReplaySource, rows: np.ndarray,
-                    poser: BasePoser | None = None) -> Iterator[Snapshot]:
+                    robot: M.RobotModel | None = None) -> Iterator[Snapshot]:
     """One Snapshot per drawn row: the log's values where it has them, `source.final`'s
     for the rest (see the module's docstring for what a replay shows)."""
     log, final = source.log, source.final
-    poser = poser or BasePoser()
-    robot = poser.robot
-    q = poser.configurations(log["q_joints"][rows], log["com"][rows], log["left"][rows],
-                             log["right"][rows])
+    robot = robot or M.load_robot_model()
+    q = np.hstack([log["q_base"][rows], log["q_joints"][rows]])  # Pinocchio's, from DART
     phase = np.asarray(log["phase"])
     block = _blocks(phase)
     starts = np.flatnonzero(np.concatenate([[True], block[1:] != block[:-1]]))
@@ -222,7 +178,8 @@ def frame_snapshots(source: ReplaySource, rows: np.ndarray,
             joints_at_torque_limit=tuple(
                 names[j] for j in np.flatnonzero(np.abs(log["tau"][row]) >= effort)),
             joints_at_position_limit=tuple(
-                names[j] for j in np.flatnonzero(near < AT_POSITION_LIMIT_RAD)))
+                names[j] for j in np.flatnonzero(near < AT_POSITION_LIMIT_RAD)),
+            com_ghost=np.zeros((0, 3)), zmp_reference=np.zeros((0, 3)))  # not logged
 
 
 def _acceleration(t_s: np.ndarray, positions: np.ndarray, i: int) -> np.ndarray:

@@ -24,12 +24,10 @@ from app.replay import (
     FRAME_RATE_HZ,
     GRAVITY_M_S2,
     REPLAY_FILE,
-    BasePoser,
     ReplaySource,
     frame_rows,
     frame_snapshots,
     replay_html,
-    rigid_fit,
 )
 from app.robot_meshes import RobotMeshes
 from app.scene import POSE_TOLERANCE_M, POSE_TOLERANCE_QUAT
@@ -80,16 +78,6 @@ def frames_of(recording: dict) -> list[tuple[float, dict[str, dict]]]:
 
 
 # ---------------------------------------------------------------------------- units
-def test_rigid_fit_recovers_a_rotation_and_a_translation(rng):
-    rotation, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    rotation *= np.sign(np.linalg.det(rotation))  # a proper rotation
-    translation = rng.normal(size=3)
-    local = rng.normal(size=(3, 3))
-    found_rotation, found_translation = rigid_fit(local, local @ rotation.T + translation)
-    np.testing.assert_allclose(found_rotation, rotation, atol=1e-12)
-    np.testing.assert_allclose(found_translation, translation, atol=1e-12)
-
-
 def test_frame_rows_one_per_frame_period():
     t = np.arange(5001) * 0.001  # 5 s of ticks
     rows = frame_rows(t, FRAME_RATE_HZ)
@@ -111,8 +99,8 @@ def test_constants_agree_with_the_walker():
 @pytest.mark.timeout(240)
 def test_replay_shows_the_robot_as_dart_had_it():
     """A walk ticked by hand, DART's configuration kept before every tick (the state the
-    tick logs): the base pose recovered from the log is DART's, and the page's link poses
-    at every frame are the meshes posed at DART's configuration of that frame's tick."""
+    tick logs): the page's link poses at every frame are the meshes posed at DART's
+    configuration of that frame's tick."""
     from walking.walker import Walker
 
     walker = Walker(PRESETS["classroom"].replace(distance=0.1))
@@ -129,14 +117,8 @@ def test_replay_shows_the_robot_as_dart_had_it():
     truth = np.array(states)
     rows = frame_rows(log["t"])
 
-    poser = BasePoser()
-    q = poser.configurations(log["q_joints"], log["com"], log["left"], log["right"])
-    np.testing.assert_allclose(q[:, :3], truth[:, :3], atol=1e-9)
-    same_sign = np.sign(np.sum(q[:, 3:7] * truth[:, 3:7], axis=1))[:, None]
-    np.testing.assert_allclose(q[:, 3:7] * same_sign, truth[:, 3:7], atol=1e-9)
-
     source = ReplaySource.from_walker(walker)
-    snaps = list(frame_snapshots(source, rows, poser))
+    snaps = list(frame_snapshots(source, rows))
     assert [s.next_footstep_index for s in snaps] == [steps_done[r] for r in rows]
 
     meshes = RobotMeshes()
