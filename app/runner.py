@@ -277,12 +277,25 @@ def copy_of_log(log: Recorder, last_ticks: int | None = None,
     return out
 
 
+def frozen_log(log: Recorder) -> Recorder:
+    """A Recorder that shows the rows `log` holds now and never changes, without a copy:
+    views of its buffers up to its last row. A Recorder only appends (it writes rows from
+    its last on, and grows or is trimmed into new buffers), so rows already written stay
+    as they are, and the walk can go on while another thread reads them."""
+    from walking.recorder import Recorder
+
+    out = Recorder(log.na)
+    out._rows, out._joints = log._rows[:log.n], log._joints[:log.n]
+    out.n = log.n
+    return out
+
+
 @dataclass(frozen=True)
 class RunRecord:
-    """A copy of what walking.report reads of a Walker, taken between two ticks, so that
-    the report's own functions can build the run's files from it in a thread while the
-    walk goes on (they take it in the walker's place). Plus what a replay needs besides
-    the log (app.replay.ReplaySource)."""
+    """What walking.report reads of a Walker, taken between two ticks (copies, and the
+    log frozen: `frozen_log`), so that the report's own functions can build the run's
+    files from it in a thread while the walk goes on (they take it in the walker's
+    place). Plus what a replay needs besides the log (app.replay.ReplaySource)."""
 
     log: Recorder
     stats: WalkStats
@@ -302,7 +315,7 @@ class RunRecord:
 
     @classmethod
     def of(cls, walker: Walker) -> RunRecord:
-        return cls(log=copy_of_log(walker.log), stats=copy.deepcopy(walker.stats),
+        return cls(log=frozen_log(walker.log), stats=copy.deepcopy(walker.stats),
                    robot=walker.robot, params=walker.params,
                    schedule=tuple(walker.schedule), footsteps=tuple(walker.footsteps),
                    time_s=walker.time_s, outcome=walker.outcome,
@@ -686,8 +699,8 @@ class _SimLoop:
         return False
 
     def _start_export(self, request: int) -> None:
-        """Copy what the run's files need now (between ticks, a few ms) and build them in
-        a thread: the walk goes on meanwhile."""
+        """Take what the run's files need now (between ticks; a few ms, the log is not
+        copied) and build them in a thread: the walk goes on meanwhile."""
         record = RunRecord.of(self._walker)
 
         def work() -> None:

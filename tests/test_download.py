@@ -31,6 +31,7 @@ from app.runner import (
     Walk,
     build_run_export,
     copy_of_log,
+    frozen_log,
 )
 from tests.app_helpers import free_port, wait_for
 from tests.test_replay import decode_replay, frames_of
@@ -39,6 +40,7 @@ from walking.presets import PRESETS
 MEMBERS = {TRAJECTORY_CSV, JOINTS_CSV, METRICS_JSON, REPLAY_FILE}
 WALK_S = 2.5  # sim time walked before the download [s] (past the first landing)
 WAIT_S = 120.0  # longest wait for the app (a shared, slow machine)
+FROZEN_TICKS = 50
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +60,30 @@ def test_copy_of_log_keeps_the_last_rows(walked):
     for name, values in kept.arrays().items():
         np.testing.assert_array_equal(values, full[name][-300:], err_msg=name)
     assert APP_LOG_KEEP_TICKS < APP_LOG_MAX_TICKS
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+def test_a_frozen_log_stays_as_it_was_while_the_walk_goes_on():
+    """The export reads the log in a thread while the sim loop appends to it, grows it
+    and trims it."""
+    from walking.recorder import INITIAL_ROWS
+    from walking.walker import Walker
+
+    walker = Walker(PRESETS["classroom"])
+    for _ in range(FROZEN_TICKS):
+        walker.tick()
+    frozen = frozen_log(walker.log)
+    before = {name: values.copy() for name, values in frozen.arrays().items()}
+    for _ in range(INITIAL_ROWS):  # the buffer grows past its first INITIAL_ROWS rows
+        walker.tick()
+    walker.log = copy_of_log(walker.log, FROZEN_TICKS, 2 * FROZEN_TICKS)  # a trim
+    for _ in range(FROZEN_TICKS):
+        walker.tick()
+    assert len(walker.log) == 2 * FROZEN_TICKS
+    for name, values in frozen.arrays().items():
+        np.testing.assert_array_equal(values, before[name], err_msg=name)
+    assert len(frozen) == len(before["t"]) == FROZEN_TICKS
 
 
 @pytest.mark.slow
