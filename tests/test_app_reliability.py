@@ -541,9 +541,11 @@ def test_share_requests_are_refused(app):
 # GUI element messages that take no free text, code, path or file from the client.
 CLOSED_INPUTS = {"GuiSliderMessage", "GuiNumberMessage", "GuiDropdownMessage",
                  "GuiCheckboxMessage", "GuiButtonMessage"}
-# Display only: tabs switch in the browser, uPlot charts are drawn from the server's data.
+# Display only: tabs switch in the browser, uPlot charts are drawn from the server's data,
+# and so is the Plots tab's stability map image (viser keeps no input state for an image;
+# tests/test_sweep.py checks that the gate drops an update sent to it).
 DISPLAY_ONLY = {"GuiMarkdownMessage", "GuiFolderMessage", "GuiTabGroupMessage",
-                "GuiUplotMessage"}
+                "GuiUplotMessage", "GuiImageMessage"}
 
 
 def test_no_control_takes_free_text_paths_or_files(app):

@@ -30,9 +30,9 @@ MAX_SCAN_DEPTH = 4  # folders below the maps folder
 MAX_SCAN_ENTRIES = 20_000  # files and folders looked at per scan
 NO_MAP = "(no map)"
 MARK_LABEL = "the sliders"
+BLANK_IMAGE_PX = 8
 PANEL_FIGURE_SIZE_IN = (5.0, 4.2)
 PANEL_DPI = 90
-BLANK_IMAGE_PX = 8
 WARNING, ERROR = "⚠", "⛔"
 SHOWN_VALUE_CHARS = 60  # a refused value is quoted up to this many characters
 
@@ -89,7 +89,9 @@ class StabilityMapPanel:
         self.rescan = gui.add_button(f"Look again in {self.maps_dir}/",
                                      icon=viser.Icon.REFRESH)
         self.notice = gui.add_markdown("")
-        self.image = gui.add_image(self._blank(), label="stability map")
+        # Display only, like the charts: viser keeps no input state for an image, so the
+        # gate drops any update a browser sends to it. PNG: a chart's lines and text.
+        self.image = gui.add_image(self._blank(), label="stability map", format="png")
         self.dropdown.on_update(self._safely(self._on_choose))
         self.rescan.on_click(self._safely(self._on_rescan))
         self.scan()
@@ -203,7 +205,7 @@ class StabilityMapPanel:
         self._executor.submit(self._draw, table, mark, wanted)
 
     def _draw(self, table: SweepTable, mark: dict[str, float], key: tuple) -> None:
-        image = None
+        image: np.ndarray | None = None
         try:
             image = map_image(table, mark, MARK_LABEL, size_in=PANEL_FIGURE_SIZE_IN,
                               dpi=PANEL_DPI)
