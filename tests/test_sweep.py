@@ -181,7 +181,7 @@ def test_a_point_of_the_sweep_is_the_direct_run(small_sweep, tmp_path):
     row = rows[0]
     direct = tmp_path / "direct"
     assert cli.main([*SHORT, "--step-length", str(SWEPT_LENGTHS_M[0]), "--no-plots",
-                     "--out", str(direct)]) == 0
+                     "--no-replay", "--out", str(direct)]) == 0
     metrics = json.loads((direct / "metrics.json").read_text())
     assert row["outcome"] == metrics["outcome"] == "walked" and row["reason"] == ""
     assert int(row["steps_landed"]) == metrics["steps_completed"]
@@ -247,7 +247,8 @@ def made_up_table() -> SweepTable:
         walked = outcomes[k] == "walked"
         results.append(PointResult(
             values, outcomes[k], "" if walked else "a reason, with a comma", 3 if walked
-            else 1, 3, 0.001 * (k + 1) if walked else nan, 2e-4, nan, 0.9, 0.007, 1.5))
+            else 1, 3, 0.001 * (k + 1) if walked else nan, 2e-4, nan, 0.9,
+            math.inf if k == 5 else 0.007, 1.5))
     return SweepTable(axes, tuple(results))
 
 
@@ -259,8 +260,10 @@ def test_sweep_csv_reads_back_exactly(tmp_path):
     for a, b in zip(back.results, table.results, strict=True):
         assert a.values == b.values and a.outcome == b.outcome and a.reason == b.reason
         assert a.steps_landed == b.steps_landed
-        assert np.array_equal([a.com_rms_error_m, a.rfoot_swing_rms_error_m],
-                              [b.com_rms_error_m, b.rfoot_swing_rms_error_m], equal_nan=True)
+        assert np.array_equal([a.com_rms_error_m, a.rfoot_swing_rms_error_m,
+                               a.plan_zmp_outside_support_m],
+                              [b.com_rms_error_m, b.rfoot_swing_rms_error_m,
+                               b.plan_zmp_outside_support_m], equal_nan=True)
 
 
 @pytest.mark.parametrize("damage, says", [
@@ -347,6 +350,10 @@ def test_the_plots_tab_opens_a_map_and_refuses_what_is_not_one(tmp_path, monkeyp
             assert not panel.choose(hostile)
             assert "not one of the maps listed" in panel.notice.content
         assert panel.dropdown.value == NO_MAP and panel.renders == 0
+        # The map image takes no value from a browser: the gate drops it.
+        malformed = app.gate.counters.malformed
+        client.set_value("stability map", "../../etc/passwd")
+        wait_for(lambda: app.gate.counters.malformed == malformed + 1, 10.0, "the drop")
         client.set_value("sweep", "demo")
         wait_for(lambda: "6 points" in panel.notice.content, 10.0, "the map loaded")
 

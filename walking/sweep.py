@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import itertools
 import json
 import math
@@ -85,7 +86,9 @@ CSV_COLUMNS_DOC = {
                                  "asked for more than the motor has",
     "plan_zmp_outside_support_m": "how far the plan's ZMP leaves the support polygon at "
                                   "worst (walking.feasibility, max_zmp_outside_m) [m]: >= 0, "
-                                  "0 when it stays inside; empty with --no-feasibility",
+                                  "0 when it stays inside, inf where the plan has no ZMP "
+                                  "(its vertical ground force not positive); empty with "
+                                  "--no-feasibility",
     "wall_time_s": "the point's wall time in its worker: feasibility check, building the "
                    "walker, the walk and its metrics [s]",
 }
@@ -94,6 +97,7 @@ CSV_COLUMNS_DOC = {
 MAP_FIGURE_SIZE_IN = (7.0, 5.5)
 MAP_DPI = 120
 LOG_SCALE_RATIO = 10.0  # CoM errors spanning more than this factor get a log colour scale
+LOG_TICKS = (1.0, 2.0, 5.0)  # the log colour bar's ticks in each decade
 ANNOTATE_MAX_CELLS = 150  # each cell is labelled while there are at most this many
 ANNOTATE_MAX_PER_AXIS = 12
 ANNOTATION_HEIGHT = 0.25  # a cell's label sits this far up its cell (fraction)
@@ -108,7 +112,7 @@ OUTCOME_STYLE = {
     "stopped": ("#d9d9d9", "..", "stop"),
     "error": ("#ffffff", "\\\\", "error"),
 }
-MARK_STYLE: dict[str, Any] = dict(marker="*", markersize=20, color="white", markeredgecolor="black",
+MARK_STYLE: dict[str, Any] = dict(marker="*", markersize=15, color="white", markeredgecolor="black",
                   markeredgewidth=1.2, linestyle="none")
 
 
@@ -449,13 +453,14 @@ MAX_CSV_BYTES = 20_000_000  # far above MAX_POINTS rows of sweep.csv
 def _cell(x: Any) -> str:
     if x is None:
         return ""
-    if isinstance(x, float):
-        return repr(x) if math.isfinite(x) else ""
+    if isinstance(x, float):  # NaN: not available; inf stays inf
+        return "" if math.isnan(x) else repr(x)
     return str(x)
 
 
 def write_sweep_csv(table: SweepTable, path: Path) -> None:
-    """sweep.csv: the swept names, then RESULT_COLUMNS; floats exactly (repr)."""
+    """sweep.csv: the swept names, then RESULT_COLUMNS; floats exactly (repr), an empty
+    cell where a figure is not available (NaN)."""
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow([*table.names, *RESULT_COLUMNS])
@@ -573,7 +578,7 @@ def render_map(table: SweepTable, mark: Mapping[str, float] | None = None,
     `mark` (values of the swept names) is drawn as a star labelled `mark_label`.
     """
     import numpy as np
-    from matplotlib import colors
+    from matplotlib import colors, ticker
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
@@ -660,8 +665,12 @@ def render_map(table: SweepTable, mark: Mapping[str, float] | None = None,
         fig.legend(handles=handles, loc="outside lower center", ncols=len(handles),
                    fontsize=8, frameon=False)
     if mesh is not None:
-        fig.colorbar(mesh, ax=ax if len(table.axes) == 2 else [line_ax, ax],
-                     label="CoM RMS error [mm] (walked points)", shrink=0.9)
+        bar = fig.colorbar(mesh, ax=ax if len(table.axes) == 2 else [line_ax, ax],
+                           label="CoM RMS error [mm] (walked points)", shrink=0.9)
+        if isinstance(norm, colors.LogNorm):  # 1, 2, 5, 10, 20 ..., not 2 x 10^0
+            bar.ax.yaxis.set_major_locator(ticker.LogLocator(subs=LOG_TICKS))
+            bar.ax.yaxis.set_minor_locator(ticker.NullLocator())
+            bar.ax.yaxis.set_major_formatter(ticker.StrMethodFormatter("{x:g}"))
     counts = table.counts()
     summary = ", ".join(f"{counts[o]} {o}" for o in OUTCOMES if counts[o])
     fig.suptitle(f"{title + ': ' if title else ''}{len(table.results)} points, {summary}",
@@ -795,7 +804,25 @@ def write_outputs(setup: SweepSetup, table: SweepTable, wall_time_s: float,
     }
     (out / "sweep.json").write_text(json.dumps(meta, indent=2) + "\n")
     save_map(table, out / "sweep.png", base_point, f"preset {setup.preset}",
-             f"{setup.preset}")
+             map_title(setup.preset, setup.base, setup.axes))
+
+
+def map_title(preset_name: str, base: WalkParams, axes: Sequence[Axis]) -> str:
+    """The preset and what the base changes of it, besides the swept parameters:
+    "classroom, distance 0.2 m"."""
+    from walking.presets import PRESETS
+
+    swept = {a.name for a in axes}
+    original = PRESETS.get(preset_name)
+    changes = []
+    for f in dataclasses.fields(base):
+        value = getattr(base, f.name)
+        if f.name in swept or original is None or value == getattr(original, f.name):
+            continue
+        unit = f.metadata.get("unit", "")
+        shown = f"{value:g}" if isinstance(value, float) else str(value)
+        changes.append(f"{f.name} {shown}{' ' + unit if unit else ''}")
+    return ", ".join([preset_name, *changes])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
