@@ -89,8 +89,9 @@ TRAIL_LINE_M = 0.003
 CAMERA_FOLLOW_STEP_M = 0.02
 GRID_CELL_M = 0.1
 GRID_SECTION_M = 0.5
-# Under every walk: up to 20 m from the start, whichever way it turns.
-GRID_SIZE_M = (42.0, 42.0)
+# Under any walk of up to 12 m from the start, whichever way it turns (larger grids of
+# 0.1 m cells shimmer toward the horizon; DART's ground is larger still).
+GRID_SIZE_M = (24.0, 24.0)
 GRID_CENTRE_M = (0.0, 0.0, 0.0)
 CAMERA_POSITION_M = (0.85, -0.85, 0.95)  # from above the front left: the ground shows
 CAMERA_LOOK_AT_M = (0.2, 0.0, 0.22)
