@@ -93,7 +93,7 @@ ROBOT_OPACITY_STEP = 0.05
 TABS = (("Walk", ()), ("Gait", ("gait", "planner", "contact")),
         ("Controller", ("weights", "gains", "sim")),
         ("QP", ()), ("Plots", ()), ("Plan", ()), ("Explain", ()))
-GROUPS_EXPANDED = ("gait", "planner", "contact", "weights")  # the others start folded
+GROUPS_EXPANDED = ("gait", "contact", "weights")  # the others start folded
 # --- parameter controls ---
 GROUP_TITLES = {"gait": "Gait", "planner": "CoM planner", "contact": "Contact and friction",
                 "weights": "Task weights",
