@@ -74,7 +74,7 @@ METRIC_KEYS = ("outcome", "outcome_reason", "outcome_time_s", "missed_touchdowns
                "steps_completed", "com_rms_error_m",
                "lfoot_rms_error_m", "rfoot_rms_error_m", "sim_time_s", "wall_time_s",
                "real_time_factor", "qp_solve_us_median", "qp_solve_us_p99", "qp_failures",
-               "parameters")
+               "parameters", "walking_speed_m_s", "final_heading_deg", "process_stages_s")
 
 
 @pytest.mark.slow

@@ -91,6 +91,19 @@ def params_from_args(args: argparse.Namespace) -> WalkParams:
         raise ParameterError(f"{flag_name(name)}: {err}") from None
 
 
+class _Stages:
+    """Wall time of the CLI's stages [s], each from the end of the one before."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def done(self, name: str) -> None:
+        now = time.perf_counter()
+        self.seconds[name] = now - self._last
+        self._last = now
+
+
 def write_replay(walker: Walker, out: Path) -> None:
     """replay.html in `out` (app.replay, drawn with viser; imported only here). A missing
     or broken viser, or any failure to draw, is one warning line: the run's other results
@@ -115,19 +128,24 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_time is not None and not 0 < args.max_time <= 600:
         sys.stderr.write(f"error: --max-time: {args.max_time} is outside (0, 600] s\n")
         return EXIT_USAGE
+    stages = _Stages()
     # Imported here so that --help and bad flags answer without loading the simulator.
     from walking import report
     from walking.feasibility import check_feasibility
     from walking.walker import Walker
 
+    stages.done("imports")
     feasibility = None
     if not args.no_feasibility:
         feasibility = check_feasibility(params)
         print(feasibility.summary())
+    stages.done("feasibility")
     walker = Walker(params)
+    stages.done("setup")
     start = time.perf_counter()
     walker.run(args.max_time)
     wall = time.perf_counter() - start
+    stages.done("walk")
     metrics = report.compute_metrics(walker, wall, feasibility)
     outcome, reason, when = walker.outcome, walker.outcome_reason, walker.outcome_time_s
     at = f"t = {when:.3f} s" if when is not None else ""
@@ -158,11 +176,18 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out
         out.mkdir(parents=True, exist_ok=True)
         report.write_metrics(metrics, out / "metrics.json")
+        stages.done("metrics")
         report.write_csv(walker, out / "trajectory.csv")
         report.write_joints_csv(walker, out / "joints.csv")
+        stages.done("csv")
         if not args.no_replay:
             write_replay(walker, out)
+        stages.done("replay")
         if not args.no_plots:
             report.write_plots(walker, out)
+        stages.done("plots")
+        # Again, with every stage's time (benchmarks/cli_stages.py reads them).
+        metrics["process_stages_s"] = stages.seconds
+        report.write_metrics(metrics, out / "metrics.json")
         print(f"  results in {out}/")
     return EXIT_CODES[outcome]
