@@ -39,3 +39,16 @@ def test_zmp_distance_helper():
     assert len(convex_hull(np.vstack([square, [[0.5, 0.5]]]))) == 4
     assert _distance_outside_box(np.array([0.5, 0.5]), square) == 0.0
     assert _distance_outside_box(np.array([2.0, 0.5]), square) == pytest.approx(1.0)
+
+
+def test_a_plan_out_of_the_legs_reach_says_so_and_stays_finite():
+    """0.12 m steps at the classroom's CoM height are out of the legs' reach in its double
+    supports: the check names it, and differentiates only where the IK converged (a pose
+    that was not reached has no motion to differentiate; before, its jumps gave 1e18 N)."""
+    import math
+
+    r = check_feasibility(PRESETS["classroom"].replace(step_length=0.12, distance=0.5))
+    reach = [v for v in r.violations if v.requirement == "reach"]
+    assert reach and reach[0].worst_value > 0.01
+    assert math.isfinite(r.max_torque_ratio) and r.max_torque_ratio < 100
+    assert math.isfinite(r.min_vertical_force_n) and math.isfinite(r.max_vertical_force_n)

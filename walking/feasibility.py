@@ -47,6 +47,9 @@ IK_DAMPING = 1e-10
 # diverging; a residual above IK_REACH_M is reported as out of reach.
 IK_PLAN_DAMPING = 1e-6
 IK_REACH_M = 1e-3
+# The dynamics are differentiated only over samples whose IK converged this closely [m]: the
+# second difference over 2 ms turns a residual of e into e / (2 ms)^2 of acceleration.
+IK_CONVERGED_M = 1e-6
 IK_REACH_TOLERANCE = 1e-8
 FINAL_STAND_S = 0.2
 # Steps of a walk the check covers (then the walk stops): the start, the steady gait and
@@ -243,6 +246,7 @@ def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
     samples = nominal_plan(params)
     qs = []
     reach = (0.0, 0)  # the largest IK residual and where
+    reached = []  # per sample: the IK reached the planned pose
     for k, sample in enumerate(samples):
         # The pelvis at the feet's mean heading, as the walker's pelvis task has it.
         heading = (sample.feet_yaw["left"] + sample.feet_yaw["right"]) / 2
@@ -250,6 +254,7 @@ def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
                           yaw_rotation(heading) @ R_pelvis, free)
         if residual > reach[0]:
             reach = (residual, k)
+        reached.append(residual <= IK_CONVERGED_M)
         qs.append(q)
     dt = SAMPLE_DT_S
     n = len(qs)
@@ -270,6 +275,8 @@ def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
             i0, i1, i2 = k, k + 1, k + 2
         else:
             i0, i1, i2 = k - 1, k, k + 1
+        if not (reached[i0] and reached[i1] and reached[i2]):
+            continue  # no motion to differentiate where the pose was not reached
         d01 = pin.difference(model, qs[i0], qs[i1])
         d12 = pin.difference(model, qs[i1], qs[i2])
         qk = qs[k]
@@ -328,7 +335,8 @@ def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
             "reach", reach[0], f"<= {IK_REACH_M * 1000:g} mm", *at(reach[1]),
             f"the planned feet, CoM and upright pelvis are out of the legs' reach by "
             f"{reach[0] * 1000:.0f} mm (with the arms and torso in their posture); the "
-            "rest is checked on the nearest pose"))
+            f"rest is checked where the pose was reached ({reached.count(True)} of "
+            f"{len(reached)} samples)"))
     fz, k = worst["fz_min"]
     if fz < 0:
         violations.append(Violation(
