@@ -114,8 +114,8 @@ def test_hermite_kernel_matches_basis(rng):
         expected = basis @ control * np.array([[1.0], [1 / T], [1 / T**2]])
         assert np.allclose(got, expected, atol=1e-12)
     ts = np.linspace(-0.1, 0.5, 13)
-    assert np.allclose(kernels.hermite_positions(control, T, ts),
-                       [kernels.hermite_evaluate(control, T, t)[0] for t in ts])
+    assert np.allclose(kernels.hermite_samples(control, T, ts),
+                       [kernels.hermite_evaluate(control, T, t) for t in ts])
 
 
 def test_foot_vertical_forces_match_foot_contacts():

@@ -134,10 +134,6 @@ class HermiteCoM:
     def duration_s(self) -> float:
         return self.spline.duration_s
 
-    @property
-    def end_position(self) -> np.ndarray:
-        return self.spline.p1
-
     def evaluate(self, t: float) -> Reference:
         return Reference(*self.spline.evaluate(min(t, self.spline.duration_s)))
 
@@ -355,11 +351,6 @@ class PreviewCoM:
     def samples(self, dt_s: float) -> np.ndarray:
         n = int(round(self._end_s / dt_s)) + 1
         return self._at(dt_s * np.arange(n))
-
-    def zmp(self, ts: np.ndarray) -> np.ndarray:
-        """The cart-table ZMP c - h c'' / g of the plan at phase times (len(ts), 2)."""
-        at = self._at(ts)
-        return at[:, 0, :2] - self.height_m / GRAVITY_M_S2 * at[:, 2, :2]
 
 
 class ZMPPreviewPlanner(CoMPlanner):

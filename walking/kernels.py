@@ -449,17 +449,6 @@ def hermite_evaluate(control: np.ndarray, duration_s: float, t: float) -> np.nda
     return out
 
 
-@njit(cache=True)
-def hermite_positions(control: np.ndarray, duration_s: float, ts: np.ndarray) -> np.ndarray:
-    """(len(ts), d): positions at many times (held outside [0, duration_s])."""
-    out = np.empty((ts.shape[0], control.shape[1]))
-    tmp = np.empty((3, control.shape[1]))
-    for i in range(ts.shape[0]):
-        _hermite_at(control, duration_s, ts[i], tmp)
-        out[i] = tmp[0]
-    return out
-
-
 # Below this rotation angle [rad] the base quaternion is the identity (walking.model).
 _ROTVEC_ZERO_RAD = 1e-12
 

@@ -51,5 +51,5 @@ class CubicHermite:
 
     def positions(self, ts: np.ndarray) -> np.ndarray:
         """Positions at many times at once (for drawing), (len(ts), 3); held outside."""
-        return kernels.hermite_positions(self._control, self.duration_s,
-                                         np.asarray(ts, dtype=float))
+        return kernels.hermite_samples(self._control, self.duration_s,
+                                       np.asarray(ts, dtype=float))[:, 0]

@@ -57,9 +57,6 @@ class TaskStack:
     sqrt_weight: np.ndarray  # (m,) square roots of the row weights
 
 
-_NO_ANGULAR_REFERENCES = np.zeros((4, 2, 3))
-_NO_ANGULAR_REFERENCES.flags.writeable = False
-
 # WalkingTasks' tasks in the order of their rows and of the walker's weights.
 TASK_NAMES = ("com", "left_foot", "right_foot", "chest", "pelvis", "posture")
 
@@ -123,11 +120,13 @@ class WalkingTasks:
     def update(self, com_ref: Reference, foot_refs: dict[str, Reference],
                rotations_desired: np.ndarray, q_reference: np.ndarray,
                gains: tuple[float, float, float, float],
-               weights: tuple[float, float, float, float, float, float]) -> TaskStack:
+               weights: tuple[float, float, float, float, float, float],
+               angular_references: np.ndarray) -> TaskStack:
         """Fill the stack at the state in `kin` (updated this tick).
 
         Args:
-            rotations_desired: (4, 3, 3), of the left foot, right foot, chest and pelvis.
+            rotations_desired: (4, 3, 3), of the left foot, right foot, chest and pelvis;
+                angular_references (4, 2, 3): their angular velocity and acceleration.
             gains: kp of CoM, feet, orientations, posture [1/s^2].
             weights: CoM, left foot, right foot, chest, pelvis, posture.
         """
@@ -136,7 +135,7 @@ class WalkingTasks:
                                left.position, left.velocity, left.acceleration,
                                right.position, right.velocity, right.acceleration))
         return self.update_rows(references, rotations_desired, q_reference, gains, weights,
-                                _NO_ANGULAR_REFERENCES)
+                                angular_references)
 
     def update_rows(self, references: np.ndarray, rotations_desired: np.ndarray,
                     q_reference: np.ndarray, gains: tuple[float, float, float, float],

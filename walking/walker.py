@@ -78,10 +78,6 @@ TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing
 # contact, the one-foot phase drags on for the whole wait and the stance ankle saturates
 # (measured: the method's geometry fell at every T <= 0.4 s without it).
 TOUCHDOWN_DESCENT_M_S = 0.2
-_DESCENT_M_S = np.array([0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
-_DESCENT_M_S.flags.writeable = False
-_ZERO3 = np.zeros(3)
-_ZERO3.flags.writeable = False
 _NO_SPLINE = np.zeros((4, 3))  # stands in for the swing splines when no foot swings
 _NO_SPLINE.flags.writeable = False
 # A pelvis z-axis component above this is surely within FALL_TILT_RAD (the margin keeps
@@ -212,7 +208,6 @@ class Walker:
         self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
         self._pending_params: WalkParams | None = None
         self._anchor: dict[str, np.ndarray] = {}
-        self._anchor_refs: dict[str, Reference] = {}
         self._mu_key: tuple[float, str] | None = None  # (mu, cone) of _mu_tilde
         self._mu_tilde = 0.0
         self._com_plan: CoMTrajectory | None = None
@@ -303,7 +298,7 @@ class Walker:
         if (p.turn_deg, p.distance) != (old.turn_deg, old.distance):
             # A new path from where the feet are, bent as a fresh walk of these values
             # would be, over what is left of the distance.
-            travelled = abs(self._path_s_now() - self._path_start_s)
+            travelled = abs(self._path_s_now())  # the path starts at s = 0
             self._start_path(self._direction, p, remaining_m=max(0.0, p.distance - travelled))
         next_step = self.spec.footstep
         self._replan(next_step.side if next_step is not None else FIRST_SWING_SIDE)
@@ -313,18 +308,20 @@ class Walker:
         return float(np.mean([self.path.coordinates(self._feet_landed[s])[0]
                               for s in M.SIDES]))
 
-    def _start_path(self, direction: float, p: WalkParams,
-                    remaining_m: float | None = None) -> None:
-        """A path from the landed feet's mid-point and mean heading, turning as `p` says;
-        the goal `remaining_m` (default: the whole distance) along it, forward
-        (direction +1) or back (-1)."""
+    def _path_from_landed_feet(self, p: WalkParams) -> WalkPath:
+        """The path from the landed feet's mid-point and mean heading, bent as a walk of
+        `p.distance` turning by `p.turn_deg` is."""
         mid = (self._feet_landed["left"] + self._feet_landed["right"]) / 2
         heading = float(np.mean([self._feet_yaw[s] for s in M.SIDES]))
+        return turning_path(mid, heading, p.distance if p.distance > 0 else 1.0, p.turn_rad)
+
+    def _start_path(self, direction: float, p: WalkParams,
+                    remaining_m: float | None = None) -> None:
+        """A path from the landed feet (_path_from_landed_feet); the goal `remaining_m`
+        (default: the whole distance) along it, forward (direction +1) or back (-1)."""
         distance = p.distance if remaining_m is None else remaining_m
-        curvature_source = p.distance if p.distance > 0 else 1.0
-        self.path: WalkPath = turning_path(mid, heading, curvature_source, p.turn_rad)
+        self.path: WalkPath = self._path_from_landed_feet(p)
         self._direction = 1.0 if direction >= 0 else -1.0
-        self._path_start_s = 0.0
         self._goal_s = self._direction * distance
         self.footsteps = plan_footsteps(self._feet_landed, self._goal_s, p.step_length,
                                         p.spread, FIRST_SWING_SIDE, self.path)
@@ -349,10 +346,8 @@ class Walker:
         if self.fell or self.fault or self.phase_index != len(self.schedule) - 1:
             return False
         p = self.params
-        mid = (self._feet_landed["left"] + self._feet_landed["right"]) / 2
-        heading = float(np.mean([self._feet_yaw[s] for s in M.SIDES]))
-        path = turning_path(mid, heading, p.distance if p.distance > 0 else 1.0, p.turn_rad)
-        end = path.point((1.0 if direction >= 0 else -1.0) * p.distance)
+        end = self._path_from_landed_feet(p).point((1.0 if direction >= 0 else -1.0)
+                                                   * p.distance)
         if np.abs(end[:2]).max() > WALK_AREA_HALF_M:
             self.message = (f"a walk to ({end[0]:.1f}, {end[1]:.1f}) m would leave the "
                             f"ground (+-{WALK_AREA_HALF_M:g} m): walk back, or Reset")
@@ -375,8 +370,6 @@ class Walker:
         self._qp_now = qp
         for s in M.SIDES:
             self._anchor[s] = kin.position(self.robot.foot_frame_id[s]).copy()
-        # Feet that do not swing hold where the phase found them.
-        self._anchor_refs = {s: Reference(self._anchor[s], _ZERO3, _ZERO3) for s in M.SIDES}
         p = self.params
         ctx = PlanContext(p, tuple(self.schedule), self.phase_index, kin.com.copy(),
                           kin.com_velocity.copy(),
@@ -491,11 +484,8 @@ class Walker:
 
     def task_stack(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> TaskStack:
         """The QP's tasks at the state in `kin` (walking.tasks.WalkingTasks)."""
-        return self.tasks.update_rows(
-            np.array([com_ref.position, com_ref.velocity, com_ref.acceleration,
-                      *(r for s in M.SIDES for r in foot_refs[s])]),
-            self._rotations_desired, self.q0, self._gains(), self._weights(),
-            self._angular_rows)
+        return self.tasks.update(com_ref, foot_refs, self._rotations_desired, self.q0,
+                                 self._gains(), self._weights(), self._angular_rows)
 
     def _gains(self) -> tuple[float, float, float, float]:
         """Task stiffnesses: CoM, feet, orientations, posture [1/s^2]."""
