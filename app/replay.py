@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 import viser
+from viser.infra import StateSerializer
 
 from app.robot_meshes import RobotMeshes
 from app.scene import (
@@ -111,13 +112,15 @@ class ReplaySource:
 
 def frame_rows(t_s: np.ndarray, rate_hz: float = FRAME_RATE_HZ) -> np.ndarray:
     """Indices of the log rows drawn: the row at (or first after) every 1 / rate_hz of
-    sim time from the first row (n_frames,)."""
+    sim time from the first row (n_frames,). A log's first rows give the same first
+    frames as the whole log (the half tick is the first rows' spacing), so a replay drawn
+    while its log grows (ReplayRecorder) has the frames of one drawn at the end."""
     if len(t_s) == 0:
         return np.zeros(0, dtype=int)
     duration = float(t_s[-1] - t_s[0])
     n = int(np.floor(duration * rate_hz + 1e-9)) + 1
     times = t_s[0] + np.arange(n) / rate_hz
-    half_tick = 0.5 * float(np.median(np.diff(t_s))) if len(t_s) > 1 else 0.0
+    half_tick = 0.5 * float(t_s[1] - t_s[0]) if len(t_s) > 1 else 0.0
     return np.minimum(np.searchsorted(t_s, times - half_tick), len(t_s) - 1)
 
 
@@ -237,31 +240,94 @@ def outcome_text(final: Snapshot) -> str:
             "stopped": "stopped"}.get(final.outcome, "")
 
 
-def replay_html(source: ReplaySource, meshes: RobotMeshes | None = None,
-                rate_hz: float = FRAME_RATE_HZ) -> str:
-    """The replay page of `source`, one HTML document."""
-    meshes = meshes or RobotMeshes()
-    rows = frame_rows(source.log["t"], rate_hz)
-    # A server that only records: loopback, a free port, its banner kept off stdout.
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        scene = _ReplayScene(server, meshes)
-        com = source.log["com"]
-        if len(com):
-            middle = np.array([(com[0, 0] + com[-1, 0]) / 2, (com[0, 1] + com[-1, 1]) / 2,
+class ReplayRecorder:
+    """A replay drawn while its walk's log grows (the CLI draws it beside the walk, in
+    walking.background's helper): `add(log)` draws the frames of every phase that has
+    ended (a frame shows its whole phase's plan), `finish(source)` the rest, the last
+    frame with the outcome, and returns the page. `replay_html` is one recorder given the
+    whole log at once; fed in pieces, a recorder writes the same page, byte for byte
+    (tested), if what a frame takes from the start snapshot `start` and not from the log
+    (the friction pyramid's mu_tilde) stays as it was.
+
+    The camera looks at the middle of the walk's plan: from the log's first CoM to the
+    middle of its last two footsteps (the whole log is not there when drawing starts).
+    """
+
+    def __init__(self, footsteps: tuple[Footstep, ...], start: Snapshot,
+                 meshes: RobotMeshes | None = None, rate_hz: float = FRAME_RATE_HZ,
+                 steps_done_before: int = 0) -> None:
+        self._footsteps = footsteps
+        self._start = start
+        self._rate_hz = rate_hz
+        self._steps_done_before = steps_done_before
+        self._robot = M.load_robot_model()
+        self._drawn = 0  # frames drawn so far
+        # A server that only records: loopback, a free port, its banner kept off stdout.
+        with contextlib.redirect_stdout(io.StringIO()):
+            self._server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        self._scene = _ReplayScene(self._server, meshes or RobotMeshes())
+        self._serializer: StateSerializer | None = None
+
+    def _recording(self, first_com: np.ndarray) -> StateSerializer:
+        """The recording, begun (with the camera set) at the first frame."""
+        if self._serializer is None:
+            footsteps, server = self._footsteps, self._server
+            end = (np.mean([s.position_world_m for s in footsteps[-2:]], axis=0)
+                   if footsteps else first_com)
+            middle = np.array([(first_com[0] + end[0]) / 2, (first_com[1] + end[1]) / 2,
                                CAMERA_LOOK_AT_HEIGHT_M])
             server.initial_camera.look_at = tuple(middle)
             server.initial_camera.position = tuple(middle + np.array(CAMERA_OFFSET_M))
-        serializer = server.get_scene_serializer()
-        last = len(rows) - 1
-        for k, snap in enumerate(frame_snapshots(source, rows)):
-            scene.draw(snap, outcome_text(source.final) if k == last else "")
-            serializer.insert_sleep(END_HOLD_S if k == last else 1.0 / rate_hz)
-        return serializer.as_html()
-    finally:
+            self._serializer = server.get_scene_serializer()
+        return self._serializer
+
+    def add(self, log: Mapping[str, np.ndarray]) -> None:
+        """Draw the frames whose rows lie in the phases of `log` (the walk's log so far)
+        that have ended: every phase but its last."""
+        phase = np.asarray(log["phase"])
+        if len(phase) == 0:
+            return
+        block = _blocks(phase)
+        ongoing = int(np.searchsorted(block, block[-1]))  # the last phase's first row
+        rows = frame_rows(log["t"], self._rate_hz)[self._drawn:]
+        rows = rows[rows < ongoing]
+        if len(rows) == 0:
+            return
+        serializer = self._recording(np.asarray(log["com"][0], float))
+        source = ReplaySource(log, self._footsteps, self._start, self._steps_done_before)
+        for snap in frame_snapshots(source, rows, self._robot):
+            self._scene.draw(snap)
+            serializer.insert_sleep(1.0 / self._rate_hz)
+        self._drawn += len(rows)
+
+    def finish(self, source: ReplaySource) -> str:
+        """Draw the frames not drawn yet from the whole log of `source`, the last one with
+        the walk's outcome, and return the page (one HTML document). Stops the server."""
+        try:
+            com = source.log["com"]
+            serializer = self._recording(np.asarray(com[0], float) if len(com)
+                                         else np.zeros(3))
+            rows = frame_rows(source.log["t"], self._rate_hz)[self._drawn:]
+            last = len(rows) - 1
+            for k, snap in enumerate(frame_snapshots(source, rows, self._robot)):
+                self._scene.draw(snap, outcome_text(source.final) if k == last else "")
+                serializer.insert_sleep(END_HOLD_S if k == last else 1.0 / self._rate_hz)
+            self._drawn += len(rows)
+            return serializer.as_html()
+        finally:
+            self.close()
+
+    def close(self) -> None:
         with contextlib.redirect_stdout(io.StringIO()):
-            server.stop()
+            self._server.stop()
+
+
+def replay_html(source: ReplaySource, meshes: RobotMeshes | None = None,
+                rate_hz: float = FRAME_RATE_HZ) -> str:
+    """The replay page of `source`, one HTML document."""
+    recorder = ReplayRecorder(source.footsteps, source.final, meshes, rate_hz,
+                              source.steps_done_before)
+    return recorder.finish(source)
 
 
 def write_replay(walker: Walker, path: Path, meshes: RobotMeshes | None = None) -> int:

@@ -144,6 +144,35 @@ def test_replay_shows_the_robot_as_dart_had_it():
     assert frames[-1][1]["/replay/clock"]["text"].endswith("walked: standing at the end")
 
 
+def test_a_replay_drawn_while_the_walk_goes_is_the_one_drawn_at_the_end():
+    """The CLI's recorder (walking.background) draws a replay phase by phase as the walk
+    goes: the page is the one drawn from the whole log at the end, byte for byte, and
+    frames were drawn before the walk ended."""
+    from app.replay import ReplayRecorder
+    from walking.recorder import Recorder
+    from walking.walker import Walker
+
+    walker = Walker(PRESETS["classroom"].replace(distance=0.1))
+    meshes = RobotMeshes()
+    footsteps = tuple(walker.footsteps)
+    recorder = ReplayRecorder(footsteps, walker.snapshot(), meshes)
+    copy = Recorder(walker.robot.na)
+    drawn_before_the_end = []
+
+    def each_phase():
+        copy.extend(*walker.log.raw(len(copy), len(walker.log)))
+        recorder.add(copy.arrays())
+        drawn_before_the_end.append(recorder._drawn)
+
+    walker.run(each_phase=each_phase)
+    assert walker.outcome == "walked"
+    copy.extend(*walker.log.raw(len(copy), len(walker.log)))
+    page = recorder.finish(ReplaySource(copy.arrays(), footsteps, walker.snapshot()))
+    assert 0 < drawn_before_the_end[-1] < len(frame_rows(copy.arrays()["t"]))
+    assert drawn_before_the_end == sorted(drawn_before_the_end)
+    assert page == replay_html(ReplaySource.from_walker(walker), meshes)
+
+
 def run_cli(*args: str, out: Path) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "walking", *args, "--out", str(out)],
                           capture_output=True, text=True, timeout=CLI_TIMEOUT_S, cwd=REPO)

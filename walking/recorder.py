@@ -76,6 +76,24 @@ class Recorder:
                              rotations_desired, self._joints[self.n], q, v, tau)
         self.n += 1
 
+    def raw(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rows start..stop as stored (a copy): what `extend` takes, to rebuild the log in
+        another process a piece at a time (walking.background)."""
+        return self._rows[start:stop].copy(), self._joints[start:stop].copy()
+
+    def extend(self, rows: np.ndarray, joints: np.ndarray) -> None:
+        """Append rows in the stored form (`raw` of another Recorder of as many joints)."""
+        if rows.shape[1:] != (ROW_WIDTH,) or joints.shape != (len(rows),
+                                                               self._joints.shape[1]):
+            raise ValueError(f"log rows of shape {rows.shape} and {joints.shape} do not "
+                             f"fit a log of {self.na} joints")
+        while self.n + len(rows) > len(self._rows):
+            self._rows = np.concatenate([self._rows, np.zeros_like(self._rows)])
+            self._joints = np.concatenate([self._joints, np.zeros_like(self._joints)])
+        self._rows[self.n:self.n + len(rows)] = rows
+        self._joints[self.n:self.n + len(rows)] = joints
+        self.n += len(rows)
+
     def arrays(self) -> dict[str, np.ndarray]:
         rows = self._rows[: self.n]
         out = {name: rows[:, sl] if sl.stop - sl.start > 1 else rows[:, sl.start]

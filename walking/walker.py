@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -636,19 +637,29 @@ class Walker:
         return self.fell
 
     # ------------------------------------------------------------------ running
-    def run(self, max_sim_time_s: float | None = None) -> None:
+    def run(self, max_sim_time_s: float | None = None,
+            each_phase: Callable[[], None] | None = None) -> None:
         """Tick until the walk has an outcome.
 
         Without `max_sim_time_s` a walk still going RUN_OVERTIME_S after its plan ends is a
         fault (the controller never got it to the end); with it, the walk is "stopped" at
-        that time if nothing else ended it first.
+        that time if nothing else ended it first. `each_phase`, if given, is called after
+        every tick that began a new phase (the CLI sends the log on from there).
         """
         if max_sim_time_s is None:
             limit = self.planned_duration_s() + RUN_OVERTIME_S
         else:
             limit = max_sim_time_s
-        while not self.finished and self.sim.time_s < limit - 1e-9:
-            self.tick()
+        if each_phase is None:
+            while not self.finished and self.sim.time_s < limit - 1e-9:
+                self.tick()
+        else:
+            phase_index = self.phase_index
+            while not self.finished and self.sim.time_s < limit - 1e-9:
+                self.tick()
+                if self.phase_index != phase_index:
+                    phase_index = self.phase_index
+                    each_phase()
         if self.finished:
             return
         if max_sim_time_s is None:
