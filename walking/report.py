@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ import numpy as np
 from walking import model as M
 from walking.feasibility import FeasibilityReport
 from walking.joints import JOINT_LIMIT_TOLERANCE_RAD, violation_rad
+from walking.params import WalkParams
 from walking.walker import Walker
 
 CSV_COLUMNS = (
@@ -37,6 +39,10 @@ def joints_csv_columns(joint_names: tuple[str, ...]) -> list[str]:
 
 
 SWING_FIGURE_SAMPLES = 400  # points of each swing figure's curves
+# The figures' margins, as fractions of the figure (matplotlib's subplots_adjust): fixed
+# ones, which fit the labels, cost about 0.13 s less per figure than tight_layout.
+SWING_FIGURE_MARGINS = dict(left=0.03, right=0.98, bottom=0.13, top=0.9, wspace=0.3)
+TRACKING_FIGURE_MARGINS = dict(left=0.1, right=0.97, bottom=0.08, top=0.95, hspace=0.12)
 
 
 def log_arrays(walker: Walker) -> dict[str, np.ndarray]:
@@ -208,17 +214,28 @@ def write_joints_csv(walker: Walker, path: Path) -> None:
 def write_plots(walker: Walker, out_dir: Path) -> list[Path]:
     """The method's figures: swing trajectory and velocities for both mid-point rules,
     CoM desired vs actual, each foot desired vs actual."""
+    return (write_swing_plots(walker.params, out_dir)
+            + write_tracking_plots(log_arrays(walker), out_dir))
+
+
+def _pyplot() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def write_swing_plots(p: WalkParams, out_dir: Path) -> list[Path]:
+    """The swing trajectory, its velocity and acceleration for both mid-point rules (a
+    full step mid-walk: 2 x step_length forward); they need the parameters only, so the
+    CLI draws them while the robot walks."""
     from walking.params import SWING_RULES
     from walking.trajectories import mid_walk_swing
 
-    p = walker.params
+    plt = _pyplot()
     written = []
-    # Swing trajectory for both rules (a full step mid-walk: 2 x step_length forward).
     for rule in SWING_RULES:
         ts, pos, vel, acc = mid_walk_swing(p.step_length, p.spread, p.swing_height, p.t_ssp,
                                            rule, SWING_FIGURE_SAMPLES)
@@ -234,12 +251,19 @@ def write_plots(walker: Walker, out_dir: Path) -> list[Path]:
             ax2.axvline(p.t_ssp / 2, color="grey", lw=0.5)
             ax2.set(xlabel="t [s]", ylabel=label, title=label.split()[0])
             ax2.legend()
-        fig.tight_layout()
+        fig.subplots_adjust(**SWING_FIGURE_MARGINS)
         path = out_dir / f"swing_{rule}.png"
         fig.savefig(path, dpi=90)
         plt.close(fig)
         written.append(path)
-    arr = log_arrays(walker)
+    return written
+
+
+def write_tracking_plots(arr: Mapping[str, np.ndarray], out_dir: Path) -> list[Path]:
+    """The CoM and each foot, desired vs actual (DART's), from a log's arrays
+    (`Recorder.arrays`)."""
+    plt = _pyplot()
+    written = []
     for key, title in (("com", "CoM"), ("left", "left foot"), ("right", "right foot")):
         fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
         for i, a in enumerate("xyz"):
@@ -249,7 +273,7 @@ def write_plots(walker: Walker, out_dir: Path) -> list[Path]:
         axes[0].legend()
         axes[0].set_title(f"{title}: desired vs actual")
         axes[-1].set_xlabel("t [s]")
-        fig.tight_layout()
+        fig.subplots_adjust(**TRACKING_FIGURE_MARGINS)
         path = out_dir / f"{key if key == 'com' else key + '_foot'}.png"
         fig.savefig(path, dpi=90)
         plt.close(fig)
