@@ -330,13 +330,6 @@ def replay_html(source: ReplaySource, meshes: RobotMeshes | None = None,
     return recorder.finish(source)
 
 
-def write_replay(walker: Walker, path: Path, meshes: RobotMeshes | None = None) -> int:
-    """Write the replay of `walker`'s logged walk to `path`; returns its size [bytes]."""
-    html = replay_html(ReplaySource.from_walker(walker), meshes)
-    path.write_text(html, encoding="utf-8")
-    return len(html.encode("utf-8"))
-
-
 def run_archive(export: RunExport, meshes: RobotMeshes | None = None) -> bytes:
     """One zip of a run's files (`app.runner.RunExport`: trajectory.csv, joints.csv and
     metrics.json as walking.report writes them) and its REPLAY_FILE."""

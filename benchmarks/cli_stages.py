@@ -2,13 +2,22 @@
 
     python benchmarks/cli_stages.py [--repeats 3] [--presets seed-feasible,classroom]
 
-Runs the CLI as a student does (a new process, `--out` a temporary folder) and reports, as
-medians over the repeats: the whole process's wall time, each stage's (metrics.json's
-`process_stages_s`: imports, feasibility check, setup, walk, metrics, CSVs, replay.html,
-figures; Python's own start-up is the rest), the ratio of the process to its walk loop
-(issue 14's bar: 1.5) and the fresh walk loop's real-time factor (its bar: 3). The warm
-figure, a second walk in one process, is benchmarks/bench.py's. Writes
-benchmarks/cli_stages_results.json with the machine.
+For each preset, each repeat runs three fresh processes as a student does (`--out` a
+temporary folder) and reports medians over the repeats:
+
+- the whole CLI (feasibility check, walk, CSVs, figures, replay.html): the process's wall
+  time; the CLI's own stages (metrics.json's `process_stages_s`: imports, setup, walk, and
+  after the walk the time it waited for the feasibility report, metrics, CSVs, and the
+  time it waited for the figures and the replay) and its helper processes' stages
+  (`helper_stages_s`, walking.background: what each took beside the walk);
+- the bare walk (`--no-feasibility --no-replay --no-plots`): its walk loop is the one
+  the helpers do not compete with, so the whole CLI's process over *this* walk loop is
+  issue 14's ratio (bar 1.5); its real-time factor is the first walk of a fresh process
+  (bar 3);
+- the warm walk: one process that walks the preset twice, the second walk's real-time
+  factor (benchmarks/bench.py measures the warm loop in more detail).
+
+Writes benchmarks/cli_stages_results.json with the machine.
 """
 
 from __future__ import annotations
@@ -26,19 +35,50 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from bench import machine  # noqa: E402
 
+REPO = Path(__file__).resolve().parent.parent
+BARE = ("--no-feasibility", "--no-replay", "--no-plots")
+TWO_WALKS = """
+import json, sys, time
+from walking.presets import preset
+from walking.walker import Walker
+factors = []
+for _ in range(2):
+    walker = Walker(preset(sys.argv[1]))
+    start = time.perf_counter()
+    walker.run()
+    factors.append(walker.time_s / (time.perf_counter() - start))
+print(json.dumps(factors))
+"""
 
-def one_run(preset: str) -> dict:
+
+def cli_run(preset: str, *flags: str) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "walking", "--preset", preset, "--out", tmp],
-                       check=False, capture_output=True, cwd=Path(__file__).resolve().parent.parent)
+        subprocess.run([sys.executable, "-m", "walking", "--preset", preset, "--out", tmp,
+                        *flags], check=False, capture_output=True, cwd=REPO)
         total = time.perf_counter() - start
         metrics = json.loads((Path(tmp) / "metrics.json").read_text())
     stages = metrics["process_stages_s"]
     return {"total_s": total, "stages_s": stages,
-            "python_start_s": total - sum(stages.values()),
-            "process_over_walk": total / stages["walk"],
-            "walk_real_time_factor": metrics["real_time_factor"]}
+            "helper_stages_s": metrics.get("helper_stages_s", {}),
+            "python_start_and_exit_s": total - sum(stages.values()),
+            "walk_s": stages["walk"], "walk_real_time_factor": metrics["real_time_factor"]}
+
+
+def warm_run(preset: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", TWO_WALKS, preset], check=True,
+                         capture_output=True, text=True, cwd=REPO).stdout
+    first, second = json.loads(out.strip().splitlines()[-1])
+    return {"first_walk_real_time_factor": first, "warm_walk_real_time_factor": second}
+
+
+def median_of(runs: list[dict], key: str) -> float:
+    return statistics.median(r[key] for r in runs)
+
+
+def median_stages(runs: list[dict], key: str) -> dict[str, float]:
+    names = dict.fromkeys(name for r in runs for name in r[key])
+    return {name: statistics.median(r[key].get(name, 0.0) for r in runs) for name in names}
 
 
 def main() -> int:
@@ -46,19 +86,45 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--presets", default="seed-feasible,classroom")
     args = parser.parse_args()
-    results = {"machine": machine(), "presets": {}}
+    results: dict = {"machine": machine(), "presets": {}}
     for preset in args.presets.split(","):
-        runs = [one_run(preset) for _ in range(args.repeats)]
-        med = {k: statistics.median(r[k] for r in runs)
-               for k in ("total_s", "python_start_s", "process_over_walk",
-                         "walk_real_time_factor")}
-        med["stages_s"] = {k: statistics.median(r["stages_s"][k] for r in runs)
-                           for k in runs[0]["stages_s"]}
-        results["presets"][preset] = {"median": med, "runs": runs}
-        stages = ", ".join(f"{k} {v:.2f}" for k, v in med["stages_s"].items())
-        print(f"{preset:14s} process {med['total_s']:.2f} s = {med['process_over_walk']:.2f}x "
-              f"its walk loop; walk loop {med['walk_real_time_factor']:.2f}x real time; "
-              f"stages [s]: python start {med['python_start_s']:.2f}, {stages}", flush=True)
+        full, bare, warm = [], [], []
+        for _ in range(args.repeats):
+            full.append(cli_run(preset))
+            bare.append(cli_run(preset, *BARE))
+            warm.append(warm_run(preset))
+        walk_bare = median_of(bare, "walk_s")
+        summary = {
+            "process_s": median_of(full, "total_s"),
+            "walk_in_the_process_s": median_of(full, "walk_s"),
+            "bare_walk_s": walk_bare,
+            "process_over_bare_walk": statistics.median(
+                f["total_s"] / b["walk_s"] for f, b in zip(full, bare, strict=True)),
+            "process_over_its_walk": statistics.median(f["total_s"] / f["walk_s"]
+                                                       for f in full),
+            "bare_process_s": median_of(bare, "total_s"),
+            "first_walk_real_time_factor": median_of(bare, "walk_real_time_factor"),
+            "walk_in_the_process_real_time_factor": median_of(full, "walk_real_time_factor"),
+            "warm_walk_real_time_factor": median_of(warm, "warm_walk_real_time_factor"),
+            "python_start_and_exit_s": median_of(full, "python_start_and_exit_s"),
+            "stages_s": median_stages(full, "stages_s"),
+            "helper_stages_s": median_stages(full, "helper_stages_s"),
+        }
+        results["presets"][preset] = {"median": summary,
+                                      "runs": {"full": full, "bare": bare, "warm": warm}}
+        stages = ", ".join(f"{k} {v:.2f}" for k, v in summary["stages_s"].items())
+        helpers = ", ".join(f"{k} {v:.2f}" for k, v in summary["helper_stages_s"].items())
+        print(f"{preset}: process {summary['process_s']:.2f} s = "
+              f"{summary['process_over_bare_walk']:.2f}x the bare walk loop "
+              f"({walk_bare:.2f} s; {summary['process_over_its_walk']:.2f}x its own walk "
+              f"loop, {summary['walk_in_the_process_s']:.2f} s)\n"
+              f"  real-time factor: first walk (fresh, bare) "
+              f"{summary['first_walk_real_time_factor']:.2f}, beside the helpers "
+              f"{summary['walk_in_the_process_real_time_factor']:.2f}, warm (second walk "
+              f"in one process) {summary['warm_walk_real_time_factor']:.2f}\n"
+              f"  the CLI's stages [s]: python start and exit "
+              f"{summary['python_start_and_exit_s']:.2f}, {stages}\n"
+              f"  its helpers' stages [s] (beside the walk): {helpers}", flush=True)
     out = Path(__file__).resolve().parent / "cli_stages_results.json"
     out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"written {out}")

@@ -164,3 +164,33 @@ def test_a_time_limit_before_the_end_is_stopped(tmp_path, capsys):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert code == EXIT_CODES["stopped"] == 5 and "STOPPED at t = 0.200 s" in out
     assert metrics["outcome"] == "stopped" and metrics["finished_standing"] is False
+
+
+@pytest.mark.timeout(120)
+def test_without_its_checker_the_cli_checks_and_says_so(tmp_path, monkeypatch, capsys):
+    """The feasibility check runs beside the walk in a helper process
+    (walking.background); if that process ends without a report, the CLI runs the check
+    itself after the walk, says so in one warning line, and metrics.json has the report."""
+    import json
+    import multiprocessing
+    import os
+
+    from walking import background
+
+    def dies(*args):
+        os._exit(1)
+
+    # The helper is forked (as in python -m walking), so it runs the replaced function.
+    monkeypatch.setattr(background, "_checker_main", dies)
+    monkeypatch.setattr(background, "_context", lambda: multiprocessing.get_context("fork"))
+    out = tmp_path / "run"
+    code = main(["--preset", "classroom", "--distance", "0.1", "--no-replay", "--no-plots",
+                 "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == EXIT_CODES["walked"]
+    warnings = captured.err.strip().splitlines()
+    assert warnings == ["warning: the checker process ended; the feasibility check ran "
+                        "after the walk"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["feasibility"]["feasible"] in (True, False)
+    assert "feasibility" in captured.out

@@ -92,6 +92,9 @@ def test_constants_agree_with_the_walker():
     assert AT_TORQUE_LIMIT_FRACTION == walker.AT_LIMIT_FRACTION
     assert AT_POSITION_LIMIT_RAD == walker.AT_POSITION_LIMIT_RAD
     assert GRAVITY_M_S2 == sim.GRAVITY_M_S2
+    from walking import cli
+
+    assert cli.REPLAY_FILE == REPLAY_FILE
 
 
 # ---------------------------------------------------------------------------- the walk

@@ -8,21 +8,18 @@ its range and exits with code 2. The exit code says how the walk ended (EXIT_COD
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import time
 from dataclasses import fields
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import NoReturn
 
 from walking.errors import ParameterError
 from walking.params import WalkParams
 from walking.presets import PRESETS, preset
 
-if TYPE_CHECKING:
-    from walking.walker import Walker
-
 EXIT_USAGE = 2
+REPLAY_FILE = "replay.html"  # app.replay.REPLAY_FILE (tests check they agree)
 # Walker.outcome -> exit code. "stopped": --max-time ended the run before the walk did.
 EXIT_CODES = {"walked": 0, "fell": 3, "fault": 4, "stopped": 5}
 EPILOG = ("exit codes: 0 walked (standing at the end), 2 bad input, 3 fell, 4 fault (the "
@@ -104,19 +101,6 @@ class _Stages:
         self._last = now
 
 
-def write_replay(walker: Walker, out: Path) -> None:
-    """replay.html in `out` (app.replay, drawn with viser; imported only here). A missing
-    or broken viser, or any failure to draw, is one warning line: the run's other results
-    stand."""
-    try:
-        # By name: walking/ is type-checked on its own, without the app it does not use
-        # otherwise (mypy follows a plain import into app/).
-        replay = importlib.import_module("app.replay")
-        replay.write_replay(walker, out / replay.REPLAY_FILE)
-    except Exception as err:  # noqa: BLE001 -- the replay is an extra, the run is not
-        sys.stderr.write(f"warning: no replay written: {err!r}\n")
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -131,21 +115,31 @@ def main(argv: list[str] | None = None) -> int:
     stages = _Stages()
     # Imported here so that --help and bad flags answer without loading the simulator.
     from walking import report
-    from walking.feasibility import check_feasibility
+    from walking.background import Helpers
     from walking.walker import Walker
 
     stages.done("imports")
-    feasibility = None
-    if not args.no_feasibility:
-        feasibility = check_feasibility(params)
-        print(feasibility.summary())
-    stages.done("feasibility")
     walker = Walker(params)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
     stages.done("setup")
+    # The feasibility check, the figures and replay.html are made beside the walk
+    # (walking.background): the stages after the walk are the time waited for them.
+    helpers = Helpers(walker, feasibility=not args.no_feasibility, out=args.out,
+                      replay_file=None if args.no_replay else REPLAY_FILE,
+                      plots=not args.no_plots)
     start = time.perf_counter()
-    walker.run(args.max_time)
+    try:
+        walker.run(args.max_time, each_phase=lambda: helpers.send_log(walker))
+    except BaseException:
+        helpers.stop()
+        raise
     wall = time.perf_counter() - start
     stages.done("walk")
+    feasibility, _ = helpers.feasibility()
+    if feasibility is not None:
+        print(feasibility.summary())
+    stages.done("feasibility")
     metrics = report.compute_metrics(walker, wall, feasibility)
     outcome, reason, when = walker.outcome, walker.outcome_reason, walker.outcome_time_s
     at = f"t = {when:.3f} s" if when is not None else ""
@@ -172,22 +166,24 @@ def main(argv: list[str] | None = None) -> int:
           f"range by more than {metrics['joint_limit_tolerance_rad'] * 1000:g} mrad; "
           + (f"the QP asked for more than the torque limit at {', '.join(over_torque)}"
              if over_torque else "QP torques within the limits"))
-    if args.out is not None:
+    if args.out is None:
+        helpers.wait()
+    else:
         out = args.out
-        out.mkdir(parents=True, exist_ok=True)
+        helpers.finish(walker)
         report.write_metrics(metrics, out / "metrics.json")
         stages.done("metrics")
         report.write_csv(walker, out / "trajectory.csv")
         report.write_joints_csv(walker, out / "joints.csv")
         stages.done("csv")
-        if not args.no_replay:
-            write_replay(walker, out)
-        stages.done("replay")
-        if not args.no_plots:
-            report.write_plots(walker, out)
-        stages.done("plots")
-        # Again, with every stage's time (benchmarks/cli_stages.py reads them).
+        helper_seconds = helpers.wait()
+        stages.done("figures_and_replay")
+        # Again, with every stage's time (benchmarks/cli_stages.py reads them): the
+        # CLI's own (the stages after the walk: what it waited for) and the helpers'.
         metrics["process_stages_s"] = stages.seconds
+        metrics["helper_stages_s"] = helper_seconds
         report.write_metrics(metrics, out / "metrics.json")
         print(f"  results in {out}/")
+    for warning in helpers.warnings:
+        sys.stderr.write(f"warning: {warning}\n")
     return EXIT_CODES[outcome]

@@ -1,0 +1,275 @@
+"""The CLI's work beside the walk, in two helper processes on the machine's other cores.
+
+The walk loop is one Python thread; the feasibility check, the figures and replay.html do
+not need to wait for it, or need only its log. So `python -m walking` starts, once its
+Walker is built:
+
+- the checker, which runs the feasibility check (walking.feasibility) and draws the swing
+  figures (they need the parameters only) while the robot walks, and the tracking
+  figures from the log when the walk is over;
+- the recorder, which loads what a replay is drawn with (viser and the robot's meshes, by
+  name from app.replay, as the CLI alone in walking/ does) and draws the replay's frames
+  phase by phase as the CLI sends the log on (`Helpers.send_log`, after each phase),
+  then the rest when the walk is over.
+
+Both are forked when the CLI is its process's only thread (`python -m walking`), and
+spawned otherwise (a fork copies the state of other threads' locks; a test calling
+`walking.cli.main` may have threads). The log goes to the recorder through a
+multiprocessing queue, whose feeder thread writes it while the walk goes on: the walk
+never waits for a helper. Whatever a helper cannot do is one warning line, and the CLI
+then runs the feasibility check itself (its report is part of metrics.json); a replay or
+figures a helper could not write are not written.
+"""
+
+from __future__ import annotations
+
+import importlib
+import multiprocessing
+import os
+import queue
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from walking.params import WalkParams
+
+if TYPE_CHECKING:
+    from walking.feasibility import FeasibilityReport
+    from walking.walker import Walker
+
+# The helpers' niceness (os.nice): the walk keeps its core; they get what is left.
+HELPER_NICENESS = 10
+# How often the CLI looks whether a helper it waits for is still alive [s], and how long
+# it waits for one at most (then the helper is ended and what it had to do is reported
+# missing): far above what a walk's helpers take (seconds).
+POLL_S = 0.05
+HELPER_WAIT_MAX_S = 600.0
+# The log columns the tracking figures draw (walking.report.write_tracking_plots).
+TRACKING_COLUMNS = ("t", "com_des", "com", "left_des", "left", "right_des", "right")
+
+
+def _context() -> Any:
+    """multiprocessing's fork context when this is the process's only thread, else spawn
+    (a multiprocessing context)."""
+    method = "fork" if threading.active_count() == 1 and \
+        "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    return multiprocessing.get_context(method)
+
+
+def _be_nice() -> None:
+    try:
+        os.nice(HELPER_NICENESS)
+    except (AttributeError, OSError):
+        pass  # no os.nice here (Windows): the helpers share the cores evenly
+
+
+def _failure(what: str, err: BaseException) -> str:
+    detail = traceback.format_exception_only(type(err), err)[-1].strip()
+    return f"{what}: {detail}"
+
+
+def _checker_main(params: WalkParams, feasibility: bool, out: Path | None, plots: bool,
+                  inbox: Any, outbox: Any) -> None:
+    """The checker (see the module's docstring). Sends ("feasibility", report | None,
+    error) as soon as the check is done, then ("done", seconds by stage, warnings)."""
+    _be_nice()
+    seconds: dict[str, float] = {}
+    warnings: list[str] = []
+    start = time.perf_counter()
+    if feasibility:
+        from walking.feasibility import check_feasibility
+        try:
+            outbox.put(("feasibility", check_feasibility(params), ""))
+        except Exception as err:  # noqa: BLE001 -- the CLI runs the check again itself
+            outbox.put(("feasibility", None, _failure("feasibility check", err)))
+        seconds["feasibility"] = time.perf_counter() - start
+    if plots and out is not None:
+        from walking import report
+        start = time.perf_counter()
+        try:
+            report.write_swing_plots(params, out)
+        except Exception as err:  # noqa: BLE001 -- reported, the walk's files stand
+            warnings.append(_failure("no swing figures written", err))
+            plots = False
+        seconds["swing_figures"] = time.perf_counter() - start
+        message = inbox.get()
+        start = time.perf_counter()
+        if message is not None and plots:
+            try:
+                report.write_tracking_plots(message, out)
+            except Exception as err:  # noqa: BLE001
+                warnings.append(_failure("no tracking figures written", err))
+        seconds["tracking_figures"] = time.perf_counter() - start
+    outbox.put(("done", seconds, warnings))
+
+
+def _recorder_main(footsteps: tuple, start_snapshot: Any, n_joints: int, path: Path,
+                   inbox: Any, outbox: Any) -> None:
+    """The recorder (see the module's docstring). Takes ("log", rows, joints) pieces and
+    ("end", rows, joints, final snapshot), or None (stop); sends ("done", seconds by stage,
+    warnings)."""
+    from walking.recorder import Recorder
+
+    _be_nice()
+    seconds = {"replay_load": 0.0, "replay_frames": 0.0, "replay_write": 0.0}
+    warnings: list[str] = []
+    log = Recorder(n_joints)
+    recorder = None
+    start = time.perf_counter()
+    try:
+        replay = importlib.import_module("app.replay")
+        recorder = replay.ReplayRecorder(footsteps, start_snapshot)
+    except Exception as err:  # noqa: BLE001 -- the replay is an extra, the run is not
+        warnings.append(_failure("no replay written", err))
+    seconds["replay_load"] = time.perf_counter() - start
+    while True:
+        message = inbox.get()
+        if message is None:
+            break
+        kind, rows, joints = message[:3]
+        log.extend(rows, joints)
+        if recorder is None:
+            if kind == "end":
+                break
+            continue
+        start = time.perf_counter()
+        try:
+            if kind == "log":
+                recorder.add(log.arrays())
+            else:
+                html = recorder.finish(replay.ReplaySource(log.arrays(), footsteps,
+                                                           message[3]))
+                seconds["replay_frames"] += time.perf_counter() - start
+                start = time.perf_counter()
+                path.write_text(html, encoding="utf-8")
+                seconds["replay_write"] = time.perf_counter() - start
+                break
+        except Exception as err:  # noqa: BLE001
+            warnings.append(_failure("no replay written", err))
+            recorder.close()
+            recorder = None
+            if kind == "end":
+                break
+        seconds["replay_frames"] += time.perf_counter() - start
+    outbox.put(("done", seconds, warnings))
+
+
+class _Helper:
+    def __init__(self, ctx: Any, target: Any,
+                 args: tuple) -> None:
+        self.inbox = ctx.Queue()
+        self.outbox = ctx.Queue()
+        self.process = ctx.Process(target=target, args=(*args, self.inbox, self.outbox),
+                                   daemon=True)
+
+    def receive(self, kind: str) -> tuple | None:
+        """The next message, which must be of `kind`; None if the helper died first (or
+        took longer than HELPER_WAIT_MAX_S, and was ended)."""
+        deadline = time.perf_counter() + HELPER_WAIT_MAX_S
+        while True:
+            try:
+                message = self.outbox.get(timeout=POLL_S)
+            except queue.Empty:
+                if time.perf_counter() > deadline:
+                    self.process.terminate()
+                    return None
+                if not self.process.is_alive():
+                    try:  # its last message may have arrived as it ended
+                        message = self.outbox.get_nowait()
+                    except queue.Empty:
+                        return None
+                else:
+                    continue
+            return message if message[0] == kind else None
+
+
+class Helpers:
+    """The checker and the recorder of one CLI run (see the module's docstring)."""
+
+    def __init__(self, walker: Walker, *, feasibility: bool, out: Path | None,
+                 replay_file: str | None, plots: bool) -> None:
+        params = walker.params
+        ctx = _context()
+        self.warnings: list[str] = []
+        self._params = params
+        self._feasibility_asked = feasibility
+        self._sent = 0  # log rows sent to the recorder
+        self._checker = None
+        self._recorder = None
+        plots = plots and out is not None
+        if feasibility or plots:
+            self._checker = _Helper(ctx, _checker_main, (params, feasibility, out, plots))
+        if replay_file is not None and out is not None:
+            self._recorder = _Helper(ctx, _recorder_main,
+                                     (tuple(walker.footsteps), walker.snapshot(),
+                                      walker.robot.na, out / replay_file))
+        self._plots = plots
+        # A forked child flushes what it inherited in the streams' buffers: empty them.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        for helper in (self._checker, self._recorder):
+            if helper is not None:
+                helper.process.start()
+
+    def send_log(self, walker: Walker) -> None:
+        """Send the recorder the log rows it has not had (Walker.run's `each_phase`)."""
+        if self._recorder is not None:
+            n = len(walker.log)
+            self._recorder.inbox.put(("log", *walker.log.raw(self._sent, n)))
+            self._sent = n
+
+    def feasibility(self) -> tuple[FeasibilityReport | None, float]:
+        """The checker's feasibility report (waiting for it if needed), or the CLI's own
+        when the checker could not give one; and the time waited [s]."""
+        if not self._feasibility_asked:
+            return None, 0.0
+        start = time.perf_counter()
+        message = self._checker.receive("feasibility") if self._checker else None
+        report = message[1] if message else None
+        if report is None:
+            self.warnings.append((message[2] if message else "the checker process ended")
+                                 + "; the feasibility check ran after the walk")
+            from walking.feasibility import check_feasibility
+            report = check_feasibility(self._params)
+        return report, time.perf_counter() - start
+
+    def finish(self, walker: Walker) -> None:
+        """Send the helpers what they draw from the whole walk."""
+        if self._recorder is not None:
+            self._recorder.inbox.put(("end", *walker.log.raw(self._sent, len(walker.log)),
+                                      walker.snapshot()))
+            self._sent = len(walker.log)
+        if self._checker is not None and self._plots:
+            arrays = walker.log.arrays()
+            self._checker.inbox.put({k: arrays[k] for k in TRACKING_COLUMNS})
+
+    def wait(self) -> dict[str, float]:
+        """Wait for both helpers to be done; their seconds by stage. Their warnings are in
+        `warnings`."""
+        seconds: dict[str, float] = {}
+        # What is lost when a helper ends early (the feasibility check has its own line).
+        lost = ((self._checker, "no figures written" if self._plots else ""),
+                (self._recorder, "no replay written"))
+        for helper, what in lost:
+            if helper is None:
+                continue
+            message = helper.receive("done")
+            if message is None:
+                if what:
+                    self.warnings.append(f"{what}: its helper process ended first")
+            else:
+                seconds.update(message[1])
+                self.warnings.extend(message[2])
+            helper.process.join()
+        return seconds
+
+    def stop(self) -> None:
+        """End the helpers now (the walk did not get to its end)."""
+        for helper in (self._checker, self._recorder):
+            if helper is not None and helper.process.is_alive():
+                helper.process.terminate()
+                helper.process.join()
+
