@@ -194,3 +194,28 @@ def test_without_its_checker_the_cli_checks_and_says_so(tmp_path, monkeypatch, c
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["feasibility"]["feasible"] in (True, False)
     assert "feasibility" in captured.out
+
+
+@pytest.mark.timeout(180)
+def test_spawned_helpers_write_everything(tmp_path, monkeypatch, capsys):
+    """With other threads in the process the helpers are spawned, not forked (a fork
+    copies other threads' held locks): everything they pass must cross by pickle, and
+    the run's files are all there."""
+    import json
+    import multiprocessing
+
+    from walking import background
+
+    monkeypatch.setattr(background, "_context", lambda: multiprocessing.get_context("spawn"))
+    out = tmp_path / "run"
+    code = main(["--preset", "classroom", "--distance", "0.1", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == EXIT_CODES["walked"], captured.err
+    assert "warning" not in captured.err, captured.err
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["feasibility"] is not None
+    assert set(metrics["helper_stages_s"]) >= {"feasibility", "swing_figures",
+                                               "tracking_figures", "replay_frames"}
+    for name in ("replay.html", "com.png", "left_foot.png", "right_foot.png",
+                 "swing_finite-difference.png", "swing_continuous-acceleration.png"):
+        assert (out / name).stat().st_size > 10_000, name

@@ -216,3 +216,29 @@ def test_cli_without_viser_warns_once_and_writes_the_rest(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("warning: no replay written"), run.stderr
     assert (tmp_path / "trajectory.csv").is_file() and (tmp_path / "metrics.json").is_file()
     assert not (tmp_path / REPLAY_FILE).exists()
+
+
+def test_the_mesh_cache_gives_the_meshes_read_from_the_urdf(tmp_path, monkeypatch):
+    """RobotMeshes keeps the meshes it read from the .dae files in a cache file; read
+    back they are the same, and a broken cache file is read past (meshes from the URDF)."""
+    from app import robot_meshes
+
+    monkeypatch.setenv(robot_meshes.CACHE_DIR_ENV, str(tmp_path))
+    built = RobotMeshes()
+    files = list(tmp_path.glob("meshes-*.npz"))
+    assert len(files) == 1
+    cached = RobotMeshes()
+    files[0].write_bytes(b"not a cache")
+    rebuilt = RobotMeshes()
+    monkeypatch.setenv(robot_meshes.CACHE_DIR_ENV, "")
+    assert robot_meshes.cache_dir() is None
+    q = np.zeros(built.model.nq)
+    q[6] = 1.0
+    for other in (cached, rebuilt):
+        assert len(other.meshes) == len(built.meshes) == 28
+        for a, b in zip(built.meshes, other.meshes, strict=True):
+            assert a.name == b.name and a.color_rgb == b.color_rgb
+            assert np.array_equal(a.vertices_m, b.vertices_m) and np.array_equal(a.faces,
+                                                                                 b.faces)
+        assert np.array_equal(built.poses(q).positions_world_m,
+                              other.poses(q).positions_world_m)
