@@ -219,3 +219,46 @@ def test_spawned_helpers_write_everything(tmp_path, monkeypatch, capsys):
     for name in ("replay.html", "com.png", "left_foot.png", "right_foot.png",
                  "swing_finite-difference.png", "swing_continuous-acceleration.png"):
         assert (out / name).stat().st_size > 10_000, name
+
+
+def _children(pid: int) -> list[str]:
+    """The processes whose parent is `pid` (from /proc: no pgrep needed)."""
+    from pathlib import Path
+
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # ended meanwhile
+        if fields[1] == str(pid):  # after the name: state, then the parent's pid
+            found.append(stat.parent.name)
+    return found
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_ends_the_cli_and_its_helpers(tmp_path):
+    """Ctrl+C (SIGINT to the process group, as a terminal sends it) mid-walk: the CLI
+    exits at once with its own traceback only (the helpers ignore Ctrl+C), and its helper
+    processes are gone."""
+    import os
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "walking", "--preset", "classroom",
+                             "--out", str(tmp_path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 60
+    children: list[str] = []
+    while len(children) < 2 and time.monotonic() < deadline:  # the helpers have started
+        time.sleep(0.2)
+        children = _children(proc.pid)
+    assert len(children) == 2, children
+    time.sleep(3.0)  # well into the walk, log pieces on their way to the recorder
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode != 0 and "KeyboardInterrupt" in err
+    assert err.count("Traceback") == 1, err  # the CLI's; the helpers ignore Ctrl+C
+    time.sleep(0.5)
+    assert not [c for c in children if os.path.exists(f"/proc/{c}")]

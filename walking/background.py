@@ -27,6 +27,7 @@ import importlib
 import multiprocessing
 import os
 import queue
+import signal
 import sys
 import threading
 import time
@@ -60,6 +61,9 @@ def _context() -> Any:
 
 
 def _be_nice() -> None:
+    """A helper's start: at HELPER_NICENESS, and deaf to Ctrl+C (the terminal sends it to
+    the whole process group; the CLI ends its helpers itself)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         os.nice(HELPER_NICENESS)
     except (AttributeError, OSError):
@@ -165,6 +169,13 @@ class _Helper:
         self.process = ctx.Process(target=target, args=(*args, self.inbox, self.outbox),
                                    daemon=True)
 
+    def forget_unread(self) -> None:
+        """Once the helper has ended: drop what it did not read. A queue's feeder thread
+        blocks writing to a pipe nobody reads, and the process's exit would wait for it
+        (seen: a walk interrupted with Ctrl+C never exited)."""
+        self.inbox.cancel_join_thread()
+        self.inbox.close()
+
     def receive(self, kind: str) -> tuple | None:
         """The next message, which must be of `kind`; None if the helper died first (or
         took longer than HELPER_WAIT_MAX_S, and was ended)."""
@@ -264,12 +275,15 @@ class Helpers:
                 seconds.update(message[1])
                 self.warnings.extend(message[2])
             helper.process.join()
+            helper.forget_unread()
         return seconds
 
     def stop(self) -> None:
         """End the helpers now (the walk did not get to its end)."""
         for helper in (self._checker, self._recorder):
-            if helper is not None and helper.process.is_alive():
-                helper.process.terminate()
-                helper.process.join()
+            if helper is not None:
+                if helper.process.is_alive():
+                    helper.process.terminate()
+                    helper.process.join()
+                helper.forget_unread()
 

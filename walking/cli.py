@@ -12,11 +12,15 @@ import sys
 import time
 from dataclasses import fields
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from walking.errors import ParameterError
 from walking.params import WalkParams
 from walking.presets import PRESETS, preset
+
+if TYPE_CHECKING:
+    from walking.background import Helpers
+    from walking.walker import Walker
 
 EXIT_USAGE = 2
 REPLAY_FILE = "replay.html"  # app.replay.REPLAY_FILE (tests check they agree)
@@ -113,8 +117,9 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"error: --max-time: {args.max_time} is outside (0, 600] s\n")
         return EXIT_USAGE
     stages = _Stages()
-    # Imported here so that --help and bad flags answer without loading the simulator.
-    from walking import report
+    # Imported here so that --help and bad flags answer without loading the simulator
+    # (walking.report, used once the walk is over, loads with the rest: "imports").
+    from walking import report  # noqa: F401
     from walking.background import Helpers
     from walking.walker import Walker
 
@@ -128,12 +133,20 @@ def main(argv: list[str] | None = None) -> int:
     helpers = Helpers(walker, feasibility=not args.no_feasibility, out=args.out,
                       replay_file=None if args.no_replay else REPLAY_FILE,
                       plots=not args.no_plots)
-    start = time.perf_counter()
     try:
-        walker.run(args.max_time, each_phase=lambda: helpers.send_log(walker))
-    except BaseException:
+        return _walk_and_write(args, walker, helpers, stages)
+    except BaseException:  # Ctrl+C, or a bug: the helpers end with the CLI
         helpers.stop()
         raise
+
+
+def _walk_and_write(args: argparse.Namespace, walker: Walker, helpers: Helpers,
+                    stages: _Stages) -> int:
+    """The walk, its summary and its files (`main`'s part once the helpers run)."""
+    from walking import report
+
+    start = time.perf_counter()
+    walker.run(args.max_time, each_phase=lambda: helpers.send_log(walker))
     wall = time.perf_counter() - start
     stages.done("walk")
     feasibility, _ = helpers.feasibility()
