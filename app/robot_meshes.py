@@ -152,11 +152,11 @@ def cache_dir() -> Path | None:
 
 def _cache_file(urdf: str) -> Path | None:
     folder = cache_dir()
+    if folder is None:
+        return None
     try:
         stat = os.stat(urdf)
     except OSError:
-        return None
-    if folder is None:
         return None
     key = f"{os.path.abspath(urdf)}|{stat.st_size}|{stat.st_mtime_ns}|{MESH_CACHE_VERSION}"
     return folder / f"meshes-{hashlib.sha1(key.encode()).hexdigest()[:16]}.npz"

@@ -99,11 +99,11 @@ def _checker_main(params: WalkParams, feasibility: bool, out: Path | None, plots
             warnings.append(_failure("no swing figures written", err))
             plots = False
         seconds["swing_figures"] = time.perf_counter() - start
-        message = inbox.get()
+        arrays = inbox.get()
         start = time.perf_counter()
-        if message is not None and plots:
+        if plots:
             try:
-                report.write_tracking_plots(message, out)
+                report.write_tracking_plots(arrays, out)
             except Exception as err:  # noqa: BLE001
                 warnings.append(_failure("no tracking figures written", err))
         seconds["tracking_figures"] = time.perf_counter() - start
@@ -112,9 +112,8 @@ def _checker_main(params: WalkParams, feasibility: bool, out: Path | None, plots
 
 def _recorder_main(footsteps: tuple, start_snapshot: Any, n_joints: int, path: Path,
                    inbox: Any, outbox: Any) -> None:
-    """The recorder (see the module's docstring). Takes ("log", rows, joints) pieces and
-    ("end", rows, joints, final snapshot), or None (stop); sends ("done", seconds by stage,
-    warnings)."""
+    """The recorder (see the module's docstring). Takes ("log", rows, joints) pieces, then
+    ("end", rows, joints, final snapshot); sends ("done", seconds by stage, warnings)."""
     from walking.recorder import Recorder
 
     _be_nice()
@@ -129,41 +128,39 @@ def _recorder_main(footsteps: tuple, start_snapshot: Any, n_joints: int, path: P
     except Exception as err:  # noqa: BLE001 -- the replay is an extra, the run is not
         warnings.append(_failure("no replay written", err))
     seconds["replay_load"] = time.perf_counter() - start
-    while True:
-        message = inbox.get()
-        if message is None:
-            break
-        kind, rows, joints = message[:3]
+    html = None
+    kind = "log"
+    while kind != "end":  # every piece is read, drawn or not (the CLI's queue drains)
+        kind, rows, joints, *final = inbox.get()
         log.extend(rows, joints)
         if recorder is None:
-            if kind == "end":
-                break
             continue
         start = time.perf_counter()
         try:
             if kind == "log":
                 recorder.add(log.arrays())
-            else:
-                html = recorder.finish(replay.ReplaySource(log.arrays(), footsteps,
-                                                           message[3]))
-                seconds["replay_frames"] += time.perf_counter() - start
-                start = time.perf_counter()
-                path.write_text(html, encoding="utf-8")
-                seconds["replay_write"] = time.perf_counter() - start
-                break
+            else:  # finish stops the recording's server, also when it fails
+                html = recorder.finish(replay.ReplaySource(log.arrays(), footsteps, *final))
         except Exception as err:  # noqa: BLE001
             warnings.append(_failure("no replay written", err))
-            recorder.close()
+            if kind == "log":
+                recorder.close()
             recorder = None
-            if kind == "end":
-                break
         seconds["replay_frames"] += time.perf_counter() - start
+    if html is not None:
+        start = time.perf_counter()
+        try:
+            path.write_text(html, encoding="utf-8")
+        except OSError as err:
+            warnings.append(_failure("no replay written", err))
+        seconds["replay_write"] = time.perf_counter() - start
     outbox.put(("done", seconds, warnings))
 
 
 class _Helper:
-    def __init__(self, ctx: Any, target: Any,
-                 args: tuple) -> None:
+    """One helper process and its two queues: the CLI's messages in, the helper's out."""
+
+    def __init__(self, ctx: Any, target: Any, args: tuple) -> None:
         self.inbox = ctx.Queue()
         self.outbox = ctx.Queue()
         self.process = ctx.Process(target=target, args=(*args, self.inbox, self.outbox),
@@ -232,12 +229,11 @@ class Helpers:
             self._recorder.inbox.put(("log", *walker.log.raw(self._sent, n)))
             self._sent = n
 
-    def feasibility(self) -> tuple[FeasibilityReport | None, float]:
+    def feasibility(self) -> FeasibilityReport | None:
         """The checker's feasibility report (waiting for it if needed), or the CLI's own
-        when the checker could not give one; and the time waited [s]."""
+        when the checker could not give one; None when no check was asked for."""
         if not self._feasibility_asked:
-            return None, 0.0
-        start = time.perf_counter()
+            return None
         message = self._checker.receive("feasibility") if self._checker else None
         report = message[1] if message else None
         if report is None:
@@ -245,7 +241,7 @@ class Helpers:
                                  + "; the feasibility check ran after the walk")
             from walking.feasibility import check_feasibility
             report = check_feasibility(self._params)
-        return report, time.perf_counter() - start
+        return report
 
     def finish(self, walker: Walker) -> None:
         """Send the helpers what they draw from the whole walk."""

@@ -149,7 +149,7 @@ def _walk_and_write(args: argparse.Namespace, walker: Walker, helpers: Helpers,
     walker.run(args.max_time, each_phase=lambda: helpers.send_log(walker))
     wall = time.perf_counter() - start
     stages.done("walk")
-    feasibility, _ = helpers.feasibility()
+    feasibility = helpers.feasibility()
     if feasibility is not None:
         print(feasibility.summary())
     stages.done("feasibility")

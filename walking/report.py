@@ -211,13 +211,6 @@ def write_joints_csv(walker: Walker, path: Path) -> None:
                header=",".join(joints_csv_columns(walker.robot.joint_names)), comments="")
 
 
-def write_plots(walker: Walker, out_dir: Path) -> list[Path]:
-    """The method's figures: swing trajectory and velocities for both mid-point rules,
-    CoM desired vs actual, each foot desired vs actual."""
-    return (write_swing_plots(walker.params, out_dir)
-            + write_tracking_plots(log_arrays(walker), out_dir))
-
-
 def _pyplot() -> Any:
     import matplotlib
 
@@ -228,9 +221,9 @@ def _pyplot() -> Any:
 
 
 def write_swing_plots(p: WalkParams, out_dir: Path) -> list[Path]:
-    """The swing trajectory, its velocity and acceleration for both mid-point rules (a
-    full step mid-walk: 2 x step_length forward); they need the parameters only, so the
-    CLI draws them while the robot walks."""
+    """The method's swing figures: the swing trajectory, its velocity and acceleration for
+    both mid-point rules (a full step mid-walk: 2 x step_length forward); they need the
+    parameters only, so the CLI draws them while the robot walks."""
     from walking.params import SWING_RULES
     from walking.trajectories import mid_walk_swing
 

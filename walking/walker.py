@@ -650,16 +650,12 @@ class Walker:
             limit = self.planned_duration_s() + RUN_OVERTIME_S
         else:
             limit = max_sim_time_s
-        if each_phase is None:
-            while not self.finished and self.sim.time_s < limit - 1e-9:
-                self.tick()
-        else:
-            phase_index = self.phase_index
-            while not self.finished and self.sim.time_s < limit - 1e-9:
-                self.tick()
-                if self.phase_index != phase_index:
-                    phase_index = self.phase_index
-                    each_phase()
+        phase_index = self.phase_index
+        while not self.finished and self.sim.time_s < limit - 1e-9:
+            self.tick()
+            if each_phase is not None and self.phase_index != phase_index:
+                phase_index = self.phase_index
+                each_phase()
         if self.finished:
             return
         if max_sim_time_s is None:
