@@ -20,7 +20,6 @@ to the chosen speed, and checks for commands between chunks.
 from __future__ import annotations
 
 import collections
-import copy
 import dataclasses
 import enum
 import math
@@ -45,10 +44,8 @@ from walking.snapshot import Snapshot
 
 if TYPE_CHECKING:  # the walker (DART, compiled kernels) is loaded by the sim process only
     from walking.footsteps import Footstep
-    from walking.fsm import PhaseSpec
-    from walking.model import RobotModel
-    from walking.recorder import Recorder
-    from walking.walker import Walker, WalkStats
+    from walking.run_record import RunRecord
+    from walking.walker import Walker
 
 # --- pacing ---
 CHUNK_WALL_S = 0.02  # longest run of ticks before the sim loop looks for commands
@@ -72,7 +69,7 @@ APP_HISTORY_TICKS = 10_000
 APP_LOG_MAX_TICKS = 65_536
 APP_LOG_KEEP_TICKS = 50_000
 EXPORT_TIMEOUT_S = 60.0  # longest wait for the sim process to send a run's files
-# The run's files as the CLI names them (walking.cli writes them under --out).
+# The run's files as the CLI names them (cli.walk writes them under --out).
 TRAJECTORY_CSV, JOINTS_CSV, METRICS_JSON = "trajectory.csv", "joints.csv", "metrics.json"
 
 
@@ -254,81 +251,10 @@ def build_app_walker(params: WalkParams) -> Walker:
 
 
 # --------------------------------------------------------------------------- a run's files
-def copy_of_log(log: Recorder, last_ticks: int | None = None,
-                capacity: int | None = None) -> Recorder:
-    """A new Recorder with the last `last_ticks` rows of `log` (all of them by default),
-    room for `capacity` rows (at least the rows kept).
-
-    walking.recorder has no way to drop rows, so this copies its buffers (the only code
-    outside walking.recorder that knows its fields).
-    """
-    from walking.recorder import Recorder
-
-    kept = log.n if last_ticks is None else min(log.n, last_ticks)
-    rows = max(kept, capacity or 0, 1)
-    out = Recorder(log.na)
-    for name in ("_rows", "_joints"):
-        source = getattr(log, name)
-        buffer = np.empty((rows, source.shape[1]))  # each page written once
-        buffer[:kept] = source[log.n - kept:log.n]
-        buffer[kept:] = 0.0
-        setattr(out, name, buffer)
-    out.n = kept
-    return out
-
-
-def frozen_log(log: Recorder) -> Recorder:
-    """A Recorder that shows the rows `log` holds now and never changes, without a copy:
-    views of its buffers up to its last row. A Recorder only appends (it writes rows from
-    its last on, and grows or is trimmed into new buffers), so rows already written stay
-    as they are, and the walk can go on while another thread reads them."""
-    from walking.recorder import Recorder
-
-    out = Recorder(log.na)
-    out._rows, out._joints = log._rows[:log.n], log._joints[:log.n]
-    out.n = log.n
-    return out
-
-
-@dataclass(frozen=True)
-class RunRecord:
-    """What walking.report reads of a Walker, taken between two ticks (copies, and the
-    log frozen: `frozen_log`), so that the report's own functions can build the run's
-    files from it in a thread while the walk goes on (they take it in the walker's
-    place). Plus what a replay needs besides the log (app.replay.ReplaySource)."""
-
-    log: Recorder
-    stats: WalkStats
-    robot: RobotModel
-    params: WalkParams
-    schedule: tuple[PhaseSpec, ...]
-    footsteps: tuple[Footstep, ...]
-    time_s: float
-    outcome: str
-    outcome_reason: str
-    outcome_time_s: float | None
-    fell: bool
-    fall_time_s: float | None
-    fall_reason: str
-    fault: str
-    final: Snapshot  # the walker now
-
-    @classmethod
-    def of(cls, walker: Walker) -> RunRecord:
-        return cls(log=frozen_log(walker.log), stats=copy.deepcopy(walker.stats),
-                   robot=walker.robot, params=walker.params,
-                   schedule=tuple(walker.schedule), footsteps=tuple(walker.footsteps),
-                   time_s=walker.time_s, outcome=walker.outcome,
-                   outcome_reason=walker.outcome_reason,
-                   outcome_time_s=walker.outcome_time_s, fell=walker.fell,
-                   fall_time_s=walker.fall_time_s, fall_reason=walker.fall_reason,
-                   fault=walker.fault, final=walker.snapshot())
-
-
 @dataclass(frozen=True)
 class RunExport:
     """A run's files as walking.report writes them (TRAJECTORY_CSV, JOINTS_CSV and
-    METRICS_JSON: name -> bytes) and what app.replay draws its replay from."""
+    METRICS_JSON: name -> bytes) and what view.replay draws its replay from."""
 
     files: dict[str, bytes]
     log: dict[str, np.ndarray]  # Recorder.arrays() of the rows the files cover
@@ -352,7 +278,7 @@ def build_run_export(record: RunRecord) -> RunExport:
     window = (float(t[0]), float(t[-1])) if len(t) else (record.time_s, record.time_s)
     # The app paces the walk (its speed is the user's choice), so there is no wall time
     # of the walk itself: NaN (null in metrics.json), and so is the real-time factor.
-    metrics = report.compute_metrics(record, math.nan, None)  # type: ignore[arg-type]
+    metrics = report.compute_metrics(record, math.nan, None)
     metrics["app_window"] = {
         "log_start_s": window[0], "log_end_s": window[1], "log_ticks": int(len(t)),
         "log_kept_at_most_ticks": APP_LOG_MAX_TICKS,
@@ -367,8 +293,8 @@ def build_run_export(record: RunRecord) -> RunExport:
     files = {}
     with tempfile.TemporaryDirectory(prefix="icub-run-") as tmp:
         report.write_metrics(metrics, Path(tmp) / METRICS_JSON)
-        report.write_csv(record, Path(tmp) / TRAJECTORY_CSV)  # type: ignore[arg-type]
-        report.write_joints_csv(record, Path(tmp) / JOINTS_CSV)  # type: ignore[arg-type]
+        report.write_csv(record.log, Path(tmp) / TRAJECTORY_CSV)
+        report.write_joints_csv(record.log, record.robot.joint_names, Path(tmp) / JOINTS_CSV)
         for name in (TRAJECTORY_CSV, JOINTS_CSV, METRICS_JSON):
             files[name] = (Path(tmp) / name).read_bytes()
     # Swings completed by now (the snapshot's next footstep), less those the log shows
@@ -701,7 +627,7 @@ class _SimLoop:
     def _start_export(self, request: int) -> None:
         """Take what the run's files need now (between ticks; a few ms, the log is not
         copied) and build them in a thread: the walk goes on meanwhile."""
-        record = RunRecord.of(self._walker)
+        record = self._walker.record()
 
         def work() -> None:
             try:
@@ -765,7 +691,7 @@ class _SimLoop:
         phase_index = w.phase_index
         w.tick()
         if len(w.log) >= APP_LOG_MAX_TICKS:  # the log's buffer is full: drop its oldest
-            w.log = copy_of_log(w.log, APP_LOG_KEEP_TICKS, APP_LOG_MAX_TICKS)
+            w.log = w.log.tail(APP_LOG_KEEP_TICKS, APP_LOG_MAX_TICKS)
         self._ticks += 1
         self._dirty = True
         if self._pause_at_phase_change and w.phase_index != phase_index:

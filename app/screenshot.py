@@ -17,14 +17,8 @@ import time
 
 from app.runner import Pause, Walk
 from app.server import TeachingApp
+from view.browser import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
 
-CHROMIUM_FLAGS = [
-    "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--no-first-run",
-]
-VIEWPORT = {"width": 1400, "height": 900}
-PAGE_TIMEOUT_MS = 60_000
 PAGE_SETTLE_S = 2.0  # after the page shows its panel, before the walk starts
 DRAW_SETTLE_S = 2.5  # after the pause, so the browser shows the paused frame
 POLL_S = 0.002

@@ -25,13 +25,12 @@ from typing import Any
 import numpy as np
 import viser
 
+from app.download import run_archive
 from app.guard import ClientGate, ErrorLog, Role, guarded
 from app.panels.explain import ExplainPanel
 from app.panels.plan import PlanPanel
 from app.panels.plots import PlotsPanel
 from app.panels.qp import QPPanel
-from app.replay import REPLAY_FILE, run_archive
-from app.robot_meshes import RobotMeshes
 from app.runner import (
     JOINTS_CSV,
     METRICS_JSON,
@@ -53,7 +52,9 @@ from app.runner import (
     Walk,
     WalkBack,
 )
-from app.scene import SceneRenderer
+from view import REPLAY_FILE
+from view.meshes import RobotMeshes
+from view.scene import SceneRenderer
 from walking.errors import ParameterError
 from walking.params import (
     PUSH_DURATION_S,

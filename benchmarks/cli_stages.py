@@ -9,7 +9,7 @@ temporary folder) and reports medians over the repeats:
   time; the CLI's own stages (metrics.json's `process_stages_s`: imports, setup, walk, and
   after the walk the time it waited for the feasibility report, metrics, CSVs, and the
   time it waited for the figures and the replay) and its helper processes' stages
-  (`helper_stages_s`, walking.background: what each took beside the walk);
+  (`helper_stages_s`, cli.helpers: what each took beside the walk);
 - the bare walk (`--no-feasibility --no-replay --no-plots`): its walk loop is the one
   the helpers do not compete with, so the whole CLI's process over *this* walk loop is
   issue 14's ratio (bar 1.5); its real-time factor is the first walk of a fresh process

@@ -2,7 +2,7 @@
 
     python benchmarks/planners.py [--only SUBSTRING] [--out DIR]
 
-Every row is a `python -m walking` run (walking.cli.main, into DIR/<row>/), judged from
+Every row is a `python -m walking` run (cli.walk.main, into DIR/<row>/), judged from
 the files it wrote, as anyone would judge it: trajectory.csv and joints.csv for the walk
 (DART's state), metrics.json for the plan's feasibility check. Printed as a markdown
 table and written to benchmarks/planner_results.json.
@@ -24,8 +24,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from cli.walk import main as cli_main  # noqa: E402
 from walking import model as M  # noqa: E402
-from walking.cli import main as cli_main  # noqa: E402
 
 # name -> CLI arguments
 RUNS = {

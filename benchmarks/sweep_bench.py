@@ -1,4 +1,4 @@
-"""Throughput of the stability map (walking.sweep): points per minute with 1 and 2 worker
+"""Throughput of the stability map (python -m walking.sweep): points per minute with 1 and 2 worker
 processes on a small grid of short walks; prints figures and writes
 benchmarks/sweep_results.json.
 
@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from bench import machine  # noqa: E402  (benchmarks/bench.py: CPU model, cores, Python)
 
-from walking.sweep import parse_command, run_sweep  # noqa: E402
+from sweep.command import parse_command, run_sweep  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "sweep_results.json"
 # Short walks: classroom over 0.05 m is 2 steps, about 4 s of simulated time.

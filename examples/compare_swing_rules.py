@@ -41,7 +41,7 @@ def main() -> int:
         params = PRESETS["classroom"].replace(distance=args.distance, swing_rule=rule)
         walker = Walker(params)
         walker.run()
-        m = compute_metrics(walker, 1.0, None)
+        m = compute_metrics(walker.record(), 1.0, None)
         results[rule] = (walker, m)
         print(f"{rule:24s} fell={m['fell']!s:5s} swing RMS L {m['lfoot_swing_rms_error_m']*1e3:.2f}"
               f" mm, R {m['rfoot_swing_rms_error_m']*1e3:.2f} mm; peak planned acceleration "

@@ -96,7 +96,7 @@ def main() -> int:
                            ("a quintic", QuinticPlanner())):
         walker = Walker(params, com_planner=planner)
         walker.run()
-        m = compute_metrics(walker, 1.0, None)
+        m = compute_metrics(walker.record(), 1.0, None)
         # The plan alone, sampled every 2 ms: how much its acceleration jumps between samples.
         plan = np.array([s.com for s in nominal_plan(params, planner)])
         jump = np.linalg.norm(np.diff(plan[:, 2], axis=0), axis=1).max()

@@ -33,7 +33,7 @@ def main() -> int:
             return 2
         walker = Walker(params)
         walker.run()
-        m = compute_metrics(walker, 1.0, None)
+        m = compute_metrics(walker.record(), 1.0, None)
         swing = max(m["lfoot_swing_rms_error_m"], m["rfoot_swing_rms_error_m"])
         print(f"{length:9.3f} {m['fell']!s:>5} {m['steps_completed']:6d} "
               f"{m['com_rms_error_m'] * 1e3:13.2f} {swing * 1e3:15.2f}")

@@ -20,15 +20,7 @@ import time
 import numpy as np
 import pytest
 
-from app.robot_meshes import RobotMeshes
 from app.runner import LoadPreset, NextPhase, Pause, Reset, SetSpeed, Speed, Walk
-from app.scene import (
-    AT_TORQUE_LIMIT_RGB,
-    convex_hull_xy,
-    friction_cone_segments,
-    polyline_segments,
-    slip_color,
-)
 from app.server import (
     PortInUseError,
     TeachingApp,
@@ -39,6 +31,14 @@ from app.server import (
 )
 from app.wire_client import RawClient
 from tests.app_helpers import wait_for as shared_wait_for
+from view.meshes import RobotMeshes
+from view.scene import (
+    AT_TORQUE_LIMIT_RGB,
+    convex_hull_xy,
+    friction_cone_segments,
+    polyline_segments,
+    slip_color,
+)
 from walking.params import param_field, param_fields, step_fields
 from walking.presets import PRESETS
 
@@ -430,7 +430,7 @@ def test_apply_note_lists_every_field_from_the_params_metadata():
 def test_server_process_loads_neither_dart_nor_the_kernels():
     """The app's server process draws snapshots only; DART and numba (about 150 MB) belong
     to the sim process (README, Performance: the app's memory)."""
-    code = ("import sys, app.__main__, app.server, app.scene, app.runner; "
+    code = ("import sys, app.__main__, app.server, view.scene, app.runner; "
             "print(sorted(m for m in ('dartpy', 'numba', 'walking.walker', 'walking.kernels') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

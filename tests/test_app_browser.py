@@ -14,10 +14,10 @@ import pytest
 from PIL import Image
 
 from app.runner import Reset, SetParam
+from tests.app_helpers import wait_for as shared_wait_for
 
 # Flags that render viser headless without a GPU and keep chromium off the network.
-from app.screenshot import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
-from tests.app_helpers import wait_for as shared_wait_for
+from view.browser import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
 from walking.params import param_field
 from walking.presets import PRESETS
 

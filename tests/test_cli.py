@@ -4,7 +4,8 @@ import sys
 import numpy as np
 import pytest
 
-from walking.cli import EXIT_CODES, build_parser, main, params_from_args
+from cli.flags import build_parser, params_from_args
+from cli.walk import EXIT_CODES, main
 from walking.errors import ParameterError
 from walking.params import WalkParams, clamp_value
 from walking.presets import PRESETS
@@ -169,13 +170,13 @@ def test_a_time_limit_before_the_end_is_stopped(tmp_path, capsys):
 @pytest.mark.timeout(120)
 def test_without_its_checker_the_cli_checks_and_says_so(tmp_path, monkeypatch, capsys):
     """The feasibility check runs beside the walk in a helper process
-    (walking.background); if that process ends without a report, the CLI runs the check
+    (cli.helpers); if that process ends without a report, the CLI runs the check
     itself after the walk, says so in one warning line, and metrics.json has the report."""
     import json
     import multiprocessing
     import os
 
-    from walking import background
+    from cli import helpers as background
 
     def dies(*args):
         os._exit(1)
@@ -204,7 +205,7 @@ def test_spawned_helpers_write_everything(tmp_path, monkeypatch, capsys):
     import json
     import multiprocessing
 
-    from walking import background
+    from cli import helpers as background
 
     monkeypatch.setattr(background, "_context", lambda: multiprocessing.get_context("spawn"))
     out = tmp_path / "run"

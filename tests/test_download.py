@@ -16,7 +16,6 @@ from unittest import mock
 import numpy as np
 import pytest
 
-from app.replay import FRAME_RATE_HZ, REPLAY_FILE, frame_rows
 from app.runner import (
     APP_LOG_KEEP_TICKS,
     APP_LOG_MAX_TICKS,
@@ -25,16 +24,15 @@ from app.runner import (
     TRAJECTORY_CSV,
     Pause,
     Reset,
-    RunRecord,
     SetSpeed,
     Speed,
     Walk,
     build_run_export,
-    copy_of_log,
-    frozen_log,
 )
 from tests.app_helpers import free_port, wait_for
 from tests.test_replay import decode_replay, frames_of
+from view import REPLAY_FILE
+from view.replay import FRAME_RATE_HZ, frame_rows
 from walking.presets import PRESETS
 
 MEMBERS = {TRAJECTORY_CSV, JOINTS_CSV, METRICS_JSON, REPLAY_FILE}
@@ -53,10 +51,10 @@ def walked():
     return walker
 
 
-def test_copy_of_log_keeps_the_last_rows(walked):
+def test_the_tail_of_a_log_keeps_its_last_rows(walked):
     full = walked.log.arrays()
-    kept = copy_of_log(walked.log, 300, capacity=APP_LOG_MAX_TICKS)
-    assert len(kept) == 300 and len(kept._rows) == APP_LOG_MAX_TICKS
+    kept = walked.log.tail(300, capacity=APP_LOG_MAX_TICKS)
+    assert len(kept) == 300 and kept.capacity == APP_LOG_MAX_TICKS
     for name, values in kept.arrays().items():
         np.testing.assert_array_equal(values, full[name][-300:], err_msg=name)
     assert APP_LOG_KEEP_TICKS < APP_LOG_MAX_TICKS
@@ -73,11 +71,11 @@ def test_a_frozen_log_stays_as_it_was_while_the_walk_goes_on():
     walker = Walker(PRESETS["classroom"])
     for _ in range(FROZEN_TICKS):
         walker.tick()
-    frozen = frozen_log(walker.log)
+    frozen = walker.log.frozen()
     before = {name: values.copy() for name, values in frozen.arrays().items()}
     for _ in range(INITIAL_ROWS):  # the buffer grows past its first INITIAL_ROWS rows
         walker.tick()
-    walker.log = copy_of_log(walker.log, FROZEN_TICKS, 2 * FROZEN_TICKS)  # a trim
+    walker.log = walker.log.tail(FROZEN_TICKS, 2 * FROZEN_TICKS)  # a trim
     for _ in range(FROZEN_TICKS):
         walker.tick()
     assert len(walker.log) == 2 * FROZEN_TICKS
@@ -91,14 +89,14 @@ def test_a_frozen_log_stays_as_it_was_while_the_walk_goes_on():
 def test_run_export_is_what_the_cli_writes(walked, tmp_path):
     from walking import report
 
-    export = pickle.loads(pickle.dumps(build_run_export(RunRecord.of(walked))))
-    report.write_csv(walked, tmp_path / TRAJECTORY_CSV)
-    report.write_joints_csv(walked, tmp_path / JOINTS_CSV)
+    export = pickle.loads(pickle.dumps(build_run_export(walked.record())))
+    report.write_csv(walked.log, tmp_path / TRAJECTORY_CSV)
+    report.write_joints_csv(walked.log, walked.robot.joint_names, tmp_path / JOINTS_CSV)
     for name in (TRAJECTORY_CSV, JOINTS_CSV):
         assert export.files[name] == (tmp_path / name).read_bytes(), name
     metrics = json.loads(export.files[METRICS_JSON])
     expected = json.loads(json.dumps(report._json_safe(
-        report.compute_metrics(walked, math.nan, None))))
+        report.compute_metrics(walked.record(), math.nan, None))))
     window = metrics.pop("app_window")
     assert metrics == expected
     t = walked.log.arrays()["t"]
@@ -117,8 +115,8 @@ def test_a_trimmed_log_knows_the_steps_before_it(walked):
     assert ended.sum() >= 1, "the walk should have landed a step by now"
     first_landing = int(np.flatnonzero(ended)[0]) + 1
     keep = len(phases) - first_landing - 10  # from just after the first landing
-    with mock.patch.object(walked, "log", copy_of_log(walked.log, keep)):
-        export = build_run_export(RunRecord.of(walked))
+    with mock.patch.object(walked, "log", walked.log.tail(keep)):
+        export = build_run_export(walked.record())
     assert export.ticks == keep
     assert export.steps_done_before == 1
 

@@ -17,20 +17,17 @@ import numpy as np
 import pytest
 import zstandard
 
-from app.replay import (
-    AT_POSITION_LIMIT_RAD,
-    AT_TORQUE_LIMIT_FRACTION,
+from view import REPLAY_FILE
+from view.meshes import RobotMeshes
+from view.replay import (
     END_HOLD_S,
     FRAME_RATE_HZ,
-    GRAVITY_M_S2,
-    REPLAY_FILE,
     ReplaySource,
     frame_rows,
     frame_snapshots,
     replay_html,
 )
-from app.robot_meshes import RobotMeshes
-from app.scene import POSE_TOLERANCE_M, POSE_TOLERANCE_QUAT
+from view.scene import POSE_TOLERANCE_M, POSE_TOLERANCE_QUAT
 from walking.presets import PRESETS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -86,17 +83,6 @@ def test_frame_rows_one_per_frame_period():
     assert len(frame_rows(np.zeros(0))) == 0
 
 
-def test_constants_agree_with_the_walker():
-    from walking import sim, walker
-
-    assert AT_TORQUE_LIMIT_FRACTION == walker.AT_LIMIT_FRACTION
-    assert AT_POSITION_LIMIT_RAD == walker.AT_POSITION_LIMIT_RAD
-    assert GRAVITY_M_S2 == sim.GRAVITY_M_S2
-    from walking import cli
-
-    assert cli.REPLAY_FILE == REPLAY_FILE
-
-
 # ---------------------------------------------------------------------------- the walk
 @pytest.mark.slow
 @pytest.mark.timeout(240)
@@ -148,10 +134,10 @@ def test_replay_shows_the_robot_as_dart_had_it():
 
 
 def test_a_replay_drawn_while_the_walk_goes_is_the_one_drawn_at_the_end():
-    """The CLI's recorder (walking.background) draws a replay phase by phase as the walk
+    """The CLI's recorder (cli.helpers) draws a replay phase by phase as the walk
     goes: the page is the one drawn from the whole log at the end, byte for byte, and
     frames were drawn before the walk ended."""
-    from app.replay import ReplayRecorder
+    from view.replay import ReplayRecorder
     from walking.recorder import Recorder
     from walking.walker import Walker
 
@@ -207,7 +193,7 @@ def test_cli_writes_the_replay_and_no_replay_skips_it(tmp_path):
 @pytest.mark.slow
 @pytest.mark.timeout(CLI_TIMEOUT_S)
 def test_cli_without_viser_warns_once_and_writes_the_rest(tmp_path):
-    code = ("import sys; sys.modules['viser'] = None; from walking.cli import main; "
+    code = ("import sys; sys.modules['viser'] = None; from cli.walk import main; "
             f"sys.exit(main({[*SHORT_WALK, '--max-time', '0.05', '--out', str(tmp_path)]!r}))")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=CLI_TIMEOUT_S, cwd=REPO)
@@ -221,7 +207,7 @@ def test_cli_without_viser_warns_once_and_writes_the_rest(tmp_path):
 def test_the_mesh_cache_gives_the_meshes_read_from_the_urdf(tmp_path, monkeypatch):
     """RobotMeshes keeps the meshes it read from the .dae files in a cache file; read
     back they are the same, and a broken cache file is read past (meshes from the URDF)."""
-    from app import robot_meshes
+    from view import meshes as robot_meshes
 
     monkeypatch.setenv(robot_meshes.CACHE_DIR_ENV, str(tmp_path))
     built = RobotMeshes()

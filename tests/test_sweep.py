@@ -1,6 +1,7 @@
-"""The stability map (walking.sweep): the grid's grammar and its errors, a small sweep
-against the direct `python -m walking` run of one of its points, the dask path on a
-LocalCluster, the files it writes, and the map in the app's Plots tab."""
+"""The stability map (the sweep package, `python -m walking.sweep`): the grid's grammar
+and its errors, a small sweep against the direct `python -m walking` run of one of its
+points, the dask path on a LocalCluster, the files it writes, and the map in the app's
+Plots tab."""
 
 from __future__ import annotations
 
@@ -15,22 +16,14 @@ from unittest import mock
 import numpy as np
 import pytest
 
-from walking import cli, sweep
+from cli import walk
+from sweep import command, run, stability_map
+from sweep.command import main
+from sweep.grid import Axis, Point, grid_points, parse_axis, parse_grid
+from sweep.run import run_local
+from sweep.table import PointResult, SweepFileError, SweepTable, read_sweep_csv, write_sweep_csv
 from walking.errors import ParameterError
 from walking.presets import PRESETS
-from walking.sweep import (
-    Axis,
-    Point,
-    PointResult,
-    SweepFileError,
-    SweepTable,
-    main,
-    parse_axis,
-    parse_grid,
-    read_sweep_csv,
-    run_local,
-    write_sweep_csv,
-)
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 # Short walks: classroom over 0.05 m is 2 steps, about 4 s of simulated time.
@@ -56,7 +49,7 @@ def test_grid_values_are_the_floats_their_text_gives():
     assert parse_axis("t-ssp=0.5:0.5:1") == Axis("t_ssp", (0.5,))
     assert parse_axis("t_ssp=0.3:0.7:3").label == "t_ssp [s]"
     axes = parse_grid(["step_length=0.03:0.05:3", "t_ssp=0.3:0.7:2"])
-    points = sweep.grid_points(PRESETS["classroom"], axes)
+    points = grid_points(PRESETS["classroom"], axes)
     assert [p.values for p in points] == [(0.03, 0.3), (0.03, 0.7), (0.04, 0.3), (0.04, 0.7),
                                           (0.05, 0.3), (0.05, 0.7)]
     assert points[3].params == PRESETS["classroom"].replace(step_length=0.04, t_ssp=0.7)
@@ -92,7 +85,7 @@ def test_grid_values_are_the_floats_their_text_gives():
 ])
 def test_bad_grids_are_one_line_and_exit_2_before_any_walk(args, says, capsys, tmp_path):
     out = tmp_path / "out"
-    with mock.patch.object(sweep, "run_local", side_effect=AssertionError("a walk ran")):
+    with mock.patch.object(command, "run_local", side_effect=AssertionError("a walk ran")):
         assert main([*args, "--out", str(out)]) == 2
     assert says in one_line_error(capsys)
     assert not out.exists()
@@ -116,7 +109,7 @@ def test_dask_flag_without_dask_installed_is_one_line(capsys, tmp_path):
 
 def test_an_unreachable_scheduler_is_one_line(capsys, tmp_path):
     pytest.importorskip("distributed")
-    with mock.patch.object(sweep, "DASK_CONNECT_TIMEOUT_S", 0.5):
+    with mock.patch.object(run, "DASK_CONNECT_TIMEOUT_S", 0.5):
         code = main(["--param", "step_length=0.03:0.05:2", "--dask-scheduler",
                      "tcp://127.0.0.1:9", "--out", str(tmp_path / "out")])
     assert code == 2 and "no scheduler reached" in one_line_error(capsys)
@@ -131,7 +124,7 @@ def test_a_point_that_raises_is_an_error_row(monkeypatch):
 
     monkeypatch.setattr(walking.walker, "Walker", broken)
     point = Point(0, (0.05,), PRESETS["classroom"], feasibility=False)
-    result = sweep.run_point(point)
+    result = run.run_point(point)
     assert result.outcome == "error" and result.reason == "RuntimeError: no walker today"
     assert result.values == (0.05,) and math.isnan(result.com_rms_error_m)
 
@@ -180,7 +173,7 @@ def test_a_point_of_the_sweep_is_the_direct_run(small_sweep, tmp_path):
     assert [float(r["step_length"]) for r in rows] == list(SWEPT_LENGTHS_M)
     row = rows[0]
     direct = tmp_path / "direct"
-    assert cli.main([*SHORT, "--step-length", str(SWEPT_LENGTHS_M[0]), "--no-plots",
+    assert walk.main([*SHORT, "--step-length", str(SWEPT_LENGTHS_M[0]), "--no-plots",
                      "--no-replay", "--out", str(direct)]) == 0
     metrics = json.loads((direct / "metrics.json").read_text())
     assert row["outcome"] == metrics["outcome"] == "walked" and row["reason"] == ""
@@ -293,23 +286,23 @@ def test_a_missing_file_is_refused(tmp_path):
 
 def test_the_map_marks_its_point_and_every_outcome():
     table = made_up_table()
-    fig = sweep.render_map(table, {"step_length": 0.05, "t_ssp": 0.6}, "the sliders")
+    fig = stability_map.render_map(table, {"step_length": 0.05, "t_ssp": 0.6}, "the sliders")
     texts = [t.get_text() for ax in fig.axes for t in ax.texts]
     assert {"fell", "fault", "error"} <= set(texts)
     assert "1" in texts and "3" in texts  # walked cells: CoM RMS error in mm
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert legend == ["fell", "fault", "error", "the sliders"]
-    off = sweep.render_map(table, {"step_length": 0.15, "t_ssp": 0.6}, "the sliders")
+    off = stability_map.render_map(table, {"step_length": 0.15, "t_ssp": 0.6}, "the sliders")
     assert "the sliders (off the map)" in [t.get_text() for t in off.legends[0].get_texts()]
-    image = sweep.map_image(table, size_in=(4.0, 3.0), dpi=50)
+    image = stability_map.map_image(table, size_in=(4.0, 3.0), dpi=50)
     assert image.shape == (150, 200, 3) and image.dtype == np.uint8
     one = SweepTable((Axis("t_dsp", (0.2, 0.4)),), table.results[:2])
-    assert len(sweep.render_map(one).axes) == 3  # the line, the strip, the colour bar
+    assert len(stability_map.render_map(one).axes) == 3  # the line, the strip, the colour bar
 
 
 def test_a_bad_point_names_itself():
     with pytest.raises(ParameterError, match="the point step_length = 0.2"):
-        sweep.grid_points(PRESETS["classroom"], [Axis("step_length", (0.1, 0.2))])
+        grid_points(PRESETS["classroom"], [Axis("step_length", (0.1, 0.2))])
 
 
 # ---------------------------------------------------------------------------- the app

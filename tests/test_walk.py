@@ -10,7 +10,7 @@ import pytest
 
 from walking.joints import JOINT_LIMIT_TOLERANCE_RAD, violation_rad
 from walking.presets import PRESETS
-from walking.report import compute_metrics, log_arrays
+from walking.report import compute_metrics
 from walking.walker import Walker
 
 # A walk takes 2-15 s here (plus a first compile); a runaway one is stopped long before
@@ -23,7 +23,7 @@ TORQUE_TOLERANCE_NM = 1e-5
 def walk(params):
     w = Walker(params)
     w.run()
-    return w, compute_metrics(w, 1.0, None), log_arrays(w)
+    return w, compute_metrics(w.record(), 1.0, None), w.log.arrays()
 
 
 # How far the CoM may leave its planned height: calm gaits hold it within a few mm; the
@@ -201,7 +201,7 @@ def test_a_turning_walk_ends_heading_the_turn(turn_deg):
     p = PRESETS["fast"].replace(distance=1.0, turn_deg=turn_deg)
     w = Walker(p)
     w.run()
-    m, arr = compute_metrics(w, 1.0, None), log_arrays(w)
+    m, arr = compute_metrics(w.record(), 1.0, None), w.log.arrays()
     assert m["outcome"] == "walked", m["outcome_reason"]
     assert m["steps_completed"] == m["steps_planned"] > 0
     assert_within_limits(w, arr)

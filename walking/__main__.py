@@ -1,7 +1,8 @@
-"""`python -m walking`: see walking.cli."""
+"""`python -m walking`: one headless walk (the command line is `cli.walk`, a front end
+standing on this package)."""
 
 import sys
 
-from walking.cli import main
+from cli.walk import main
 
 sys.exit(main())

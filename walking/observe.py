@@ -12,6 +12,10 @@ import numpy as np
 
 # Below this total vertical force [N] there is no centre of pressure to speak of.
 COP_MIN_FORCE_N = 1.0
+# A joint counts as at its torque limit within this fraction of it, and at its position
+# limit within AT_POSITION_LIMIT_RAD of its range's end (the page's red and orange links).
+AT_TORQUE_LIMIT_FRACTION = 1e-3
+AT_POSITION_LIMIT_RAD = 1e-3
 
 
 def centre_of_pressure(points_world_m: np.ndarray, forces_world_n: np.ndarray
@@ -43,6 +47,21 @@ def slip_ratios(forces_world_n: np.ndarray, mu: float) -> np.ndarray:
     tangential = np.hypot(forces_world_n[:, 0], forces_world_n[:, 1])
     normal = np.maximum(forces_world_n[:, 2], 1e-9)
     return tangential / (mu * normal)
+
+
+def joints_at_torque_limit(names: tuple[str, ...], tau_nm: np.ndarray,
+                           limit_nm: np.ndarray) -> tuple[str, ...]:
+    """The joints whose |torque| is within AT_TORQUE_LIMIT_FRACTION of its limit."""
+    at = np.abs(tau_nm) >= limit_nm * (1.0 - AT_TORQUE_LIMIT_FRACTION)
+    return tuple(names[j] for j in np.flatnonzero(at))
+
+
+def joints_at_position_limit(names: tuple[str, ...], q_rad: np.ndarray,
+                             lower_rad: np.ndarray, upper_rad: np.ndarray
+                             ) -> tuple[str, ...]:
+    """The joints within AT_POSITION_LIMIT_RAD of an end of their range (or beyond it)."""
+    near = np.minimum(q_rad - lower_rad, upper_rad - q_rad)
+    return tuple(names[j] for j in np.flatnonzero(near < AT_POSITION_LIMIT_RAD))
 
 
 @dataclass(frozen=True)

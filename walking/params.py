@@ -1,7 +1,7 @@
 """Every tunable number of a walk, declared once.
 
 Each field carries its unit, valid range and help text in its metadata, so the CLI
-(`walking.cli`), the app's sliders and `metrics.json` are all generated from these
+(`cli.flags`), the app's sliders and `metrics.json` are all generated from these
 dataclasses. Values are validated in `__post_init__`; a bad value raises
 `ParameterError` naming the field, the value and the range.
 """

@@ -37,14 +37,20 @@ class Recorder:
     joints' positions and velocities (from DART's state) and the torques applied.
     """
 
-    def __init__(self, n_joints: int) -> None:
-        self._rows = np.zeros((INITIAL_ROWS, ROW_WIDTH))
-        self._joints = np.zeros((INITIAL_ROWS, BASE_WIDTH + 3 * n_joints))
+    def __init__(self, n_joints: int, capacity: int = INITIAL_ROWS) -> None:
+        """`capacity`: rows preallocated (the buffers double when full)."""
+        self._rows = np.zeros((capacity, ROW_WIDTH))
+        self._joints = np.zeros((capacity, BASE_WIDTH + 3 * n_joints))
         self.na = n_joints
         self.n = 0
 
     def __len__(self) -> int:
         return self.n
+
+    @property
+    def capacity(self) -> int:
+        """Rows the buffers hold before they grow."""
+        return len(self._rows)
 
     def append(self, t: float, phase: Phase, com_des: np.ndarray, com: np.ndarray,
                foot_des: dict[str, np.ndarray], foot: dict[str, np.ndarray],
@@ -68,17 +74,25 @@ class Recorder:
         """`append` with the phase and status as codes (PHASE_CODE, STATUS_CODE) and the
         feet as arrays: the walker's per-tick form."""
         if self.n == len(self._rows):
-            self._rows = np.concatenate([self._rows, np.zeros_like(self._rows)])
-            self._joints = np.concatenate([self._joints, np.zeros_like(self._joints)])
+            self._grow(1)
         kernels.fill_log_row(self._rows[self.n], t, phase_code, com_des, com, left_des, left,
                              right_des, right, force_left_z_n, force_right_z_n, qp_solve_us,
                              qp_status_code, qp_iterations, frame_placements,
                              rotations_desired, self._joints[self.n], q, v, tau)
         self.n += 1
 
+    def _grow(self, rows: int) -> None:
+        """New buffers, at least twice as long and with room for `rows` more rows."""
+        size = max(2 * len(self._rows), self.n + rows)
+        for name in ("_rows", "_joints"):
+            old = getattr(self, name)
+            new = np.zeros((size, old.shape[1]))
+            new[:self.n] = old[:self.n]
+            setattr(self, name, new)
+
     def raw(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
         """Rows start..stop as stored (a copy): what `extend` takes, to rebuild the log in
-        another process a piece at a time (walking.background)."""
+        another process a piece at a time (cli.helpers)."""
         return self._rows[start:stop].copy(), self._joints[start:stop].copy()
 
     def extend(self, rows: np.ndarray, joints: np.ndarray) -> None:
@@ -87,12 +101,32 @@ class Recorder:
                                                                self._joints.shape[1]):
             raise ValueError(f"log rows of shape {rows.shape} and {joints.shape} do not "
                              f"fit a log of {self.na} joints")
-        while self.n + len(rows) > len(self._rows):
-            self._rows = np.concatenate([self._rows, np.zeros_like(self._rows)])
-            self._joints = np.concatenate([self._joints, np.zeros_like(self._joints)])
+        if self.n + len(rows) > len(self._rows):
+            self._grow(len(rows))
         self._rows[self.n:self.n + len(rows)] = rows
         self._joints[self.n:self.n + len(rows)] = joints
         self.n += len(rows)
+
+    def frozen(self) -> Recorder:
+        """A Recorder that shows the rows held now and never changes, without a copy:
+        views of the buffers up to the last row. A Recorder only appends (it writes rows
+        from its last on, and grows or is trimmed into new buffers), so rows already
+        written stay as they are, and the walk can go on while another thread reads
+        them."""
+        out = Recorder(self.na, capacity=0)
+        out._rows, out._joints = self._rows[:self.n], self._joints[:self.n]
+        out.n = self.n
+        return out
+
+    def tail(self, ticks: int, capacity: int | None = None) -> Recorder:
+        """A new Recorder with the last `ticks` rows of this one, room for `capacity`
+        rows (at least the rows kept): how a bounded log drops its oldest rows."""
+        kept = min(self.n, ticks)
+        out = Recorder(self.na, capacity=max(kept, capacity or 0, 1))
+        out._rows[:kept] = self._rows[self.n - kept:self.n]
+        out._joints[:kept] = self._joints[self.n - kept:self.n]
+        out.n = kept
+        return out
 
     def arrays(self) -> dict[str, np.ndarray]:
         rows = self._rows[: self.n]

@@ -1,12 +1,11 @@
-"""What a run writes: metrics.json, trajectory.csv, joints.csv and the method's figures as
-PNGs."""
+"""What a run writes: metrics.json, trajectory.csv and joints.csv, from a RunRecord of the
+walk (walking.run_record); the method's figures are walking.figures'."""
 
 from __future__ import annotations
 
 import csv
 import json
 import math
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -15,8 +14,8 @@ import numpy as np
 from walking import model as M
 from walking.feasibility import FeasibilityReport
 from walking.joints import JOINT_LIMIT_TOLERANCE_RAD, violation_rad
-from walking.params import WalkParams
-from walking.walker import Walker
+from walking.recorder import Recorder
+from walking.run_record import RunRecord
 
 CSV_COLUMNS = (
     ["t", "phase"]
@@ -36,17 +35,6 @@ def joints_csv_columns(joint_names: tuple[str, ...]) -> list[str]:
     dq_<joint>, tau_<joint> for every actuated joint (URDF names, the model's order)."""
     return (["t", *BASE_COLUMNS] + [f"q_{n}" for n in joint_names]
             + [f"dq_{n}" for n in joint_names] + [f"tau_{n}" for n in joint_names])
-
-
-SWING_FIGURE_SAMPLES = 400  # points of each swing figure's curves
-# The figures' margins, as fractions of the figure (matplotlib's subplots_adjust): fixed
-# ones, which fit the labels, cost about 0.13 s less per figure than tight_layout.
-SWING_FIGURE_MARGINS = dict(left=0.03, right=0.98, bottom=0.13, top=0.9, wspace=0.3)
-TRACKING_FIGURE_MARGINS = dict(left=0.1, right=0.97, bottom=0.08, top=0.95, hspace=0.12)
-
-
-def log_arrays(walker: Walker) -> dict[str, np.ndarray]:
-    return walker.log.arrays()
 
 
 def rms(a: np.ndarray, b: np.ndarray) -> float:
@@ -71,32 +59,34 @@ def walking_speed_m_s(t_s: np.ndarray, phases: np.ndarray, com_m: np.ndarray) ->
     return float(np.linalg.norm(com_m[last, :2] - com_m[first, :2]) / elapsed)
 
 
-def compute_metrics(walker: Walker, wall_time_s: float,
+def compute_metrics(record: RunRecord, wall_time_s: float,
                     feasibility: FeasibilityReport | None) -> dict[str, Any]:
-    arr = log_arrays(walker)
-    stats = walker.stats
+    """metrics.json's content for `record` (walking.run_record; `Walker.record()`), whose
+    walk took `wall_time_s` (NaN where it is not known: the app paces its walk)."""
+    arr = record.log.arrays()
+    stats = record.stats
     solve = stats.qp_solve_us.values() if len(stats.qp_solve_us) else np.array([np.nan])
     tick = stats.tick_us.values() if len(stats.tick_us) else np.array([np.nan])
     iterations = stats.qp_iterations.values()
-    robot = walker.robot
+    robot = record.robot
     names = robot.joint_names
     swing_err = {}
     for s in M.SIDES:
         mask = np.array([ph == f"ssp_{s}" for ph in arr["phase"]], dtype=bool)
         swing_err[s] = rms(arr[s][mask], arr[f"{s}_des"][mask]) if mask.any() else float("nan")
     com = arr["com"]
-    sim_time = walker.time_s
+    sim_time = record.time_s
     beyond = violation_rad(arr["q_joints"], robot.lower_position_rad, robot.upper_position_rad)
-    joints = joint_metrics(walker, arr, beyond)
+    joints = joint_metrics(record, arr, beyond)
     return {
-        "outcome": walker.outcome or "running",
-        "outcome_reason": walker.outcome_reason,
-        "outcome_time_s": walker.outcome_time_s,
-        "fell": walker.fell,
-        "fall_time_s": walker.fall_time_s,
-        "fall_reason": walker.fall_reason,
-        "fault": walker.fault,
-        "finished_standing": walker.outcome == "walked",
+        "outcome": record.outcome or "running",
+        "outcome_reason": record.outcome_reason,
+        "outcome_time_s": record.outcome_time_s,
+        "fell": record.fell,
+        "fall_time_s": record.fall_time_s,
+        "fall_reason": record.fall_reason,
+        "fault": record.fault,
+        "finished_standing": record.outcome == "walked",
         # the CoM's horizontal displacement over the run, from DART
         "distance_walked_m": float(np.linalg.norm(com[-1, :2] - com[0, :2])) if len(com)
         else 0.0,
@@ -107,7 +97,7 @@ def compute_metrics(walker: Walker, wall_time_s: float,
         # swings that ended with DART reporting the foot on the ground / in the air
         "steps_completed": stats.steps_completed,
         "missed_touchdowns": stats.missed_touchdowns,
-        "steps_planned": sum(1 for s in walker.schedule if s.phase.swing_side),
+        "steps_planned": sum(1 for s in record.schedule if s.phase.swing_side),
         "com_rms_error_m": rms(com, arr["com_des"]),
         "com_z_min_m": float(com[:, 2].min()) if len(com) else float("nan"),
         "com_z_max_m": float(com[:, 2].max()) if len(com) else float("nan"),
@@ -135,17 +125,17 @@ def compute_metrics(walker: Walker, wall_time_s: float,
         "joint_limit_tolerance_rad": JOINT_LIMIT_TOLERANCE_RAD,
         "joints": joints,
         "feasibility": feasibility.to_dict() if feasibility is not None else None,
-        "parameters": walker.params.to_dict(),
+        "parameters": record.params.to_dict(),
     }
 
 
-def joint_metrics(walker: Walker, arr: dict[str, np.ndarray], beyond: np.ndarray
+def joint_metrics(record: RunRecord, arr: dict[str, np.ndarray], beyond: np.ndarray
                   ) -> dict[str, dict[str, Any]]:
     """Per actuated joint: its range and the positions reached (DART's state), the peak
     speed and its limit, the QP's peak |tau| before clipping and the applied peak, the
     torque limit, and the ticks spent more than JOINT_LIMIT_TOLERANCE_RAD beyond the
     range (`beyond`: violation_rad of the logged positions, (ticks, na))."""
-    robot, stats = walker.robot, walker.stats
+    robot, stats = record.robot, record.stats
     q, dq, tau = arr["q_joints"], arr["dq_joints"], arr["tau"]
     ticks = len(q) > 0
     out = {}
@@ -181,14 +171,15 @@ def write_metrics(metrics: dict[str, Any], path: Path) -> None:
     path.write_text(json.dumps(_json_safe(metrics), indent=2) + "\n")
 
 
-def write_csv(walker: Walker, path: Path) -> None:
+def write_csv(log: Recorder, path: Path) -> None:
+    """trajectory.csv: one row per tick of `log` (CSV_COLUMNS)."""
     with path.open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(CSV_COLUMNS)
-        a = walker.log.arrays()
+        a = log.arrays()
         numbers = np.column_stack([a["com_des"], a["com"], a["left_des"], a["left"],
                                    a["right_des"], a["right"]])
-        for i in range(len(walker.log)):
+        for i in range(len(log)):
             writer.writerow(
                 [f"{a['t'][i]:.4f}", a["phase"][i]]
                 + [f"{v:.6f}" for v in numbers[i]]
@@ -198,77 +189,14 @@ def write_csv(walker: Walker, path: Path) -> None:
                                               "right_yaw")])
 
 
-def write_joints_csv(walker: Walker, path: Path) -> None:
-    """joints.csv: one row per tick, t, the floating base's pose, then every actuated
-    joint's position [rad] and velocity [rad/s] from DART's state and the torque applied
-    [N m]."""
-    a = walker.log.arrays()
+def write_joints_csv(log: Recorder, joint_names: tuple[str, ...], path: Path) -> None:
+    """joints.csv: one row per tick of `log`, t, the floating base's pose, then every
+    actuated joint's (`joint_names`, the model's order) position [rad] and velocity
+    [rad/s] from DART's state and the torque applied [N m]."""
+    a = log.arrays()
     table = np.column_stack([a["t"], a["q_base"], a["q_joints"], a["dq_joints"], a["tau"]])
-    na = walker.robot.na
+    na = len(joint_names)
     fmt = (["%.4f"] + ["%.6f"] * len(BASE_COLUMNS) + ["%.6f"] * na + ["%.5f"] * na
            + ["%.4f"] * na)
     np.savetxt(path, table, fmt=fmt, delimiter=",",
-               header=",".join(joints_csv_columns(walker.robot.joint_names)), comments="")
-
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def write_swing_plots(p: WalkParams, out_dir: Path) -> list[Path]:
-    """The method's swing figures: the swing trajectory, its velocity and acceleration for
-    both mid-point rules (a full step mid-walk: 2 x step_length forward); they need the
-    parameters only, so the CLI draws them while the robot walks."""
-    from walking.params import SWING_RULES
-    from walking.trajectories import mid_walk_swing
-
-    plt = _pyplot()
-    written = []
-    for rule in SWING_RULES:
-        ts, pos, vel, acc = mid_walk_swing(p.step_length, p.spread, p.swing_height, p.t_ssp,
-                                           rule, SWING_FIGURE_SAMPLES)
-        fig = plt.figure(figsize=(13, 4))
-        ax = fig.add_subplot(1, 3, 1, projection="3d")
-        ax.plot(pos[:, 0], pos[:, 1], pos[:, 2])
-        ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", title=f"swing path ({rule})")
-        for k, (data, label) in enumerate(((vel, "velocity [m/s]"),
-                                           (acc, "acceleration [m/s^2]"))):
-            ax2 = fig.add_subplot(1, 3, 2 + k)
-            for i, a in enumerate("xyz"):
-                ax2.plot(ts, data[:, i], label=a)
-            ax2.axvline(p.t_ssp / 2, color="grey", lw=0.5)
-            ax2.set(xlabel="t [s]", ylabel=label, title=label.split()[0])
-            ax2.legend()
-        fig.subplots_adjust(**SWING_FIGURE_MARGINS)
-        path = out_dir / f"swing_{rule}.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        written.append(path)
-    return written
-
-
-def write_tracking_plots(arr: Mapping[str, np.ndarray], out_dir: Path) -> list[Path]:
-    """The CoM and each foot, desired vs actual (DART's), from a log's arrays
-    (`Recorder.arrays`)."""
-    plt = _pyplot()
-    written = []
-    for key, title in (("com", "CoM"), ("left", "left foot"), ("right", "right foot")):
-        fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-        for i, a in enumerate("xyz"):
-            axes[i].plot(arr["t"], arr[f"{key}_des"][:, i], "--", label="desired")
-            axes[i].plot(arr["t"], arr[key][:, i], label="actual (DART)")
-            axes[i].set_ylabel(f"{a} [m]")
-        axes[0].legend()
-        axes[0].set_title(f"{title}: desired vs actual")
-        axes[-1].set_xlabel("t [s]")
-        fig.subplots_adjust(**TRACKING_FIGURE_MARGINS)
-        path = out_dir / f"{key if key == 'com' else key + '_foot'}.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        written.append(path)
-    return written
+               header=",".join(joints_csv_columns(joint_names)), comments="")

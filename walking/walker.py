@@ -30,6 +30,8 @@ from walking.kinematics import Kinematics
 from walking.observe import (
     QPView,
     centre_of_pressure,
+    joints_at_position_limit,
+    joints_at_torque_limit,
     planned_zmp,
     slip_ratios,
     task_residuals,
@@ -44,6 +46,7 @@ from walking.recorder import (
     Series,
     SeriesTable,
 )
+from walking.run_record import RunRecord
 from walking.sim import GRAVITY_M_S2, GROUND_SIZE_M, NON_FOOT_BODIES, DartSim
 from walking.snapshot import Snapshot
 from walking.splines import CubicHermite
@@ -672,6 +675,10 @@ class Walker:
     def snapshot(self) -> Snapshot:
         return make_snapshot(self)
 
+    def record(self) -> RunRecord:
+        """What the run's files are written from, now (walking.run_record, walking.report)."""
+        return RunRecord.of(self)
+
     def push(self, impulse_world_ns: np.ndarray, duration_s: float = PUSH_DURATION_S) -> None:
         """A push on the pelvis: `impulse_world_ns` [N s] spread over `duration_s` (a shove;
         a 1 ms blow of tens of N s makes the light pelvis link explode numerically)."""
@@ -692,10 +699,6 @@ def _sample(traj: CoMTrajectory | SwingTrajectory) -> np.ndarray:
     return traj.positions(np.linspace(0.0, traj.duration_s, PLAN_SAMPLES))
 
 
-# A joint counts as at its torque limit within this fraction of it, and at its position
-# limit within AT_POSITION_LIMIT_RAD of its range's end (for the page's highlights).
-AT_LIMIT_FRACTION = 1e-3
-AT_POSITION_LIMIT_RAD = 1e-3
 
 
 def qp_view(w: Walker) -> QPView:
@@ -746,13 +749,11 @@ def make_snapshot(w: Walker) -> Snapshot:
     robot = w.robot
     at_torque_limit: tuple[str, ...] = ()
     if w._last_solution is not None:
-        tau = np.abs(w._last_solution.tau_nm)
-        at_torque_limit = tuple(robot.joint_names[j] for j in np.flatnonzero(
-            tau >= robot.effort_limit_nm * (1.0 - AT_LIMIT_FRACTION)))
-    q_a = q[M.NQ_BASE:]
-    near = np.minimum(q_a - robot.lower_position_rad, robot.upper_position_rad - q_a)
-    at_position_limit = tuple(robot.joint_names[j]
-                              for j in np.flatnonzero(near < AT_POSITION_LIMIT_RAD))
+        at_torque_limit = joints_at_torque_limit(robot.joint_names, w._last_solution.tau_nm,
+                                                 robot.effort_limit_nm)
+    at_position_limit = joints_at_position_limit(robot.joint_names, q[M.NQ_BASE:],
+                                                 robot.lower_position_rad,
+                                                 robot.upper_position_rad)
     return Snapshot(
         t=sim.time_s, phase=w.phase.value, q=q, com=sim.com_world_m(),
         com_des=com_ref.position.copy(), footsteps=tuple(w.footsteps),

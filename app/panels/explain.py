@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import viser
 
-from app.scene import FORCE_SCALE_M_PER_N, SLIP_COLORMAP
+from view.scene import FORCE_SCALE_M_PER_N, SLIP_COLORMAP
 
 SLIP_COLOR_NAMES = ("cyan", "yellow", "red")  # SLIP_COLORMAP's colours, in words
 _SCALE = ", ".join(f"{name} at {ratio:g}" for (ratio, _), name

@@ -20,8 +20,9 @@ from typing import Any
 import numpy as np
 import viser
 
+from sweep.stability_map import map_image
+from sweep.table import SweepFileError, SweepTable, read_sweep_csv
 from walking.params import WalkParams
-from walking.sweep import SweepFileError, SweepTable, map_image, read_sweep_csv
 
 DEFAULT_MAPS_DIR = Path("runs")  # where `python -m walking ... --out runs/...` writes
 SWEEP_FILE = "sweep.csv"

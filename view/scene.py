@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from app.robot_meshes import MeshPoses, RobotMeshes
+from view.meshes import MeshPoses, RobotMeshes
 from walking import model as M
 from walking.contacts import cone_edges_world
 from walking.footsteps import Footstep, yaw_rotation

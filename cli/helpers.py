@@ -7,14 +7,14 @@ Walker is built:
 - the checker, which runs the feasibility check (walking.feasibility) and draws the swing
   figures (they need the parameters only) while the robot walks, and the tracking
   figures from the log when the walk is over;
-- the recorder, which loads what a replay is drawn with (viser and the robot's meshes, by
-  name from app.replay, as the CLI alone in walking/ does) and draws the replay's frames
+- the recorder, which loads what a replay is drawn with (view.replay: viser and the
+  robot's meshes) and draws the replay's frames
   phase by phase as the CLI sends the log on (`Helpers.send_log`, after each phase),
   then the rest when the walk is over.
 
 Both are forked when the CLI is its process's only thread (`python -m walking`), and
 spawned otherwise (a fork copies the state of other threads' locks; a test calling
-`walking.cli.main` may have threads). The log goes to the recorder through a
+`cli.walk.main` may have threads). The log goes to the recorder through a
 multiprocessing queue, whose feeder thread writes it while the walk goes on: the walk
 never waits for a helper. Whatever a helper cannot do is one warning line, and the CLI
 then runs the feasibility check itself (its report is part of metrics.json); a replay or
@@ -23,7 +23,6 @@ figures a helper could not write are not written.
 
 from __future__ import annotations
 
-import importlib
 import multiprocessing
 import os
 import queue
@@ -48,7 +47,7 @@ HELPER_NICENESS = 10
 # missing): far above what a walk's helpers take (seconds).
 POLL_S = 0.05
 HELPER_WAIT_MAX_S = 600.0
-# The log columns the tracking figures draw (walking.report.write_tracking_plots).
+# The log columns the tracking figures draw (walking.figures.write_tracking_plots).
 TRACKING_COLUMNS = ("t", "com_des", "com", "left_des", "left", "right_des", "right")
 
 
@@ -91,10 +90,10 @@ def _checker_main(params: WalkParams, feasibility: bool, out: Path | None, plots
             outbox.put(("feasibility", None, _failure("feasibility check", err)))
         seconds["feasibility"] = time.perf_counter() - start
     if plots and out is not None:
-        from walking import report
+        from walking import figures
         start = time.perf_counter()
         try:
-            report.write_swing_plots(params, out)
+            figures.write_swing_plots(params, out)
         except Exception as err:  # noqa: BLE001 -- reported, the walk's files stand
             warnings.append(_failure("no swing figures written", err))
             plots = False
@@ -103,7 +102,7 @@ def _checker_main(params: WalkParams, feasibility: bool, out: Path | None, plots
         start = time.perf_counter()
         if plots:
             try:
-                report.write_tracking_plots(arrays, out)
+                figures.write_tracking_plots(arrays, out)
             except Exception as err:  # noqa: BLE001
                 warnings.append(_failure("no tracking figures written", err))
         seconds["tracking_figures"] = time.perf_counter() - start
@@ -123,8 +122,9 @@ def _recorder_main(footsteps: tuple, start_snapshot: Any, n_joints: int, path: P
     recorder = None
     start = time.perf_counter()
     try:
-        replay = importlib.import_module("app.replay")
-        recorder = replay.ReplayRecorder(footsteps, start_snapshot)
+        from view.replay import ReplayRecorder, ReplaySource
+
+        recorder = ReplayRecorder(footsteps, start_snapshot)
     except Exception as err:  # noqa: BLE001 -- the replay is an extra, the run is not
         warnings.append(_failure("no replay written", err))
     seconds["replay_load"] = time.perf_counter() - start
@@ -140,7 +140,7 @@ def _recorder_main(footsteps: tuple, start_snapshot: Any, n_joints: int, path: P
             if kind == "log":
                 recorder.add(log.arrays())
             else:  # finish stops the recording's server, also when it fails
-                html = recorder.finish(replay.ReplaySource(log.arrays(), footsteps, *final))
+                html = recorder.finish(ReplaySource(log.arrays(), footsteps, *final))
         except Exception as err:  # noqa: BLE001
             warnings.append(_failure("no replay written", err))
             if kind == "log":

@@ -1,8 +1,8 @@
 """`python -m walking`: one headless walk, results written to --out.
 
-Every WalkParams field is a flag (`step_length` -> `--step-length`); a preset is applied
-first and explicit flags override it. A bad value prints one line naming the flag and
-its range and exits with code 2. The exit code says how the walk ended (EXIT_CODES).
+The flags are cli.flags' (every WalkParams field, a preset first); a bad value prints one
+line naming the flag and its range and exits with code 2. The exit code says how the
+walk ended (EXIT_CODES).
 """
 
 from __future__ import annotations
@@ -10,86 +10,21 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import fields
-from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING
 
+from cli.flags import EXIT_USAGE, build_parser, check_max_time, params_from_args
+from view import REPLAY_FILE
 from walking.errors import ParameterError
-from walking.params import WalkParams
-from walking.presets import PRESETS, preset
 
 if TYPE_CHECKING:
-    from walking.background import Helpers
+    from cli.helpers import Helpers
     from walking.walker import Walker
 
-EXIT_USAGE = 2
-REPLAY_FILE = "replay.html"  # app.replay.REPLAY_FILE (tests check they agree)
 # Walker.outcome -> exit code. "stopped": --max-time ended the run before the walk did.
 EXIT_CODES = {"walked": 0, "fell": 3, "fault": 4, "stopped": 5}
-EPILOG = ("exit codes: 0 walked (standing at the end), 2 bad input, 3 fell, 4 fault (the "
-          "controller stopped the walk, or it had not ended 3 s after its plan), 5 stopped "
-          "by --max-time before the walk ended. metrics.json's \"outcome\" says the same.")
-
-
-class _OneLineParser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        sys.stderr.write(f"error: {message}\n")
-        raise SystemExit(EXIT_USAGE)
-
-
 # The QP's torques meet their bounds to its tolerance; the summary names joints beyond
 # the limit by more than this fraction.
 TORQUE_REPORT_SLACK = 1e-6
-
-
-def flag_name(field_name: str) -> str:
-    return "--" + field_name.replace("_", "-")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _OneLineParser(prog="python -m walking",
-                            description="iCub walking headless: run one walk, write results.",
-                            epilog=EPILOG)
-    parser.add_argument("--preset", default="seed-feasible", choices=sorted(PRESETS),
-                        help="parameter set to start from (default: seed-feasible)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="directory for metrics.json, trajectory.csv, joints.csv and "
-                             "plots")
-    parser.add_argument("--max-time", type=float, default=None,
-                        help="stop after this much simulated time [s] (default: plan + 3 s)")
-    parser.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
-    parser.add_argument("--no-replay", action="store_true",
-                        help="skip replay.html (the walk to play in a browser, offline)")
-    parser.add_argument("--no-feasibility", action="store_true",
-                        help="skip the inverse-dynamics feasibility check before the walk")
-    groups: dict[str, argparse._ArgumentGroup] = {}
-    for f in fields(WalkParams):
-        meta = f.metadata
-        group = groups.setdefault(meta["group"], parser.add_argument_group(meta["group"]))
-        unit = f" [{meta['unit']}]" if meta["unit"] else ""
-        when = "next tick" if meta["live"] else "next step"
-        if meta["kind"] == "float":
-            group.add_argument(flag_name(f.name), type=float, default=None, metavar="X",
-                               help=f"{meta['help']}{unit}; range [{meta['lo']:g}, "
-                                    f"{meta['hi']:g}] (app: applies {when})")
-        elif meta["kind"] == "choice":
-            group.add_argument(flag_name(f.name), choices=meta["choices"], default=None,
-                               help=meta["help"])
-        else:
-            group.add_argument(flag_name(f.name), action=argparse.BooleanOptionalAction,
-                               default=None, help=meta["help"])
-    return parser
-
-
-def params_from_args(args: argparse.Namespace) -> WalkParams:
-    base = preset(args.preset)
-    changes = {f.name: getattr(args, f.name) for f in fields(WalkParams)
-               if getattr(args, f.name) is not None}
-    try:
-        return base.replace(**changes)
-    except ParameterError as err:
-        name = str(err).split(" ", 1)[0]
-        raise ParameterError(f"{flag_name(name)}: {err}") from None
 
 
 class _Stages:
@@ -110,17 +45,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         params = params_from_args(args)
+        check_max_time(args.max_time)
     except ParameterError as err:
         sys.stderr.write(f"error: {err}\n")
-        return EXIT_USAGE
-    if args.max_time is not None and not 0 < args.max_time <= 600:
-        sys.stderr.write(f"error: --max-time: {args.max_time} is outside (0, 600] s\n")
         return EXIT_USAGE
     stages = _Stages()
     # Imported here so that --help and bad flags answer without loading the simulator
     # (walking.report, used once the walk is over, loads with the rest: "imports").
+    from cli.helpers import Helpers
     from walking import report  # noqa: F401
-    from walking.background import Helpers
     from walking.walker import Walker
 
     stages.done("imports")
@@ -129,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
     stages.done("setup")
     # The feasibility check, the figures and replay.html are made beside the walk
-    # (walking.background): the stages after the walk are the time waited for them.
+    # (cli.helpers): the stages after the walk are the time waited for them.
     helpers = Helpers(walker, feasibility=not args.no_feasibility, out=args.out,
                       replay_file=None if args.no_replay else REPLAY_FILE,
                       plots=not args.no_plots)
@@ -153,7 +86,8 @@ def _walk_and_write(args: argparse.Namespace, walker: Walker, helpers: Helpers,
     if feasibility is not None:
         print(feasibility.summary())
     stages.done("feasibility")
-    metrics = report.compute_metrics(walker, wall, feasibility)
+    record = walker.record()
+    metrics = report.compute_metrics(record, wall, feasibility)
     outcome, reason, when = walker.outcome, walker.outcome_reason, walker.outcome_time_s
     at = f"t = {when:.3f} s" if when is not None else ""
     status = {"walked": "walked and ended standing",
@@ -186,8 +120,8 @@ def _walk_and_write(args: argparse.Namespace, walker: Walker, helpers: Helpers,
         helpers.finish(walker)
         report.write_metrics(metrics, out / "metrics.json")
         stages.done("metrics")
-        report.write_csv(walker, out / "trajectory.csv")
-        report.write_joints_csv(walker, out / "joints.csv")
+        report.write_csv(record.log, out / "trajectory.csv")
+        report.write_joints_csv(record.log, walker.robot.joint_names, out / "joints.csv")
         stages.done("csv")
         helper_seconds = helpers.wait()
         stages.done("figures_and_replay")

@@ -2,7 +2,7 @@
 
 A replay is drawn from the walker's per-tick log (walking.recorder: DART's state each
 tick), subsampled to FRAME_RATE_HZ of sim time, by the app's own scene code
-(`app.scene.SceneRenderer` and `app.robot_meshes.RobotMeshes`) into a viser server that
+(`view.scene.SceneRenderer` and `view.meshes.RobotMeshes`) into a viser server that
 nobody connects to, whose scene serializer records every frame. viser's
 `StateSerializer.as_html` then puts the recording (zstd-compressed, base64) into viser's
 client build, itself one HTML file with its scripts and styles inline: a page with
@@ -29,10 +29,8 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-import zipfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,8 +38,8 @@ import pinocchio as pin
 import viser
 from viser.infra import StateSerializer
 
-from app.robot_meshes import RobotMeshes
-from app.scene import (
+from view.meshes import RobotMeshes
+from view.scene import (
     FORCE_HEAD_LENGTH_M,
     FORCE_HEAD_RADIUS_M,
     FORCE_RGB,
@@ -51,25 +49,18 @@ from app.scene import (
 )
 from walking import model as M
 from walking.footsteps import Footstep
-from walking.observe import planned_zmp
+from walking.observe import joints_at_position_limit, joints_at_torque_limit, planned_zmp
+from walking.params import GRAVITY_M_S2
 from walking.snapshot import Snapshot
 
 if TYPE_CHECKING:  # the walker (DART) is never needed to draw a replay
-    from app.runner import RunExport
     from walking.walker import Walker
 
-REPLAY_FILE = "replay.html"
 FRAME_RATE_HZ = 30.0  # frames per second of sim time
 END_HOLD_S = 2.0  # the last frame stays this long before the replay starts over
 # A foot carries the robot (its sole is in the support polygon) above this vertical
 # force [N] (DART's, as logged).
 FOOT_CONTACT_MIN_FORCE_N = 1.0
-# As walking.walker's AT_LIMIT_FRACTION and AT_POSITION_LIMIT_RAD (tests check they
-# agree; the walker module loads DART): a joint is at its torque limit within this
-# fraction of it, at its position limit within this angle of its range's end.
-AT_TORQUE_LIMIT_FRACTION = 1e-3
-AT_POSITION_LIMIT_RAD = 1e-3
-GRAVITY_M_S2 = 9.81  # walking.sim.GRAVITY_M_S2 (tests check it)
 PLAN_POINTS = 30  # samples of a phase's planned CoM or swing path drawn
 # The camera looks at the middle of the walk (at this height) from its right and a
 # little ahead, this far from it: the walk goes left to right across the page.
@@ -150,7 +141,6 @@ def frame_snapshots(source: ReplaySource, rows: np.ndarray,
     sole = {s: robot.sole_frame_id[s] for s in M.SIDES}
     data = robot.model.createData()
     corners_local = M.foot_corners_in_sole()
-    effort = robot.effort_limit_nm * (1.0 - AT_TORQUE_LIMIT_FRACTION)
     names = robot.joint_names
     for k, row in enumerate(rows):
         b = block[row]
@@ -163,8 +153,6 @@ def frame_snapshots(source: ReplaySource, rows: np.ndarray,
         force = {"left": float(log["f_left_z"][row]), "right": float(log["f_right_z"][row])}
         plan_rows = np.unique(np.linspace(lo, hi - 1, PLAN_POINTS).astype(int))
         side = phase[row].removeprefix("ssp_") if phase[row].startswith("ssp") else None
-        q_a = log["q_joints"][row]
-        near = np.minimum(q_a - robot.lower_position_rad, robot.upper_position_rad - q_a)
         yield dataclasses.replace(
             final, t=float(t[row]), phase=str(phase[row]), q=q[k],
             com=np.array(log["com"][row]), com_des=np.array(com_des[row]),
@@ -178,10 +166,11 @@ def frame_snapshots(source: ReplaySource, rows: np.ndarray,
                                                              row - lo), GRAVITY_M_S2),
             foot_des={s: np.array(log[f"{s}_des"][row]) for s in M.SIDES},
             feet={s: np.array(log[s][row]) for s in M.SIDES}, force_z_n=force,
-            joints_at_torque_limit=tuple(
-                names[j] for j in np.flatnonzero(np.abs(log["tau"][row]) >= effort)),
-            joints_at_position_limit=tuple(
-                names[j] for j in np.flatnonzero(near < AT_POSITION_LIMIT_RAD)),
+            joints_at_torque_limit=joints_at_torque_limit(names, log["tau"][row],
+                                                          robot.effort_limit_nm),
+            joints_at_position_limit=joints_at_position_limit(
+                names, log["q_joints"][row], robot.lower_position_rad,
+                robot.upper_position_rad),
             com_ghost=np.zeros((0, 3)), zmp_reference=np.zeros((0, 3)))  # not logged
 
 
@@ -242,7 +231,7 @@ def outcome_text(final: Snapshot) -> str:
 
 class ReplayRecorder:
     """A replay drawn while its walk's log grows (the CLI draws it beside the walk, in
-    walking.background's helper): `add(log)` draws the frames of every phase that has
+    cli.helpers' recorder): `add(log)` draws the frames of every phase that has
     ended (a frame shows its whole phase's plan), `finish(source)` the rest, the last
     frame with the outcome, and returns the page. `replay_html` is one recorder given the
     whole log at once; fed in pieces, a recorder writes the same page, byte for byte
@@ -328,69 +317,3 @@ def replay_html(source: ReplaySource, meshes: RobotMeshes | None = None,
     recorder = ReplayRecorder(source.footsteps, source.final, meshes, rate_hz,
                               source.steps_done_before)
     return recorder.finish(source)
-
-
-def run_archive(export: RunExport, meshes: RobotMeshes | None = None) -> bytes:
-    """One zip of a run's files (`app.runner.RunExport`: trajectory.csv, joints.csv and
-    metrics.json as walking.report writes them) and its REPLAY_FILE."""
-    html = replay_html(ReplaySource(export.log, export.footsteps, export.final,
-                                    export.steps_done_before), meshes)
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-        for name, data in export.files.items():
-            archive.writestr(name, data)
-        # compressed already (zstd, then base64): deflate would gain little, slowly
-        archive.writestr(REPLAY_FILE, html, compress_type=zipfile.ZIP_STORED)
-    return buffer.getvalue()
-
-
-SCREENSHOT_SETTLE_S = 3.0  # after the page shows its timeline, and after the time is set
-
-
-def screenshot(page: Path, out_png: Path, at_s: float) -> None:
-    """A picture of replay page `page` paused at `at_s` of its walk, taken by Debian's
-    chromium (headless, software WebGL) through Playwright (a test dependency), as
-    app.screenshot takes the app's."""
-    import shutil
-    import time
-
-    from playwright.sync_api import sync_playwright
-
-    from app.screenshot import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
-
-    chromium = shutil.which("chromium")
-    if chromium is None:
-        raise RuntimeError("chromium is not installed")
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
-        tab = browser.new_page(viewport=VIEWPORT)
-        tab.set_default_timeout(PAGE_TIMEOUT_MS)
-        tab.goto(page.resolve().as_uri())
-        time_box = tab.locator("input").first  # the playback bar's time, in seconds
-        time_box.wait_for()
-        time.sleep(SCREENSHOT_SETTLE_S)
-        for close in tab.locator(".mantine-Notification-closeButton").all():
-            close.dispatch_event("click")  # the "software WebGL" notice
-        time_box.fill(f"{at_s:g}")  # the player jumps there and pauses
-        time.sleep(SCREENSHOT_SETTLE_S)
-        tab.screenshot(path=str(out_png))
-        browser.close()
-
-
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(
-        prog="python -m app.replay",
-        description="photograph a replay page (the README's assets/replay.png)")
-    parser.add_argument("page", type=Path, help="a replay.html")
-    parser.add_argument("out", type=Path, help="PNG file to write")
-    parser.add_argument("--at", type=float, default=0.0, help="time of the walk [s]")
-    args = parser.parse_args(argv)
-    screenshot(args.page, args.out, args.at)
-    print(f"wrote {args.out}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
