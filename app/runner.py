@@ -801,7 +801,7 @@ def compute_plan_lesson(params: WalkParams) -> PlanLesson:
     apex swing_height, T_SSP) under both mid-point rules. Runs in the sim process."""
     from walking.feasibility import check_feasibility
     from walking.params import SWING_RULES
-    from walking.trajectories import mid_walk_swing
+    from walking.swing import make_swing_planner, mid_walk_swing
 
     report = check_feasibility(params, max_steps=PLAN_CHECK_MAX_STEPS)
     broken = {v.requirement: v for v in report.violations}
@@ -831,7 +831,6 @@ def compute_plan_lesson(params: WalkParams) -> PlanLesson:
     curves = {}
     for rule in SWING_RULES:
         ts, position, velocity, acceleration = mid_walk_swing(
-            params.step_length, params.spread, params.swing_height, params.t_ssp, rule,
-            PLAN_SWING_SAMPLES)
+            params, make_swing_planner(rule), PLAN_SWING_SAMPLES)
         curves[rule] = (position, velocity, acceleration)
     return PlanLesson(_gait(params), report.feasible, checks, ts, curves, params.swing_rule)

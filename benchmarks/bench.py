@@ -196,7 +196,7 @@ def bench_contact_points(ticks: int) -> dict:
     for _ in range(ticks):
         w.tick()
         states.append(w.sim.state())
-    com_ref, foot_refs = w._references()
+    com_ref, foot_refs = w.references_now()
     out = {}
     mu = pyramid_mu(w.params.mu, w.params.cone)
     for label, pts in contact_point_sets().items():

@@ -57,7 +57,7 @@ def record(name: str, seconds: float) -> list[Recorded]:
 
     def recording_solve(tasks):
         solution = solve(tasks)
-        qp = w._qp_now  # its buffers hold this tick's data until the next solve
+        qp = w.qp_now  # its buffers hold this tick's data until the next solve
         recorded.append((qp.contact_sides, qp._H.copy(), qp._g.copy(), qp._A.copy(),
                          qp._b.copy(), qp._C.copy(), qp._l.copy(), qp._u.copy()))
         return solution

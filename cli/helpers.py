@@ -16,9 +16,11 @@ Both are forked when the CLI is its process's only thread (`python -m walking`),
 spawned otherwise (a fork copies the state of other threads' locks; a test calling
 `cli.walk.main` may have threads). The log goes to the recorder through a
 multiprocessing queue, whose feeder thread writes it while the walk goes on: the walk
-never waits for a helper. Whatever a helper cannot do is one warning line, and the CLI
-then runs the feasibility check itself (its report is part of metrics.json); a replay or
-figures a helper could not write are not written.
+never waits for a helper. On a machine (or an affinity) of one CPU there is no other core:
+the helpers, niced or not, would take their share of the walk's, so they start once the
+walk is over and the recorder gets the whole log at once. Whatever a helper cannot do is
+one warning line, and the CLI then runs the feasibility check itself (its report is part
+of metrics.json); a replay or figures a helper could not write are not written.
 """
 
 from __future__ import annotations
@@ -57,6 +59,14 @@ def _context() -> Any:
     method = "fork" if threading.active_count() == 1 and \
         "fork" in multiprocessing.get_all_start_methods() else "spawn"
     return multiprocessing.get_context(method)
+
+
+def available_cpus() -> int:
+    """The CPUs this process may run on (its affinity where the system has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # no affinity here (macOS, Windows)
+        return os.cpu_count() or 1
 
 
 def _be_nice() -> None:
@@ -198,23 +208,34 @@ class Helpers:
     """The checker and the recorder of one CLI run (see the module's docstring)."""
 
     def __init__(self, walker: Walker, *, feasibility: bool, out: Path | None,
-                 replay_file: str | None, plots: bool) -> None:
-        params = walker.params
-        ctx = _context()
+                 replay_file: str | None, plots: bool, cpus: int | None = None) -> None:
+        """`cpus`: the CPUs this process may run on (default: its affinity). With one, the
+        helpers start only once the walk is over (`feasibility` or `finish`): beside the
+        walk they could only take their share of its one core."""
         self.warnings: list[str] = []
-        self._params = params
+        self._params = walker.params
         self._feasibility_asked = feasibility
         self._sent = 0  # log rows sent to the recorder
-        self._checker = None
-        self._recorder = None
-        plots = plots and out is not None
-        if feasibility or plots:
-            self._checker = _Helper(ctx, _checker_main, (params, feasibility, out, plots))
-        if replay_file is not None and out is not None:
-            self._recorder = _Helper(ctx, _recorder_main,
-                                     (tuple(walker.footsteps), walker.snapshot(),
-                                      walker.robot.na, out / replay_file))
-        self._plots = plots
+        self._checker: _Helper | None = None
+        self._recorder: _Helper | None = None
+        self._plots = plots and out is not None
+        self._out = out
+        self._replay_path = out / replay_file if replay_file is not None and out is not None \
+            else None
+        self._start = (tuple(walker.footsteps), walker.snapshot(), walker.robot.na)
+        self.beside_walk = (cpus if cpus is not None else available_cpus()) > 1
+        if self.beside_walk:
+            self._start_helpers()
+
+    def _start_helpers(self) -> None:
+        if self._checker is not None or self._recorder is not None:
+            return  # started already
+        ctx = _context()
+        if self._feasibility_asked or self._plots:
+            self._checker = _Helper(ctx, _checker_main, (self._params, self._feasibility_asked,
+                                                         self._out, self._plots))
+        if self._replay_path is not None:
+            self._recorder = _Helper(ctx, _recorder_main, (*self._start, self._replay_path))
         # A forked child flushes what it inherited in the streams' buffers: empty them.
         sys.stdout.flush()
         sys.stderr.flush()
@@ -223,7 +244,9 @@ class Helpers:
                 helper.process.start()
 
     def send_log(self, walker: Walker) -> None:
-        """Send the recorder the log rows it has not had (Walker.run's `each_phase`)."""
+        """Send the recorder the log rows it has not had (Walker.run's `each_phase`);
+        nothing while the helpers wait for the walk to end (one CPU): `finish` sends the
+        whole log then."""
         if self._recorder is not None:
             n = len(walker.log)
             self._recorder.inbox.put(("log", *walker.log.raw(self._sent, n)))
@@ -234,6 +257,7 @@ class Helpers:
         when the checker could not give one; None when no check was asked for."""
         if not self._feasibility_asked:
             return None
+        self._start_helpers()
         message = self._checker.receive("feasibility") if self._checker else None
         report = message[1] if message else None
         if report is None:
@@ -245,6 +269,7 @@ class Helpers:
 
     def finish(self, walker: Walker) -> None:
         """Send the helpers what they draw from the whole walk."""
+        self._start_helpers()
         if self._recorder is not None:
             self._recorder.inbox.put(("end", *walker.log.raw(self._sent, len(walker.log)),
                                       walker.snapshot()))

@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from walking.presets import PRESETS  # noqa: E402
 from walking.report import compute_metrics  # noqa: E402
-from walking.trajectories import mid_walk_swing  # noqa: E402
+from walking.swing import make_swing_planner, mid_walk_swing  # noqa: E402
 from walking.walker import Walker  # noqa: E402
 
 RULES = ("finite-difference", "continuous-acceleration")
@@ -26,8 +26,7 @@ RULES = ("finite-difference", "continuous-acceleration")
 
 def peak_planned_acceleration(params, rule: str) -> float:
     """Peak |acceleration| of one full swing (2 x step_length) [m/s^2]."""
-    _, _, _, acceleration = mid_walk_swing(params.step_length, params.spread,
-                                           params.swing_height, params.t_ssp, rule, 201)
+    _, _, _, acceleration = mid_walk_swing(params, make_swing_planner(rule), 201)
     return float(np.linalg.norm(acceleration, axis=1).max())
 
 

@@ -29,8 +29,8 @@ from walking.com_planners import (  # noqa: E402
 from walking.feasibility import nominal_plan  # noqa: E402
 from walking.fsm import Phase  # noqa: E402
 from walking.presets import PRESETS  # noqa: E402
+from walking.references import Reference  # noqa: E402
 from walking.report import compute_metrics  # noqa: E402
-from walking.trajectories import Reference  # noqa: E402
 from walking.walker import Walker  # noqa: E402
 
 

@@ -431,7 +431,7 @@ def test_server_process_loads_neither_dart_nor_the_kernels():
     """The app's server process draws snapshots only; DART and numba (about 150 MB) belong
     to the sim process (README, Performance: the app's memory)."""
     code = ("import sys, app.__main__, app.server, view.scene, app.runner; "
-            "print(sorted(m for m in ('dartpy', 'numba', 'walking.walker', 'walking.kernels') "
+            "print(sorted(m for m in ('dartpy', 'numba', 'walking.walker', 'walking.jit') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=60, check=True, cwd=pathlib.Path(__file__).parent.parent)

@@ -222,6 +222,43 @@ def test_spawned_helpers_write_everything(tmp_path, monkeypatch, capsys):
         assert (out / name).stat().st_size > 10_000, name
 
 
+@pytest.mark.timeout(180)
+def test_on_one_cpu_the_extras_come_after_the_walk(tmp_path, monkeypatch, capsys):
+    """With one CPU to run on (os.sched_getaffinity), the helpers start only once the walk
+    is over (beside it they would take their share of its core), and every file is still
+    written, the replay from the whole log at once."""
+    import json
+    import time
+
+    from cli import helpers
+    from walking.walker import Walker
+
+    events: dict[str, float] = {}
+    run, start = Walker.run, helpers.Helpers._start_helpers
+
+    def timed_run(self, *args, **kwargs):
+        run(self, *args, **kwargs)
+        events["walk ended"] = time.perf_counter()
+
+    def timed_start(self):
+        events.setdefault("helpers started", time.perf_counter())
+        start(self)
+
+    monkeypatch.setattr(helpers, "available_cpus", lambda: 1)
+    monkeypatch.setattr(Walker, "run", timed_run)
+    monkeypatch.setattr(helpers.Helpers, "_start_helpers", timed_start)
+    out = tmp_path / "run"
+    code = main(["--preset", "classroom", "--distance", "0.1", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == EXIT_CODES["walked"], captured.err
+    assert "warning" not in captured.err, captured.err
+    assert events["helpers started"] > events["walk ended"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["feasibility"] is not None
+    for name in ("replay.html", "com.png", "swing_continuous-acceleration.png"):
+        assert (out / name).stat().st_size > 10_000, name
+
+
 def _children(pid: int) -> list[str]:
     """The processes whose parent is `pid` (from /proc: no pgrep needed)."""
     from pathlib import Path

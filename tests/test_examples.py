@@ -63,3 +63,17 @@ def test_custom_planner_walks_on_quintics():
     jumps = [float(x) for x in re.findall(r"acceleration jump in 2 ms: ([0-9.]+)", res.stdout)]
     assert len(jumps) == 2 and res.stdout.count("walked") == 2
     assert jumps[1] < 0.1 * jumps[0]  # the quintic's plan does not jump where phases meet
+
+
+def test_custom_swing_rule_lifts_before_it_steps():
+    """A student's swing rule (walking.swing.SwingPlanner) walks through the Walker, and
+    lifting first moves the foot forward less while it is close to the ground."""
+    import re
+
+    res = run(EXAMPLES / "custom_swing.py", "--distance", "0.1")
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert res.stdout.count("walked") == 2
+    travel = [float(x) for x in re.findall(r"of the ground ([0-9.]+) mm", res.stdout)]
+    errors = [float(x) for x in re.findall(r"RMS error ([0-9.]+) mm", res.stdout)]
+    assert len(travel) == 2 and travel[1] < travel[0]
+    assert max(errors) < 5.0

@@ -77,7 +77,7 @@ def test_damped_dynamics_are_darts(robot, where, damping):
         for _ in range(50):
             walker.tick()
         sim = walker.sim
-        tau = walker._last_solution.tau_nm + tau
+        tau = walker.last_solution.tau_nm + tau
     q0, v0, a_dart, points, forces = _dart_step(sim, tau)
     assert (len(points) > 0) == (where == "standing")
     model, data = robot.model, robot.model.createData()

@@ -1,17 +1,21 @@
-"""The compiled kernels (walking.kernels) compute what the readable numpy definitions do."""
+"""The compiled kernels (walking.jit's, beside their concepts) compute what the readable
+numpy definitions do."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from tests.conftest import random_state
-from walking import kernels
 from walking import model as M
+from walking import qp_kernels
 from walking.contacts import contact_points_local, pyramid_mu
-from walking.kinematics import Kinematics
+from walking.kinematics import Kinematics, contact_jacobian, symmetrize_upper
 from walking.presets import PRESETS
 from walking.qp import WholeBodyQP
-from walking.walker import TOUCHDOWN_DESCENT_M_S, Walker
+from walking.references import FOOT_ROW, TOUCHDOWN_DESCENT_M_S
+from walking.splines import hermite_evaluate, hermite_samples
+from walking.tasks import log3
+from walking.walker import Walker
 
 
 def random_rotation(rng, angle_rad):
@@ -24,7 +28,7 @@ def random_rotation(rng, angle_rad):
 def test_log3_matches_pinocchio(rng, angle_rad):
     for _ in range(20):
         R = random_rotation(rng, angle_rad)
-        got = kernels.log3(R)
+        got = log3(R)
         assert np.linalg.norm(got) <= np.pi + 1e-12
         # Both are rotation vectors of R (at pi, w and -w are the same rotation).
         assert np.allclose(pin.exp3(got), R, atol=1e-9)
@@ -40,7 +44,7 @@ def test_contact_jacobian_by_finite_differences(robot, rng):
     kin.update(q, v)
     frames = [robot.foot_frame_id[s] for s in M.SIDES]
     out = np.zeros((3 * len(pts) * 2, robot.nv))
-    kernels.contact_jacobian(np.array([kin.jacobian(f) for f in frames]),
+    contact_jacobian(np.array([kin.jacobian(f) for f in frames]),
                              np.array([kin.rotation(f) for f in frames]), pts, out)
     h = 1e-6
     k_plus, k_minus = Kinematics(robot), Kinematics(robot)
@@ -61,7 +65,7 @@ def walker_mid_walk(preset, ticks):
 @pytest.mark.parametrize("sides", [("left", "right"), ("left",), ("right",)])
 def test_reduced_qp_kernel_matches_numpy(robot, rng, sides):
     w = walker_mid_walk("classroom", 700)
-    com_ref, foot_refs = w._references()
+    com_ref, foot_refs = w.references_now()
     stack = w.task_stack(com_ref, foot_refs)
     qp = WholeBodyQP(robot, sides)
     p = w.params
@@ -92,7 +96,7 @@ def test_reduced_qp_kernel_matches_numpy(robot, rng, sides):
 def test_symmetrize_upper(rng):
     A = rng.normal(size=(7, 7))
     expected = np.triu(A) + np.triu(A, 1).T
-    kernels.symmetrize_upper(A)
+    symmetrize_upper(A)
     assert np.array_equal(A, expected)
 
 
@@ -100,7 +104,7 @@ def test_hermite_kernel_matches_basis(rng):
     control = rng.normal(size=(4, 3))
     T = 0.37
     for t in (-0.1, 0.0, 0.1, 0.2, T, 0.5):
-        got = kernels.hermite_evaluate(control, T, t)
+        got = hermite_evaluate(control, T, t)
         if t < 0 or t > T:
             assert np.array_equal(got[0], control[0 if t < 0 else 2])
             assert not got[1:].any()
@@ -114,8 +118,8 @@ def test_hermite_kernel_matches_basis(rng):
         expected = basis @ control * np.array([[1.0], [1 / T], [1 / T**2]])
         assert np.allclose(got, expected, atol=1e-12)
     ts = np.linspace(-0.1, 0.5, 13)
-    assert np.allclose(kernels.hermite_samples(control, T, ts),
-                       [kernels.hermite_evaluate(control, T, t) for t in ts])
+    assert np.allclose(hermite_samples(control, T, ts),
+                       [hermite_evaluate(control, T, t) for t in ts])
 
 
 def test_foot_vertical_forces_match_foot_contacts():
@@ -190,17 +194,26 @@ def test_contact_jacobian_same_with_or_without_tracked_frames(robot, rng):
                            atol=1e-12)
 
 
-def test_reference_rows_match_references():
-    """The walker's per-tick references (kernels.walking_references) are _references'
-    numbers exactly, in every phase kind and while a swing waits for touchdown."""
+def test_reference_rows_are_the_plans_at_the_phase_time():
+    """The walker's per-tick references (walking.references.walking_references, read from
+    each phase's samples) are its plans evaluated at the phase time, in every phase kind,
+    and the swing foot's descends while it waits for touchdown."""
     w = Walker(PRESETS["classroom"], log=False)
     kinds = set()
 
     def check():
-        com_ref, foot_refs = w._references()
-        rows = w._fill_reference_rows()
-        expected = np.vstack([com_ref, foot_refs["left"], foot_refs["right"]])
-        assert np.array_equal(rows, expected), (w.spec.phase, w.phase_time)
+        rows = w.references.fill(w.phase_time)
+        plan = w.phase_plan
+        if w.phase_time >= plan.spec.duration_s:
+            return  # a phase is over at its duration (the next tick starts the next one)
+        np.testing.assert_allclose(rows[0:3], np.array(plan.com.evaluate(w.phase_time)),
+                                   atol=1e-9, err_msg=f"{w.spec.phase} {w.phase_time}")
+        side = plan.spec.phase.swing_side
+        if side is not None:
+            row = FOOT_ROW[side]
+            np.testing.assert_allclose(rows[row:row + 3],
+                                       np.array(plan.swing.evaluate(w.phase_time)),
+                                       atol=1e-9, err_msg=f"{w.spec.phase} {w.phase_time}")
 
     for _ in range(2600):  # stand, DSPs and both swings
         w.tick()
@@ -209,12 +222,17 @@ def test_reference_rows_match_references():
     assert {"stand", "dsp", "ssp_left", "ssp_right"} <= kinds
     while w.spec.phase.swing_side is None:
         w.tick()
-    for t in (0.0, 0.5 * w.spec.duration_s, w.spec.duration_s, w.spec.duration_s + 0.03):
-        w.phase_time = t  # the last one: overdue, descending toward touchdown
+    for t in (0.0, 0.5 * w.spec.duration_s, w.spec.duration_s - 0.001):
+        w.phase_time = t
         check()
-    velocity_row = (3 if w.spec.phase.swing_side == "left" else 6) + 1
-    assert np.array_equal(w._fill_reference_rows()[velocity_row],
-                          [0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
+    end = np.array(w.phase_plan.swing.evaluate(w.spec.duration_s).position)
+    w.phase_time = w.spec.duration_s + 0.03  # overdue, descending toward touchdown
+    row = FOOT_ROW[w.spec.phase.swing_side]
+    rows = w.references.fill(w.phase_time)
+    np.testing.assert_allclose(rows[row], end - [0.0, 0.0, 0.03 * TOUCHDOWN_DESCENT_M_S],
+                               atol=1e-12)
+    assert np.array_equal(rows[row + 1], [0.0, 0.0, -TOUCHDOWN_DESCENT_M_S])
+    assert np.array_equal(rows[row + 2], [0.0, 0.0, 0.0])
 
 
 def test_qp_subproblem_and_expansion_match_numpy(rng):
@@ -225,7 +243,7 @@ def test_qp_subproblem_and_expansion_match_numpy(rng):
     rows = np.array([1, 2, 7, 8])
     out = [np.zeros((8, 8)), np.zeros(8), np.zeros((n_eq, 8)), np.zeros((4, 8)),
            np.zeros(4), np.zeros(4)]
-    kernels.qp_subproblem(H, g, A, C, lower, upper, variables, rows, *out)
+    qp_kernels.qp_subproblem(H, g, A, C, lower, upper, variables, rows, *out)
     expected = [H[np.ix_(variables, variables)], g[variables], A[:, variables],
                 C[np.ix_(rows, variables)], lower[rows], upper[rows]]
     for got, want in zip(out, expected, strict=True):
@@ -233,7 +251,7 @@ def test_qp_subproblem_and_expansion_match_numpy(rng):
     x_sub = rng.normal(size=8)
     x_sub[-1] = 0.5  # point 1's f_z (x[10])
     x = np.full(n, 9.0)
-    total = kernels.expand_solution(x_sub, variables, x)
+    total = qp_kernels.expand_solution(x_sub, variables, x)
     want = np.zeros(n)
     want[variables] = x_sub
     assert np.array_equal(x, want) and total == pytest.approx(x_sub.sum())
@@ -245,7 +263,7 @@ def test_points_to_keep_holds_rejoined_points_in():
     held_in, keep = np.array([0, 2]), np.zeros(2, dtype=bool)
     seen = []
     for _ in range(3):
-        kernels.points_to_keep(x, 3, 1e-3, held_in, keep)
+        qp_kernels.points_to_keep(x, 3, 1e-3, held_in, keep)
         seen.append((held_in.tolist(), keep.tolist()))
     assert seen == [([0, 1], [True, True]), ([0, 0], [True, True]),
                     ([0, 0], [True, False])]
@@ -267,7 +285,7 @@ def test_unloaded_point_check_matches_numpy(rng):
         x[first_force + 3 * unloaded[:, None] + np.arange(3)] = 0.0
         loaded = np.zeros(3, dtype=bool)
         held_in = np.zeros(3, dtype=np.int64)
-        count = kernels.unloaded_points_violating(H, g, A, C, x, y, z_sub, rows, first_force,
+        count = qp_kernels.unloaded_points_violating(H, g, A, C, x, y, z_sub, rows, first_force,
                                                   unloaded, rays, 1e-6, loaded, held_in, 5)
         z = np.zeros(10)
         z[rows] = z_sub

@@ -3,9 +3,8 @@ import pinocchio as pin
 import pytest
 
 from tests.conftest import random_state
-from walking import kernels
 from walking import model as M
-from walking.sim import DartSim
+from walking.sim import DartSim, dart_to_pinocchio_state
 
 
 def test_model_sizes(robot):
@@ -23,7 +22,7 @@ def test_state_round_trips(robot, rng):
             axis = rng.normal(size=3)
             q[3:7] = pin.Quaternion(pin.exp3(angle * axis / np.linalg.norm(axis))).coeffs()
         R = M.base_rotation_from_q_pin(q)
-        q_back, v_back = kernels.dart_to_pinocchio_state(M.q_pin_to_dart(q),
+        q_back, v_back = dart_to_pinocchio_state(M.q_pin_to_dart(q),
                                                          M.v_pin_to_dart(v, R))
         # q and -q are the same rotation
         assert np.allclose(pin.difference(robot.model, q, q_back), 0, atol=1e-10)

@@ -98,7 +98,7 @@ def test_active_constraint_counts_match_the_solver(walking_now):
     ticks = exact = nonzero = 0
     for _ in range(200):
         w.tick()
-        qp = w._qp_now
+        qp = w.qp_now
         counts = w.snapshot().qp.active
         assert counts == _counts_from_the_solvers_result(qp)
         whole = WholeBodyQP(w.robot, qp.contact_sides, drop_unloaded_points=False)

@@ -143,7 +143,7 @@ def test_unloaded_points_left_out_give_the_whole_qps_solution():
         w.tick()
         if tick % 50:
             continue
-        tasks = w.task_stack(*w._references())
+        tasks = w.task_stack(*w.references_now())
         sides = w.spec.phase.support_sides
         exact_qp = WholeBodyQP(w.robot, sides, drop_unloaded_points=False)
         exact_qp._qp.settings.eps_abs = 1e-10

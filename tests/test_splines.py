@@ -34,13 +34,13 @@ def test_rejects_nonpositive_duration():
 
 
 def test_vectorized_positions_match_evaluate(rng):
-    from walking.trajectories import swing_trajectory
+    from walking.swing import midpoint_hermite
 
     s = CubicHermite(*(rng.normal(size=3) for _ in range(4)), 0.7)
     ts = np.linspace(-0.1, 0.8, 37)
     expected = np.array([s.evaluate(min(max(t, 0.0), 0.7))[0] for t in ts])
     assert np.allclose(s.positions(ts), expected)
-    swing = swing_trajectory(np.zeros(3), np.array([0.1, 0.0, 0.0]), 0.05, 0.4,
+    swing = midpoint_hermite(np.zeros(3), np.array([0.1, 0.0, 0.0]), 0.05, 0.4,
                              "continuous-acceleration")
     ts = np.linspace(0.0, 0.4, 41)
     assert np.allclose(swing.positions(ts), [swing.evaluate(t).position for t in ts])

@@ -77,7 +77,7 @@ def test_each_walking_task_asks_for_its_pd_acceleration(ticks):
         w.tick()
     robot, kin = w.robot, w.kin
     q, v = kin.q.copy(), kin.v.copy()
-    com_ref, foot_refs = w._references()
+    com_ref, foot_refs = w.references_now()
     stack = w.task_stack(com_ref, foot_refs)
     p = w.params
     h = H_PATH_S
@@ -113,8 +113,8 @@ def test_each_walking_task_asks_for_its_pd_acceleration(ticks):
             R = [k.rotation(fid) for k in (k_m2, k_m1, k_0, k_p1, k_p2)]
             omega = [pin.log3(R[i + 1] @ R[i - 1].T) / (2 * h) for i in (1, 2, 3)]
             alpha = (omega[2] - omega[0]) / (2 * h)
-            R_des = w._rotations_desired[index]
-            omega_ref, alpha_ref = w._angular_rows[index]
+            R_des = w.references.rotations[index]
+            omega_ref, alpha_ref = w.references.angular[index]
             error = pin.log3(R_des @ R[2].T)
             expected = alpha_ref + kp_rot * error + kd_rot * (omega_ref - omega[1])
             assert np.allclose(alpha, expected, rtol=1e-4, atol=1e-3 * (1 + np.abs(
@@ -174,12 +174,12 @@ def walker_tasks():
 def test_a_wrong_task_gets_one_clear_line(walker_tasks, rows, message):
     w = walker_tasks
     w.extra_tasks = (_Rows(rows),)
-    w._extra_rows = (0,)
+    w.extra_rows = (0,)
     try:
         with pytest.raises(TaskError) as err:
             w.tick()
     finally:
-        w.extra_tasks, w._extra_rows = (), ()
+        w.extra_tasks, w.extra_rows = (), ()
     text = str(err.value)
     assert message in text and "'mine'" in text and "\n" not in text
 
@@ -206,15 +206,15 @@ def test_an_extra_task_enters_the_qp_and_its_residual_is_reported(walker_tasks):
     J = np.zeros((1, w.robot.nv))
     J[0, 6 + j] = 1.0
     w.tick()
-    without = w._last_solution.dv[6 + j]
+    without = w.last_solution.dv[6 + j]
     w.reset()
-    w.extra_tasks, w._extra_rows = (_Rows(TaskRows(J, np.array([100.0]), 10.0), "push"),), (0,)
+    w.extra_tasks, w.extra_rows = (_Rows(TaskRows(J, np.array([100.0]), 10.0), "push"),), (0,)
     try:
         w.tick()
-        with_task = w._last_solution.dv[6 + j]
+        with_task = w.last_solution.dv[6 + j]
         residuals = w.snapshot().qp.residuals
     finally:
-        w.extra_tasks, w._extra_rows = (), ()
+        w.extra_tasks, w.extra_rows = (), ()
         w.reset()
     assert abs(without) < 5.0 and with_task > 50.0
     assert "push" in residuals and residuals["push"] == pytest.approx(

@@ -4,10 +4,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import walking.outcome
 import walking.walker
 from walking.errors import QPError
+from walking.outcome import NON_FOOT_CHECK_EVERY_TICKS
 from walking.presets import PRESETS
-from walking.walker import NON_FOOT_CHECK_EVERY_TICKS, QP_HOLD_MAX_TICKS, Walker
+from walking.walker import QP_HOLD_MAX_TICKS, Walker
 
 # Each test runs at most a few seconds of simulation; a broken fall detector or a stuck
 # loop fails on this limit instead of running on.
@@ -36,7 +38,7 @@ def test_qp_failure_holds_last_command_then_stops(walker, monkeypatch):
     walker.reset()
     for _ in range(50):
         walker.tick()
-    good_tau = walker._last_solution.tau_nm.copy()
+    good_tau = walker.last_solution.tau_nm.copy()
     applied = []
     original_step = walker.sim.step
 
@@ -124,8 +126,8 @@ def test_reset_forgets_the_previous_contacts(walker):
 
 @pytest.mark.parametrize("fault", ["height", "tilt", "body"])
 def test_each_fall_test_triggers(walker, monkeypatch, fault):
-    """Each of _check_fall's tests ends the walk from tick() (the tilt's acos runs only
-    when the pelvis is not clearly upright)."""
+    """Each of the fall detector's tests (walking.outcome) ends the walk from tick() (the
+    tilt's acos runs only when the pelvis is not clearly upright)."""
     walker.reset()
     walker.tick()
     q = walker.sim.skel.getPositions()  # DART: [rotation vector, position, joints]
@@ -137,7 +139,8 @@ def test_each_fall_test_triggers(walker, monkeypatch, fault):
         q[5] += 0.5
     else:
         # A foot counted as a non-foot body: it is at the ground, the body test's case.
-        monkeypatch.setattr(walker, "_non_foot_frames", [walker.robot.foot_frame_id["left"]])
+        monkeypatch.setattr(walker.falls, "non_foot_frame_ids",
+                            [walker.robot.foot_frame_id["left"]])
     walker.sim.skel.setPositions(q)
     assert not walker.fell
     for _ in range(NON_FOOT_CHECK_EVERY_TICKS + 1):
@@ -153,7 +156,7 @@ def test_steps_count_at_touchdown_only(monkeypatch):
     """A swing counts as a step only when DART reports the foot on the ground: with a
     touchdown threshold no foot can reach, every swing times out in the air and is
     counted as a missed touchdown, none as a step."""
-    monkeypatch.setattr(walking.walker, "TOUCHDOWN_FORCE_N", 1e9)
+    monkeypatch.setattr(walking.outcome, "TOUCHDOWN_FORCE_N", 1e9)
     w = Walker(PRESETS["classroom"].replace(distance=0.1))
     w.run()
     planned = sum(1 for s in w.schedule if s.phase.swing_side)

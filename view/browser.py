@@ -4,10 +4,12 @@ this machine cannot reach)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 CHROMIUM_FLAGS = [
     "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
     "--no-first-run",
 ]
-VIEWPORT = {"width": 1400, "height": 900}
+VIEWPORT: Any = {"width": 1400, "height": 900}  # playwright's ViewportSize
 PAGE_TIMEOUT_MS = 60_000

@@ -122,7 +122,7 @@ def _load_meshes(model: pin.Model, path: str
 def _load_mesh(geometry: pin.GeometryObject) -> LinkMesh:
     import trimesh  # 0.5 s to import: only when the meshes are not in the cache
 
-    loaded = trimesh.load(geometry.meshPath, force="mesh")
+    loaded: trimesh.Trimesh = trimesh.load(geometry.meshPath, force="mesh")  # type: ignore[assignment]
     vertices = (np.asarray(loaded.vertices) @ ROTATION_Y_UP_TO_Z_UP.T) \
         * np.asarray(geometry.meshScale)
     color = JOINT_COLOR_RGB if len(vertices) <= SMALL_PART_MAX_VERTICES else SHELL_COLOR_RGB

@@ -147,7 +147,7 @@ def friction_cone_segments(apexes_world_m: np.ndarray, mu_tilde: float,
     """Line segments of one linearized friction pyramid per apex: 4 edges and the 4
     sides of the rim at `height_m` (CONE_SEGMENTS per apex), (CONE_SEGMENTS k, 2, 3)."""
     edges = cone_edges_world(mu_tilde, height_m)  # (4, 3), opening along +z
-    segments = []
+    segments: list[np.ndarray] = []
     for apex in apexes_world_m:
         rim = apex + edges
         segments.extend(np.stack([np.broadcast_to(apex, rim.shape), rim], axis=1))

@@ -36,17 +36,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
-from walking import kernels
 from walking.errors import ParameterError
 from walking.footsteps import lateral_sign, left_normal
 from walking.fsm import Phase, PhaseSpec
+from walking.jit import compiled
 from walking.params import COM_PLANNERS, GRAVITY_M_S2, WalkParams
-from walking.splines import CubicHermite
-from walking.trajectories import Reference
+from walking.references import Reference, Trajectory
+from walking.splines import CubicHermite, hermite_samples
 
 PREVIEW_DT_S = 0.005  # the preview controller's sample period [s] (Kajita et al. used 5 ms)
 PREVIEW_ZMP_WEIGHT = 1.0  # Qe
@@ -54,7 +53,7 @@ PREVIEW_JERK_WEIGHT = 1e-6  # R [1/(m/s^3)^2, relative to Qe]
 RICCATI_TOLERANCE = 1e-12  # relative change of P at which the Riccati iteration stops
 RICCATI_MAX_ITERATIONS = 100_000
 # How long past its nominal end a phase's plan reaches (a swing may wait for touchdown up
-# to walking.walker.TOUCHDOWN_WAIT_MAX_S); beyond it the plan holds.
+# to walking.outcome.TOUCHDOWN_WAIT_MAX_S); beyond it the plan holds.
 PLAN_OVERRUN_S = 0.2
 # The final stand's plan: long enough for the pendulum to come to rest [s].
 FINAL_STAND_PLAN_S = 2.0
@@ -62,24 +61,9 @@ FINAL_STAND_PLAN_S = 2.0
 GHOST_AHEAD_S = 1.5
 
 
-class CoMTrajectory(Protocol):
-    """A phase's CoM plan (world frame, SI)."""
-
-    @property
-    def duration_s(self) -> float: ...
-
-    def evaluate(self, t: float) -> Reference:
-        """Position, velocity, acceleration at phase time t (held beyond the end)."""
-        ...
-
-    def positions(self, ts: np.ndarray) -> np.ndarray:
-        """Positions at many times (len(ts), 3), for drawing."""
-        ...
-
-    def samples(self, dt_s: float) -> np.ndarray:
-        """(n, 3, 3): position, velocity, acceleration at t = k dt_s for k = 0..n-1, the
-        last sample at or past the plan's end (what the control loop indexes)."""
-        ...
+# A phase's CoM plan (world frame, SI): any walking.references.Trajectory, whose
+# duration_s and evaluate(t) are all the walker needs.
+CoMTrajectory = Trajectory
 
 
 @dataclass(frozen=True)
@@ -124,7 +108,7 @@ def _hold_state(previous: CoMTrajectory | None, elapsed_s: float, com_now: np.nd
 
 
 # ---------------------------------------------------------------------------- Hermite
-class HermiteCoM:
+class HermiteCoM(Trajectory):
     """A CubicHermite as a CoMTrajectory."""
 
     def __init__(self, spline: CubicHermite) -> None:
@@ -135,14 +119,15 @@ class HermiteCoM:
         return self.spline.duration_s
 
     def evaluate(self, t: float) -> Reference:
-        return Reference(*self.spline.evaluate(min(t, self.spline.duration_s)))
+        """The spline at t; beyond its end it holds, at rest (as its samples do)."""
+        return Reference(*self.spline.evaluate(t))
 
     def positions(self, ts: np.ndarray) -> np.ndarray:
         return self.spline.positions(ts)
 
     def samples(self, dt_s: float) -> np.ndarray:
         n = int(round(self.spline.duration_s / dt_s)) + 1
-        return kernels.hermite_samples(self.spline.control, self.spline.duration_s,
+        return hermite_samples(self.spline.control, self.spline.duration_s,
                                        dt_s * np.arange(n))
 
 
@@ -308,7 +293,7 @@ def zmp_reference(ctx: PlanContext, dt_s: float, length_s: float) -> np.ndarray:
     return out
 
 
-class PreviewCoM:
+class PreviewCoM(Trajectory):
     """A preview-control plan as a CoMTrajectory: the cart-table state at PREVIEW_DT_S
     knots and the constant jerk of each interval."""
 
@@ -382,7 +367,7 @@ class ZMPPreviewPlanner(CoMPlanner):
         if p.preview_feedback:  # from where the CoM is, at the speed it has
             start = Reference(ctx.com_world_m, ctx.com_velocity_m_s, start.acceleration)
         x0 = np.array([start.position[:2], start.velocity[:2], start.acceleration[:2]])
-        states, jerks = kernels.preview_rollout(gains.A, gains.B, gains.K,
+        states, jerks = preview_rollout(gains.A, gains.B, gains.K,
                                                 gains.preview, ref, x0, n_plan)
         plan = PreviewCoM(states, jerks, dt, duration, h)
         ahead = np.arange(0.0, min(GHOST_AHEAD_S, plan_s), dt * 4)
@@ -402,3 +387,40 @@ def make_planner(name: str) -> CoMPlanner:
     if name == "zmp-preview":
         return ZMPPreviewPlanner()
     raise ParameterError(f"CoM planner {name!r}: expected one of {list(COM_PLANNERS)}")
+
+
+# ---------------------------------------------------------------------------- compiled
+@compiled
+def preview_rollout(A: np.ndarray, B: np.ndarray, K: np.ndarray, preview: np.ndarray,
+                    zmp_ref: np.ndarray, x0: np.ndarray, n: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """n steps of the ZMP preview controller (walking.com_planners) from x0, both
+    horizontal axes at once.
+
+    u[k] = -K x[k] + sum_{j=1..N} preview[j-1] zmp_ref[k+j];  x[k+1] = A x[k] + B u[k].
+
+    Args:
+        A (3, 3), B (3,), K (3,): the cart-table model and its state feedback.
+        preview (N,): the preview gains f_1..f_N.
+        zmp_ref (>= n + N + 1, 2): the reference, one row per sample from now.
+        x0 (3, 2): rows c, c', c'' of the x and y axes.
+
+    Returns:
+        states (n + 1, 3, 2) and jerks (n, 2).
+    """
+    N = preview.shape[0]
+    states = np.empty((n + 1, 3, 2))
+    jerks = np.empty((n, 2))
+    states[0] = x0
+    for k in range(n):
+        for axis in range(2):
+            w = 0.0
+            for j in range(N):
+                w += preview[j] * zmp_ref[k + 1 + j, axis]
+            x = states[k, :, axis]
+            u = w - (K[0] * x[0] + K[1] * x[1] + K[2] * x[2])
+            jerks[k, axis] = u
+            for r in range(3):
+                states[k + 1, r, axis] = (A[r, 0] * x[0] + A[r, 1] * x[1] + A[r, 2] * x[2]
+                                          + B[r] * u)
+    return states, jerks

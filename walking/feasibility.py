@@ -31,13 +31,13 @@ import numpy as np
 import pinocchio as pin
 
 from walking import model as M
-from walking.com_planners import CoMPlanner, CoMTrajectory, PlanContext, make_planner
+from walking.com_planners import CoMPlanner, CoMTrajectory, make_planner
 from walking.contacts import pyramid_mu
-from walking.footsteps import generate_footsteps, initial_feet, yaw_rotation
-from walking.fsm import INITIAL_STAND_S, Phase, build_schedule
-from walking.params import WalkParams
-from walking.sim import GRAVITY_M_S2
-from walking.trajectories import swing_trajectory, swing_yaw_trajectory
+from walking.footsteps import yaw_rotation
+from walking.fsm import Phase
+from walking.gait_plan import GaitPlan
+from walking.params import GRAVITY_M_S2, WalkParams
+from walking.swing import SwingContext, SwingPlanner, make_swing_planner
 
 SAMPLE_DT_S = 0.002
 IK_ITERATIONS = 30
@@ -130,53 +130,47 @@ class PlanSample(NamedTuple):
     feet_yaw: dict[str, float]  # each foot's heading [rad]
 
 
-def nominal_plan(params: WalkParams, planner: CoMPlanner | None = None) -> list[PlanSample]:
-    """The ideal walk (perfect tracking), sampled every SAMPLE_DT_S: the same footsteps,
-    schedule, CoM planner (`params.com_planner` unless given) and swing trajectories as
-    the walker, with every phase lasting exactly its duration."""
+def nominal_plan(params: WalkParams, planner: CoMPlanner | None = None,
+                 swing_planner: SwingPlanner | None = None) -> list[PlanSample]:
+    """The ideal walk (perfect tracking), sampled every SAMPLE_DT_S: the walker's own gait
+    plan (walking.gait_plan: footsteps, schedule, the CoM planner `params.com_planner`
+    unless given, the swing rule `params.swing_rule` unless given), each phase starting
+    from where the plan's last one ended and lasting exactly its duration."""
     p = params
     planner = planner or make_planner(p.com_planner)
-    feet0 = initial_feet(p.spread)
-    feet = {s: feet0[s].position_world_m.copy() for s in M.SIDES}
-    yaw = {s: 0.0 for s in M.SIDES}
-    steps = generate_footsteps(p.distance, p.step_length, p.spread, turn_rad=p.turn_rad)
-    schedule = tuple(build_schedule(steps, p.t_dsp, p.t_ssp, initial_stand_s=INITIAL_STAND_S))
+    swing_planner = swing_planner or make_swing_planner(p.swing_rule)
+    gait = GaitPlan(p)
     com = np.array([0.0, 0.0, p.com_height])
     velocity = np.zeros(3)
     previous: CoMTrajectory | None = None
     elapsed = 0.0
     t0 = 0.0
     samples = []
-    for index, spec in enumerate(schedule):
+    while True:
+        spec = gait.spec
         duration = spec.duration_s if np.isfinite(spec.duration_s) else FINAL_STAND_S
-        plan = planner.phase_plan(PlanContext(p, schedule, index, com, velocity, dict(feet),
-                                              dict(yaw), previous, elapsed))
+        phase = gait.phase_plan(p, planner, swing_planner, com, velocity, gait.feet_landed,
+                                previous, elapsed)
         swing_side = spec.phase.swing_side
-        swing = swing_yaw = None
-        if swing_side is not None and spec.footstep is not None:
-            swing = swing_trajectory(feet[swing_side], spec.footstep.position_world_m,
-                                     p.swing_height, duration, p.swing_rule)
-            swing_yaw = swing_yaw_trajectory(yaw[swing_side], spec.footstep.yaw_rad, duration)
         n = round(duration / SAMPLE_DT_S)
         for k in range(n):
             t = k * SAMPLE_DT_S
-            c = plan.evaluate(t)
-            foot_pos = {s: feet[s].copy() for s in M.SIDES}
-            foot_yaw = dict(yaw)
-            if swing is not None and swing_side is not None:
-                foot_pos[swing_side] = swing.evaluate(t).position
-                if swing_yaw is not None:
-                    foot_yaw[swing_side] = float(swing_yaw.evaluate(t)[0][0])
-            samples.append(PlanSample(t0 + t, spec.phase, np.array(c), foot_pos, foot_yaw))
+            foot_pos = {s: gait.feet_landed[s].copy() for s in M.SIDES}
+            foot_yaw = dict(gait.feet_yaw)
+            if phase.swing is not None and swing_side is not None:
+                foot_pos[swing_side] = np.asarray(phase.swing.evaluate(t).position, float)
+                if phase.swing_yaw is not None:
+                    foot_yaw[swing_side] = float(phase.swing_yaw.evaluate(t)[0][0])
+            samples.append(PlanSample(t0 + t, spec.phase, np.array(phase.com.evaluate(t)),
+                                      foot_pos, foot_yaw))
         t0 += n * SAMPLE_DT_S
         elapsed = n * SAMPLE_DT_S
-        end = plan.evaluate(elapsed)
+        end = phase.com.evaluate(elapsed)
         com, velocity = end.position.copy(), end.velocity.copy()
-        previous = plan
-        if swing_side is not None and spec.footstep is not None:
-            feet[swing_side] = spec.footstep.position_world_m.copy()
-            yaw[swing_side] = spec.footstep.yaw_rad
-    return samples
+        previous = phase.com
+        if gait.at_end:
+            return samples
+        gait.advance()
 
 
 def _leg_and_base_dofs(robot: M.RobotModel) -> np.ndarray:
@@ -231,10 +225,12 @@ def checked_walk(params: WalkParams, max_steps: int) -> WalkParams:
                           turn_deg=params.turn_deg * distance / params.distance)
 
 
-def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
-                      ) -> FeasibilityReport:
+def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS,
+                      com_planner: CoMPlanner | None = None,
+                      swing_planner: SwingPlanner | None = None) -> FeasibilityReport:
     """Inverse dynamics of `params`' nominal plan over its first `max_steps` steps (then
-    the stop); see the module docstring."""
+    the stop), with the planners the parameters name unless given (a student's); see
+    the module docstring."""
     params = checked_walk(params, max_steps)
     robot = M.load_robot_model()
     model = robot.model
@@ -243,7 +239,7 @@ def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
     pin.framesForwardKinematics(model, data, q)
     R_pelvis = data.oMf[robot.pelvis_frame_id].rotation.copy()
     free = _leg_and_base_dofs(robot)
-    samples = nominal_plan(params)
+    samples = nominal_plan(params, com_planner, swing_planner)
     qs = []
     reach = (0.0, 0)  # the largest IK residual and where
     reached = []  # per sample: the IK reached the planned pose
@@ -359,7 +355,7 @@ def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
         violations.append(Violation(
             "joint torque", tr, "<= 1 x URDF limit", *at(k),
             f"{names[j]} needs {abs(tj):.0f} N m, limit {effort[j]:.0f} N m ({tr:.1f}x)"))
-    swing = swing_alone(params)
+    swing = swing_alone(params, swing_planner)
     if swing is not None and swing.min_vertical_force_n < 0:
         violations.append(Violation(
             "unilateral contact (swing alone)", swing.min_vertical_force_n, ">= 0 N",
@@ -378,7 +374,8 @@ def check_feasibility(params: WalkParams, max_steps: int = FEASIBILITY_MAX_STEPS
         checked_distance_m=params.distance)
 
 
-def swing_alone(params: WalkParams) -> SwingAloneReport | None:
+def swing_alone(params: WalkParams, swing_planner: SwingPlanner | None = None
+                ) -> SwingAloneReport | None:
     """Inverse dynamics of one swing with the floating base (pelvis) and the stance foot
     still; see SwingAloneReport. None when the swing foot is out of reach."""
     robot = M.load_robot_model()
@@ -392,7 +389,8 @@ def swing_alone(params: WalkParams) -> SwingAloneReport | None:
                                  "ankle_roll")])
     p0 = np.array([-params.step_length, -params.spread, 0.0])
     p1 = np.array([params.step_length, -params.spread, 0.0])
-    traj = swing_trajectory(p0, p1, params.swing_height, params.t_ssp, params.swing_rule)
+    planner = swing_planner or make_swing_planner(params.swing_rule)
+    traj = planner.plan(SwingContext(params, p0, p1, params.t_ssp))
     fid = robot.foot_frame_id[swing_side]
     ts = np.arange(0.0, params.t_ssp + 1e-12, SAMPLE_DT_S)
     qs = []

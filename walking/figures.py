@@ -33,13 +33,12 @@ def write_swing_plots(p: WalkParams, out_dir: Path) -> list[Path]:
     both mid-point rules (a full step mid-walk: 2 x step_length forward); they need the
     parameters only, so the CLI draws them while the robot walks."""
     from walking.params import SWING_RULES
-    from walking.trajectories import mid_walk_swing
+    from walking.swing import make_swing_planner, mid_walk_swing
 
     plt = _pyplot()
     written = []
     for rule in SWING_RULES:
-        ts, pos, vel, acc = mid_walk_swing(p.step_length, p.spread, p.swing_height, p.t_ssp,
-                                           rule, SWING_FIGURE_SAMPLES)
+        ts, pos, vel, acc = mid_walk_swing(p, make_swing_planner(rule), SWING_FIGURE_SAMPLES)
         fig = plt.figure(figsize=(13, 4))
         ax = fig.add_subplot(1, 3, 1, projection="3d")
         ax.plot(pos[:, 0], pos[:, 1], pos[:, 2])

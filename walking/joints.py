@@ -40,8 +40,8 @@ contain v' = 0, so lower <= upper always.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from walking.jit import compiled
 from walking.model import NV_BASE
 
 # The deceleration a joint may need to stop at its limit [rad/s^2]. Lower is gentler (a
@@ -52,7 +52,7 @@ JOINT_BRAKE_RAD_S2 = 20.0
 JOINT_LIMIT_TOLERANCE_RAD = 1e-3
 
 
-@njit(cache=True)
+@compiled
 def damped_dynamics(M: np.ndarray, h: np.ndarray, v: np.ndarray, Jc: np.ndarray,
                     damping_nms_rad: float, dt_s: float, M_out: np.ndarray,
                     h_out: np.ndarray, Jc_out: np.ndarray) -> None:
@@ -77,7 +77,7 @@ def damped_dynamics(M: np.ndarray, h: np.ndarray, v: np.ndarray, Jc: np.ndarray,
                 Jc_out[k, i] += dt_s * d * G[i, k]
 
 
-@njit(cache=True)
+@compiled
 def acceleration_bounds(q_a: np.ndarray, v_a: np.ndarray, lower_rad: np.ndarray,
                         upper_rad: np.ndarray, velocity_limit_rad_s: np.ndarray,
                         brake_rad_s2: float, dt_s: float, lower_out: np.ndarray,
@@ -103,3 +103,17 @@ def violation_rad(q_a: np.ndarray, lower_rad: np.ndarray, upper_rad: np.ndarray
     """How far each joint is beyond its range [rad] (0 inside), same shape as q_a."""
     return np.maximum(np.maximum(lower_rad - q_a, q_a - upper_rad), 0.0)
 
+
+# ---------------------------------------------------------------------------- compiled
+@compiled
+def limit_torques(tau_nm: np.ndarray, limit_nm: np.ndarray, clip: bool,
+                  peak_abs_nm: np.ndarray) -> np.ndarray:
+    """The torques to apply: clipped to +-limit_nm when `clip`. |tau| as given (the QP's,
+    before any clipping) is folded into the running peak `peak_abs_nm` (in place), so a
+    controller that asks for more than a joint can give shows in the peak."""
+    out = tau_nm.copy()
+    for i in range(out.shape[0]):
+        peak_abs_nm[i] = max(peak_abs_nm[i], abs(tau_nm[i]))
+        if clip:
+            out[i] = min(max(out[i], -limit_nm[i]), limit_nm[i])
+    return out

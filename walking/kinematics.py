@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from walking import kernels
+from walking.jit import compiled
 from walking.model import RobotModel
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -35,7 +35,7 @@ class Kinematics:
                  ) -> None:
         """Args:
             tracked_frame_ids: frames whose placement, Jacobian and drift every update
-                computes at once (kernels.frame_jacobians_and_drifts); by default
+                computes at once (frame_jacobians_and_drifts); by default
                 `walking_frame_ids`, the frames of the walking tasks.
                 Other frames are computed on request.
         """
@@ -84,7 +84,7 @@ class Kinematics:
         model, data = self.model, self.data
         self.q, self.v = q, v
         pin.computeAllTerms(model, data, q, v)
-        kernels.symmetrize_upper(self.M)  # crba fills the upper triangle only
+        symmetrize_upper(self.M)  # crba fills the upper triangle only
         # computeAllTerms' forward pass leaves the body accelerations at dv = 0 in data.a;
         # the CoM's drift follows from them without another pass.
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
@@ -96,8 +96,8 @@ class Kinematics:
         placements = self.frame_placements
         for i, fid in enumerate(self.tracked_frame_ids):
             placements[i] = pin.updateFramePlacement(model, data, fid).homogeneous
-        kernels.frame_jacobians_and_drifts(data.J, data.dJ, v, placements, self._supports,
-                                           self.frame_jacobians, self.frame_drifts)
+        frame_jacobians_and_drifts(data.J, data.dJ, v, placements, self._supports,
+                                   self.frame_jacobians, self.frame_drifts)
 
     # --- frames (each quantity computed once per update) ---
     def _homogeneous(self, frame_id: int) -> np.ndarray:
@@ -168,3 +168,89 @@ class Kinematics:
     def points_world(self, frame_id: int, points_local_m: np.ndarray) -> np.ndarray:
         T = self._homogeneous(frame_id)
         return points_local_m @ T[:3, :3].T + T[:3, 3]
+
+
+# ---------------------------------------------------------------------------- compiled
+@compiled
+def symmetrize_upper(M: np.ndarray) -> None:
+    """Copy the upper triangle of a square matrix onto its lower one, in place."""
+    n = M.shape[0]
+    for i in range(n):
+        for j in range(i):
+            M[i, j] = M[j, i]
+
+
+@compiled
+def frame_jacobians_and_drifts(J_world: np.ndarray, dJ_world: np.ndarray, v: np.ndarray,
+                               placements: np.ndarray, supports: np.ndarray,
+                               J_out: np.ndarray, drift_out: np.ndarray) -> None:
+    """LOCAL_WORLD_ALIGNED Jacobians and drifts of frames, from the world-frame joint
+    Jacobian and its time derivative (Pinocchio's data.J and data.dJ).
+
+    A frame at world position p on a body whose ancestors move dofs `supports` (a 0/1
+    mask): with the body's world twist V = (v_O, omega) = J v at the world origin,
+    v_p = v_O + omega x p, so J_p = J_lin + J_ang x p (column by column) and, at dv = 0,
+    a_p = dJ_lin v + (dJ_ang v) x p + omega x v_p; the angular rows are J_ang, dJ_ang v.
+
+    Args:
+        placements: (F, 4, 4) world placements of the frames.
+        supports: (F, nv) 1 where the frame's ancestors have the dof.
+        J_out: (F, 6, nv), rows (linear, angular). drift_out: (F, 6).
+    """
+    nv = v.shape[0]
+    for f in range(placements.shape[0]):
+        px, py, pz = placements[f, 0, 3], placements[f, 1, 3], placements[f, 2, 3]
+        w = np.zeros(3)  # omega
+        vp = np.zeros(3)
+        dlin = np.zeros(3)  # dJ_lin v
+        dang = np.zeros(3)  # dJ_ang v
+        for c in range(nv):
+            if supports[f, c] == 0.0:
+                for r in range(6):
+                    J_out[f, r, c] = 0.0
+                continue
+            ax, ay, az = J_world[3, c], J_world[4, c], J_world[5, c]
+            lx = J_world[0, c] + (ay * pz - az * py)
+            ly = J_world[1, c] + (az * px - ax * pz)
+            lz = J_world[2, c] + (ax * py - ay * px)
+            J_out[f, 0, c], J_out[f, 1, c], J_out[f, 2, c] = lx, ly, lz
+            J_out[f, 3, c], J_out[f, 4, c], J_out[f, 5, c] = ax, ay, az
+            vc = v[c]
+            w[0] += ax * vc
+            w[1] += ay * vc
+            w[2] += az * vc
+            vp[0] += lx * vc
+            vp[1] += ly * vc
+            vp[2] += lz * vc
+            for r in range(3):
+                dlin[r] += dJ_world[r, c] * vc
+                dang[r] += dJ_world[3 + r, c] * vc
+        drift_out[f, 0] = dlin[0] + (dang[1] * pz - dang[2] * py) + (w[1] * vp[2] - w[2] * vp[1])
+        drift_out[f, 1] = dlin[1] + (dang[2] * px - dang[0] * pz) + (w[2] * vp[0] - w[0] * vp[2])
+        drift_out[f, 2] = dlin[2] + (dang[0] * py - dang[1] * px) + (w[0] * vp[1] - w[1] * vp[0])
+        drift_out[f, 3], drift_out[f, 4], drift_out[f, 5] = dang[0], dang[1], dang[2]
+
+
+@compiled
+def contact_jacobian(J_feet: np.ndarray, R_feet: np.ndarray, points_local_m: np.ndarray,
+                     out: np.ndarray) -> None:
+    """Linear Jacobians of the contact points, foot by foot, into `out` (3 k n_feet, nv).
+
+    v_p = v_o + omega x r with r = R p_local (world axes); J_feet are the feet's
+    LOCAL_WORLD_ALIGNED Jacobians (n_feet, 6, nv), rows (linear, angular).
+    """
+    n_feet, nv = J_feet.shape[0], J_feet.shape[2]
+    k = points_local_m.shape[0]
+    for f in range(n_feet):
+        R = R_feet[f]
+        for i in range(k):
+            p = points_local_m[i]
+            rx = R[0, 0] * p[0] + R[0, 1] * p[1] + R[0, 2] * p[2]
+            ry = R[1, 0] * p[0] + R[1, 1] * p[1] + R[1, 2] * p[2]
+            rz = R[2, 0] * p[0] + R[2, 1] * p[1] + R[2, 2] * p[2]
+            row = 3 * (f * k + i)
+            for c in range(nv):
+                wx, wy, wz = J_feet[f, 3, c], J_feet[f, 4, c], J_feet[f, 5, c]
+                out[row, c] = J_feet[f, 0, c] + (wy * rz - wz * ry)
+                out[row + 1, c] = J_feet[f, 1, c] + (wz * rx - wx * rz)
+                out[row + 2, c] = J_feet[f, 2, c] + (wx * ry - wy * rx)

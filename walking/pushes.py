@@ -1,6 +1,6 @@
 """Push recovery: how hard a push on the pelvis can the controller take?
 
-A push is an impulse [N s] on the pelvis spread over walker.PUSH_DURATION_S. The
+A push is an impulse [N s] on the pelvis spread over walking.params.PUSH_DURATION_S. The
 largest survived impulse is found by bisection; a push counts as survived when no fall
 follows within SURVIVE_WINDOW_S.
 """

@@ -30,7 +30,7 @@ contact point that carried no force at the last solve is held at zero force and 
 of the next QP (its 3 force variables and its 4 pyramid rows), then the whole QP's
 optimality conditions are checked at the points left out (no feasible force at such a
 point would lower the Lagrangian, to proxsuite's own tolerance:
-kernels.unloaded_points_violating). A point that fails is put back and the QP solved
+qp_kernels.unloaded_points_violating). A point that fails is put back and the QP solved
 again. So the solution is the whole QP's; what changes is the size of the system
 proxsuite factorizes: at an unloaded corner all four faces are active, and in double
 support most corners are unloaded (measured: seed-feasible 78% of its double-support
@@ -46,7 +46,7 @@ from typing import NamedTuple
 import numpy as np
 import proxsuite
 
-from walking import kernels
+from walking import qp_kernels
 from walking.contacts import (
     ROWS_PER_POINT,
     cone_edges_world,
@@ -55,7 +55,7 @@ from walking.contacts import (
 )
 from walking.errors import QPError
 from walking.joints import JOINT_BRAKE_RAD_S2, acceleration_bounds, damped_dynamics
-from walking.kinematics import Kinematics
+from walking.kinematics import Kinematics, contact_jacobian
 from walking.model import NQ_BASE, NV_BASE, RobotModel
 from walking.params import TIME_STEP_S
 from walking.tasks import TaskStack
@@ -204,7 +204,7 @@ class WholeBodyQP:
         if not self._foot_frames:
             return self._Jc
         J_feet, R_feet = kin.frames_jacobians_and_rotations(self._foot_frames)
-        kernels.contact_jacobian(J_feet, R_feet, self.points_local, self._Jc)
+        contact_jacobian(J_feet, R_feet, self.points_local, self._Jc)
         return self._Jc
 
     def solve(self, kin: Kinematics, stack: TaskStack, mu_tilde: float,
@@ -227,7 +227,7 @@ class WholeBodyQP:
         tau_max = self.robot.effort_limit_nm if torque_limits else self._no_limit
         H, g, A, b = self._H, self._g, self._A, self._b
         if self.eliminate_torques:
-            total = kernels.reduced_qp_data(
+            total = qp_kernels.reduced_qp_data(
                 stack.jacobian, stack.target, stack.sqrt_weight, M, h, Jc, regularization,
                 tau_max, H, g, A, b, self._B, self._l_tau, self._u_tau)
             box = {}
@@ -273,7 +273,7 @@ class WholeBodyQP:
         dv = x[:nv]
         f = x[f0:]
         if self.eliminate_torques:
-            tau = kernels.reduced_qp_torques(M, h, Jc, dv, f)
+            tau = qp_kernels.reduced_qp_torques(M, h, Jc, dv, f)
         else:
             tau = x[nv:nv + na].copy()
         return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", int(info.iter), solve_us,
@@ -303,7 +303,7 @@ class WholeBodyQP:
         for _ in range(self.n_points + 1):
             sub = self._subproblem(self._loaded.tobytes())
             if not sub.whole:
-                kernels.qp_subproblem(self._H, self._g, self._A, self._C, self._l,
+                qp_kernels.qp_subproblem(self._H, self._g, self._A, self._C, self._l,
                                       self._u, sub.variables, sub.rows, sub.H, sub.g,
                                       sub.A, sub.C, sub.lower, sub.upper)
             updated = self._solve_subproblem(sub)
@@ -314,22 +314,22 @@ class WholeBodyQP:
                 raise QPError(info.status.name.replace("PROXQP_", ""),
                               f"after {info.iter} iterations")
             self._last = sub
-            total = kernels.expand_solution(res.x, sub.variables, x)
+            total = qp_kernels.expand_solution(res.x, sub.variables, x)
             if not math.isfinite(total):
                 raise QPError("NON_FINITE", "solution has NaN or inf")
             # A point that fails the check joins the loaded ones (never leaves them), so
             # the patterns only grow and the whole QP, which needs no check, ends it.
-            if sub.whole or kernels.unloaded_points_violating(
+            if sub.whole or qp_kernels.unloaded_points_violating(
                     self._H, self._g, self._A, self._C, x, res.y, res.z, sub.rows,
                     self._f0, sub.unloaded, self._rays, QP_EPS_ABS, self._loaded,
                     self._held_in, REJOIN_HOLD_SOLVES) == 0:
                 break
         # The next solve leaves out the points that carry nothing now (unless held in).
-        kernels.points_to_keep(x, self._f0, UNLOADED_FORCE_N, self._held_in, self._loaded)
+        qp_kernels.points_to_keep(x, self._f0, UNLOADED_FORCE_N, self._held_in, self._loaded)
         solve_us = (time.perf_counter() - start) * 1e6
         dv = x[: self.nv].copy()
         f = x[self._f0:].copy()
-        tau = kernels.reduced_qp_torques(M, h, Jc, dv, f)
+        tau = qp_kernels.reduced_qp_torques(M, h, Jc, dv, f)
         return QPSolution(dv, tau, f.reshape(-1, 3), "SOLVED", iterations, solve_us,
                           (updated - start) * 1e6)
 

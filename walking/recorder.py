@@ -1,11 +1,12 @@
-"""Per-tick log of a walk in preallocated columns (no per-tick Python objects)."""
+"""Per-tick log of a walk in preallocated columns (no per-tick Python objects), and the
+walk's counters and per-tick timings (WalkStats)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from walking import kernels
 from walking.fsm import Phase
+from walking.jit import compiled
 
 PHASES = tuple(Phase)
 PHASE_CODE = {p: i for i, p in enumerate(PHASES)}
@@ -75,7 +76,7 @@ class Recorder:
         feet as arrays: the walker's per-tick form."""
         if self.n == len(self._rows):
             self._grow(1)
-        kernels.fill_log_row(self._rows[self.n], t, phase_code, com_des, com, left_des, left,
+        fill_log_row(self._rows[self.n], t, phase_code, com_des, com, left_des, left,
                              right_des, right, force_left_z_n, force_right_z_n, qp_solve_us,
                              qp_status_code, qp_iterations, frame_placements,
                              rotations_desired, self._joints[self.n], q, v, tau)
@@ -219,3 +220,72 @@ class ColumnView:
 
     def values(self) -> np.ndarray:
         return self._table.values(self._name)
+
+
+STAGES = ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",
+          "torques_and_log", "sim_step")
+
+
+class WalkStats:
+    """Counters and per-tick timings of a walk. With `history_ticks` set, the per-tick
+    series keep only the last that many ticks (long runs stay bounded in memory)."""
+
+    def __init__(self, n_joints: int, history_ticks: int | None = None) -> None:
+        self.qp_solve_us = Series(history_ticks)  # proxsuite's update and solve
+        self.qp_update_us = Series(history_ticks)  # of which update
+        self.qp_iterations = Series(history_ticks)
+        # Per-stage wall time of each tick [us] ("sim_step" is world.step() alone) and the
+        # whole tick, one row per tick.
+        self.times_us = SeriesTable((*STAGES, "tick"), history_ticks)
+        self.stage_us = {k: self.times_us.series(k) for k in STAGES}
+        self.tick_us = self.times_us.series("tick")
+        self.qp_failures = 0
+        self.qp_cold_restarts = 0
+        # Swings that ended with DART reporting touchdown (the swing foot's vertical force
+        # above TOUCHDOWN_FORCE_N), and swings that timed out in the air.
+        self.steps_completed = 0
+        self.missed_touchdowns = 0
+        # Peak |tau| of the QP's solutions, before any clipping [N m].
+        self.peak_tau_nm = np.zeros(n_joints)
+
+
+# ---------------------------------------------------------------------------- compiled
+@compiled
+def fill_log_row(row: np.ndarray, t_s: float, phase_code: float, com_des: np.ndarray,
+                 com: np.ndarray, left_des: np.ndarray, left: np.ndarray,
+                 right_des: np.ndarray, right: np.ndarray, force_left_z_n: float,
+                 force_right_z_n: float, qp_solve_us: float, qp_status_code: float,
+                 qp_iterations: float, frame_placements: np.ndarray,
+                 rotations_desired: np.ndarray, joint_row: np.ndarray, q: np.ndarray,
+                 v: np.ndarray, tau_nm: np.ndarray) -> None:
+    """One row of walking.recorder's layout (t, phase, com_des, com, left_des, left,
+    right_des, right, f_left_z, f_right_z, qp_solve_us, qp_status, qp_iterations, then the
+    feet's headings: left desired, left, right desired, right, atan2(R_10, R_00) of the
+    desired rotation and of the foot's in `frame_placements`), and the joints' row (the
+    floating base's q[:7], then positions q[7:], velocities v[6:], torques; na each)."""
+    row[0] = t_s
+    row[1] = phase_code
+    for i in range(3):
+        row[2 + i] = com_des[i]
+        row[5 + i] = com[i]
+        row[8 + i] = left_des[i]
+        row[11 + i] = left[i]
+        row[14 + i] = right_des[i]
+        row[17 + i] = right[i]
+    row[20] = force_left_z_n
+    row[21] = force_right_z_n
+    row[22] = qp_solve_us
+    row[23] = qp_status_code
+    row[24] = qp_iterations
+    for foot in range(2):
+        R_des = rotations_desired[foot]
+        R = frame_placements[foot]
+        row[25 + 2 * foot] = np.arctan2(R_des[1, 0], R_des[0, 0])
+        row[26 + 2 * foot] = np.arctan2(R[1, 0], R[0, 0])
+    na = tau_nm.shape[0]
+    for i in range(7):
+        joint_row[i] = q[i]
+    for i in range(na):
+        joint_row[7 + i] = q[7 + i]
+        joint_row[7 + na + i] = v[6 + i]
+        joint_row[7 + 2 * na + i] = tau_nm[i]

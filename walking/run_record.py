@@ -1,5 +1,5 @@
-"""What a walk's files are written from: a `RunRecord` of the walker, taken between two
-ticks.
+"""What a walk's files are written from: a `RunRecord` of the walker (`Walker.record()`),
+taken between two ticks.
 
 walking.report builds metrics.json, trajectory.csv and joints.csv from a RunRecord, never
 from a Walker: so a record taken mid-walk (the app's "Download this run") can be written
@@ -11,19 +11,14 @@ written so far, which a Recorder never rewrites), plus a Snapshot of the walker 
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 from walking.footsteps import Footstep
 from walking.fsm import PhaseSpec
 from walking.model import RobotModel
 from walking.params import WalkParams
-from walking.recorder import Recorder
+from walking.recorder import Recorder, WalkStats
 from walking.snapshot import Snapshot
-
-if TYPE_CHECKING:
-    from walking.walker import Walker, WalkStats
 
 
 @dataclass(frozen=True)
@@ -45,14 +40,3 @@ class RunRecord:
     fall_reason: str
     fault: str
     final: Snapshot  # the walker when the record was taken
-
-    @classmethod
-    def of(cls, walker: Walker) -> RunRecord:
-        return cls(log=walker.log.frozen(), stats=copy.deepcopy(walker.stats),
-                   robot=walker.robot, params=walker.params,
-                   schedule=tuple(walker.schedule), footsteps=tuple(walker.footsteps),
-                   time_s=walker.time_s, outcome=walker.outcome,
-                   outcome_reason=walker.outcome_reason,
-                   outcome_time_s=walker.outcome_time_s, fell=walker.fell,
-                   fall_time_s=walker.fall_time_s, fall_reason=walker.fall_reason,
-                   fault=walker.fault, final=walker.snapshot())

@@ -38,9 +38,10 @@ from dataclasses import dataclass
 import dartpy as dart
 import numpy as np
 
-from walking import kernels, urdf
 from walking import model as M
+from walking import urdf
 from walking.errors import ModelError
+from walking.jit import compiled
 from walking.params import GRAVITY_M_S2, TIME_STEP_S
 
 # Centred on the origin; wider than twice the longest walk (WalkParams.distance <= 20 m),
@@ -199,7 +200,7 @@ class DartSim:
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in Pinocchio's conventions, read from DART."""
-        return kernels.dart_to_pinocchio_state(self.skel.getPositions(),
+        return dart_to_pinocchio_state(self.skel.getPositions(),
                                                self.skel.getVelocities())
 
     # --- stepping ---
@@ -293,3 +294,48 @@ class DartSim:
         """World position of the centre of a foot's support rectangle, from DART."""
         sole = self.link_frame(M.SOLE_FRAME[side])
         return np.array(sole.getWorldTransform().multiply(M.foot_box_center_in_sole()))
+
+
+# ---------------------------------------------------------------------------- compiled
+# Below this rotation angle [rad] the base quaternion is the identity (walking.model).
+_ROTVEC_ZERO_RAD = 1e-12
+
+
+@compiled
+def dart_to_pinocchio_state(q_dart: np.ndarray, v_dart: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """DART's free-floating state to Pinocchio's, in one call: walking.model.q_pin_to_dart
+    and v_pin_to_dart inverted.
+
+    q: [log3(R), p, joints] -> [p, quat xyzw, joints] (theta = |a|, q = (a/theta
+    sin(theta/2), cos(theta/2))); v: [omega_world, v_world, joints] ->
+    [R^T v_world, R^T omega_world, joints].
+    """
+    q = np.empty(q_dart.shape[0] + 1)
+    v = v_dart.copy()
+    ax, ay, az = q_dart[0], q_dart[1], q_dart[2]
+    theta = np.sqrt(ax * ax + ay * ay + az * az)
+    if theta < _ROTVEC_ZERO_RAD:
+        x = y = z = 0.0
+        w = 1.0
+    else:
+        s = np.sin(theta / 2.0) / theta
+        x, y, z, w = ax * s, ay * s, az * s, np.cos(theta / 2.0)
+    q[0:3] = q_dart[3:6]
+    q[3], q[4], q[5], q[6] = x, y, z, w
+    q[7:] = q_dart[6:]
+    # R (world <- base) of the unit quaternion (x, y, z, w).
+    R = np.empty((3, 3))
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - z * w)
+    R[0, 2] = 2 * (x * z + y * w)
+    R[1, 0] = 2 * (x * y + z * w)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - x * w)
+    R[2, 0] = 2 * (x * z - y * w)
+    R[2, 1] = 2 * (y * z + x * w)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+    for i in range(3):
+        v[i] = R[0, i] * v_dart[3] + R[1, i] * v_dart[4] + R[2, i] * v_dart[5]
+        v[3 + i] = R[0, i] * v_dart[0] + R[1, i] * v_dart[1] + R[2, i] * v_dart[2]
+    return q, v

@@ -23,11 +23,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from walking import kernels
 from walking.errors import TaskError
+from walking.fsm import Phase
+from walking.jit import compiled
 from walking.kinematics import Kinematics, walking_frame_ids
 from walking.model import NQ_BASE, NV_BASE
-from walking.trajectories import Reference
+from walking.params import WalkParams
+from walking.references import Reference
 
 
 def critically_damped_kd(kp: float) -> float:
@@ -59,6 +61,31 @@ class TaskStack:
 
 # WalkingTasks' tasks in the order of their rows and of the walker's weights.
 TASK_NAMES = ("com", "left_foot", "right_foot", "chest", "pelvis", "posture")
+
+
+def phase_weights(params: WalkParams, phase: Phase
+                  ) -> tuple[float, float, float, float, float, float]:
+    """The task weights in `phase`, in TASK_NAMES' order: the CoM's and each foot's of the
+    phase (stand, double support, or a swing: the swing foot's and the stance foot's),
+    then the chest's, the pelvis' and the posture's."""
+    p = params
+    if phase is Phase.STAND:
+        w_com, w_left, w_right = p.w_com_stand, p.w_foot_stand, p.w_foot_stand
+    elif phase is Phase.DSP:
+        w_com, w_left, w_right = p.w_com_dsp, p.w_foot_dsp, p.w_foot_dsp
+    else:
+        w_com = p.w_com_ssp
+        swing_left = phase.swing_side == "left"
+        w_left = p.w_foot_swing if swing_left else p.w_foot_stance
+        w_right = p.w_foot_stance if swing_left else p.w_foot_swing
+    return w_com, w_left, w_right, p.w_chest, p.w_pelvis, p.w_posture
+
+
+def task_gains(params: WalkParams) -> tuple[float, float, float, float]:
+    """Task stiffnesses: CoM, feet, orientations, posture [1/s^2] (each task's Kd is
+    critically damped: critically_damped_kd)."""
+    p = params
+    return p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture
 
 
 class WalkingTasks:
@@ -148,7 +175,7 @@ class WalkingTasks:
         kin = self.kin
         self._set_gains(*gains)
         self._set_weights(weights)
-        kernels.walking_task_rows(
+        walking_task_rows(
             kin.J_com, kin.com, kin.com_drift, kin.frame_jacobians, kin.frame_placements,
             kin.frame_drifts, rotations_desired, angular_references, references,
             q_reference[NQ_BASE:],
@@ -216,3 +243,116 @@ def stack_with_tasks(stack: TaskStack, rows: list[TaskRows]) -> TaskStack:
         np.concatenate([stack.target, *(r.acceleration for r in rows)]),
         np.concatenate([stack.sqrt_weight,
                         *(np.full(len(r.acceleration), np.sqrt(r.weight)) for r in rows)]))
+
+
+# ---------------------------------------------------------------------------- compiled
+# Below this rotation angle [rad] log3 uses the series of theta / (2 sin theta).
+_LOG3_SMALL_RAD = 1e-4
+# Above pi minus this [rad] the axis comes from the symmetric part of R (sin theta ~ 0).
+_LOG3_NEAR_PI_RAD = 1e-3
+
+
+@compiled
+def log3(R: np.ndarray) -> np.ndarray:
+    """The rotation vector theta * axis of a rotation matrix, theta in [0, pi]
+    (pinocchio.log3's result, computed in a kernel)."""
+    out = np.empty(3)
+    cos_theta = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    theta = np.arccos(cos_theta)
+    vx, vy, vz = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]  # 2 sin(theta) axis
+    if theta < _LOG3_SMALL_RAD:
+        k = 0.5 * (1.0 + theta * theta / 6.0)
+        out[0], out[1], out[2] = k * vx, k * vy, k * vz
+        return out
+    if theta < np.pi - _LOG3_NEAR_PI_RAD:
+        k = theta / (2.0 * np.sin(theta))
+        out[0], out[1], out[2] = k * vx, k * vy, k * vz
+        return out
+    # Near pi: R = cos I + (1 - cos) a a^T + sin [a]x; the largest a_i from the diagonal,
+    # the others from the symmetric off-diagonal terms, the sign from the skew part.
+    one_minus = 1.0 - cos_theta
+    i = 0
+    for j in range(1, 3):
+        if R[j, j] > R[i, i]:
+            i = j
+    axis = np.empty(3)
+    axis[i] = np.sqrt(max(0.0, (R[i, i] - cos_theta) / one_minus))
+    for j in range(3):
+        if j != i:
+            axis[j] = (R[i, j] + R[j, i]) / (2.0 * one_minus * axis[i])
+    if axis[0] * vx + axis[1] * vy + axis[2] * vz < 0.0:
+        axis = -axis
+    axis /= np.sqrt(axis[0] ** 2 + axis[1] ** 2 + axis[2] ** 2)
+    return theta * axis
+
+
+@compiled
+def walking_task_rows(J_com, com, com_drift, frame_jacobians, frame_placements,
+                      frame_drifts, rotations_desired, angular_references, references,
+                      q_reference_a, q_a, v, kp, kd, J_out, error_out, target_out) -> None:
+    """Fill the rows of walking.tasks.WalkingTasks in place.
+
+    Rows: CoM (3), left foot pose (6), right foot pose (6), chest orientation (3), pelvis
+    orientation (3), posture (na, whose Jacobian rows J_out already holds). Per row,
+    target = (kp e + a_ff + kd (v_ref - J v)) - drift, the expression of
+    walking.tasks.desired_acceleration.
+
+    Args:
+        frame_jacobians (4, 6, nv), frame_placements (4, 4, 4), frame_drifts (4, 6),
+            rotations_desired (4, 3, 3), angular_references (4, 2, 3) (desired angular
+            velocity and acceleration, world axes): of the left foot, right foot, chest
+            and pelvis.
+        references: (9, 3), position, velocity and acceleration of the CoM, the left
+            foot and the right foot, in that order.
+    """
+    ref_velocity = np.zeros(J_out.shape[0])
+    feedforward = np.zeros(J_out.shape[0])
+    drift = np.zeros(J_out.shape[0])
+    e = error_out
+    J_out[0:3] = J_com
+    for i in range(3):
+        e[i] = references[0, i] - com[i]
+        ref_velocity[i] = references[1, i]
+        feedforward[i] = references[2, i]
+        drift[i] = com_drift[i]
+    for foot in range(2):
+        r0 = 3 + 6 * foot
+        J_out[r0:r0 + 6] = frame_jacobians[foot]
+        ref = 3 + 3 * foot  # this foot's position, velocity, acceleration references
+        for i in range(3):
+            e[r0 + i] = references[ref, i] - frame_placements[foot, i, 3]
+            ref_velocity[r0 + i] = references[ref + 1, i]
+            feedforward[r0 + i] = references[ref + 2, i]
+        e[r0 + 3:r0 + 6] = log3(_times_transpose(rotations_desired[foot],
+                                                 frame_placements[foot, :3, :3]))
+        for i in range(3):
+            ref_velocity[r0 + 3 + i] = angular_references[foot, 0, i]
+            feedforward[r0 + 3 + i] = angular_references[foot, 1, i]
+        drift[r0:r0 + 6] = frame_drifts[foot]
+    for k in range(2):  # chest, pelvis: orientation only
+        r0 = 15 + 3 * k
+        J_out[r0:r0 + 3] = frame_jacobians[2 + k, 3:]
+        e[r0:r0 + 3] = log3(_times_transpose(rotations_desired[2 + k],
+                                             frame_placements[2 + k, :3, :3]))
+        for i in range(3):
+            ref_velocity[r0 + i] = angular_references[2 + k, 0, i]
+            feedforward[r0 + i] = angular_references[2 + k, 1, i]
+        drift[r0:r0 + 3] = frame_drifts[2 + k, 3:]
+    na = q_a.shape[0]
+    for i in range(na):
+        e[21 + i] = q_reference_a[i] - q_a[i]
+    velocity = J_out @ v
+    for i in range(J_out.shape[0]):
+        t = kp[i] * e[i] + feedforward[i]
+        t += kd[i] * (ref_velocity[i] - velocity[i])
+        target_out[i] = t - drift[i]
+
+
+@compiled
+def _times_transpose(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B^T for 3 x 3 matrices."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * B[j, 0] + A[i, 1] * B[j, 1] + A[i, 2] * B[j, 2]
+    return out

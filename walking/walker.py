@@ -1,121 +1,59 @@
-"""The closed loop: FSM + trajectories + tasks + QP + DART, one control tick per sim step.
+"""The closed loop: one control tick per 1 ms physics step.
 
 `Walker` is the whole backend behind one small API (reset, tick, run, set_params,
-snapshot, push), used headless by `python -m walking` and by the app's sim thread.
+snapshot, record, push), used headless by `python -m walking` and by the app's sim
+process. Each tick: DART's state -> the kinematics -> the phase (the gait plan: the
+schedule and the footsteps, walking.gait_plan; touchdowns, walking.outcome) -> the
+references (walking.references) -> the tasks (walking.tasks) -> the QP of the phase's
+contact set (walking.qp) -> the torques -> one physics step (walking.sim). A fall or a
+fault ends the walk (walking.outcome); the log (walking.recorder) keeps every tick.
 """
 
 from __future__ import annotations
 
-import math
+import copy
 import time
 from collections.abc import Callable
 
 import numpy as np
 
-from walking import kernels
 from walking import model as M
-from walking.com_planners import CoMPlanner, CoMTrajectory, PlanContext, make_planner
+from walking.com_planners import CoMPlanner, make_planner
 from walking.contacts import pyramid_mu
-from walking.errors import ParameterError, QPError, TaskError, WalkingError
-from walking.footsteps import (
-    FIRST_SWING_SIDE,
-    WalkPath,
-    initial_feet,
-    plan_footsteps,
-    turning_path,
-    yaw_rotation,
-)
-from walking.fsm import Phase, PhaseSpec, build_schedule
+from walking.errors import ParameterError, QPError, TaskError
+from walking.fsm import Phase, PhaseSpec
+from walking.gait_plan import GaitPlan, PhasePlan
+from walking.joints import limit_torques
 from walking.kinematics import Kinematics
-from walking.observe import (
-    QPView,
-    centre_of_pressure,
-    joints_at_position_limit,
-    joints_at_torque_limit,
-    planned_zmp,
-    slip_ratios,
-    task_residuals,
-)
+from walking.outcome import FallDetector, Verdict, swing_over
 from walking.params import PUSH_DURATION_S, TIME_STEP_S, WalkParams, live_fields, step_fields
 from walking.qp import QPSolution, WholeBodyQP
-from walking.recorder import (
-    PHASE_CODE,
-    QP_STATUSES,
-    STATUS_CODE,
-    Recorder,
-    Series,
-    SeriesTable,
-)
+from walking.recorder import PHASE_CODE, STATUS_CODE, Recorder, WalkStats
+from walking.references import Reference, TickReferences
 from walking.run_record import RunRecord
-from walking.sim import GRAVITY_M_S2, GROUND_SIZE_M, NON_FOOT_BODIES, DartSim
+from walking.sim import GROUND_SIZE_M, NON_FOOT_BODIES, DartSim
 from walking.snapshot import Snapshot
-from walking.splines import CubicHermite
-from walking.tasks import Task, TaskStack, WalkingTasks, checked_rows, stack_with_tasks
-from walking.trajectories import (
-    Reference,
-    SwingTrajectory,
-    swing_trajectory,
-    swing_yaw_trajectory,
+from walking.swing import SwingPlanner, make_swing_planner
+from walking.tasks import (
+    Task,
+    TaskStack,
+    WalkingTasks,
+    checked_rows,
+    phase_weights,
+    stack_with_tasks,
+    task_gains,
 )
+from walking.walker_snapshot import make_snapshot
 
-# --- fall detection ---
-FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
-FALL_TILT_RAD = 0.7  # pelvis z axis this far from vertical
-NON_FOOT_CONTACT_M = 0.05  # a NON_FOOT_BODIES origin this close to the ground
-# Non-foot bodies are checked every this many ticks (10 ms: falls are to be caught within
-# 20 ms); height, tilt and finiteness every tick.
-NON_FOOT_CHECK_EVERY_TICKS = 10
-GROUND_CONTACT_TOLERANCE_M = 1e-3  # a foot this close to the ground at t = 0 stands on it
 # Walks stay this far from the ground's centre (its edge less a margin for the feet) [m].
 WALK_AREA_HALF_M = min(GROUND_SIZE_M[:2]) / 2 - 0.5
-# --- end of a walk ---
 FINAL_SETTLE_S = 0.5  # standing still at the end before a run counts as finished
-# --- faults ---
 QP_HOLD_MAX_TICKS = 20  # hold the last good torques this many ticks, then stop
 RUN_OVERTIME_S = 3.0  # Walker.run: a walk not ended this long after its plan is a fault
-# --- touchdown ---
-TOUCHDOWN_FORCE_N = 5.0  # vertical force on the swing foot that counts as touchdown
-TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing end
-# While waiting for touchdown after the planned swing end, the swing-foot reference keeps
-# descending at this speed. Without it the reference stops exactly at z = 0 with zero
-# velocity, the foot can hover a fraction of a millimetre above the ground without
-# contact, the one-foot phase drags on for the whole wait and the stance ankle saturates
-# (measured: the method's geometry fell at every T <= 0.4 s without it).
-TOUCHDOWN_DESCENT_M_S = 0.2
-_NO_SPLINE = np.zeros((4, 3))  # stands in for the swing splines when no foot swings
-_NO_SPLINE.flags.writeable = False
-# A pelvis z-axis component above this is surely within FALL_TILT_RAD (the margin keeps
-# the shortcut on the safe side of acos' rounding).
-_UPRIGHT_COS = math.cos(FALL_TILT_RAD) + 1e-9
 _SOLVED_CODE = STATUS_CODE["SOLVED"]
 _HELD_CODE = STATUS_CODE["HELD"]
-
-
-STAGES = ("state_and_kinematics", "contacts_fsm_tasks", "qp_build_and_solve",
-          "torques_and_log", "sim_step")
-
-
-class WalkStats:
-    """Counters and per-tick timings of a walk. With `history_ticks` set, the per-tick
-    series keep only the last that many ticks (long runs stay bounded in memory)."""
-
-    def __init__(self, n_joints: int, history_ticks: int | None = None) -> None:
-        self.qp_solve_us = Series(history_ticks)  # proxsuite's update and solve
-        self.qp_update_us = Series(history_ticks)  # of which update
-        self.qp_iterations = Series(history_ticks)
-        # Per-stage wall time of each tick [us] ("sim_step" is world.step() alone) and the
-        # whole tick, one row per tick.
-        self.times_us = SeriesTable((*STAGES, "tick"), history_ticks)
-        self.stage_us = {k: self.times_us.series(k) for k in STAGES}
-        self.tick_us = self.times_us.series("tick")
-        self.qp_failures = 0
-        self.qp_cold_restarts = 0
-        # Swings that ended with DART reporting touchdown (the swing foot's vertical force
-        # above TOUCHDOWN_FORCE_N), and swings that timed out in the air.
-        self.steps_completed = 0
-        self.missed_touchdowns = 0
-        # Peak |tau| of the QP's solutions, before any clipping [N m].
-        self.peak_tau_nm = np.zeros(n_joints)
+LIVE_FIELDS = live_fields()
+STEP_FIELDS = step_fields()
 
 
 class Walker:
@@ -124,7 +62,8 @@ class Walker:
     def __init__(self, params: WalkParams | None = None, log: bool = True,
                  eliminate_torques: bool = True, history_ticks: int | None = None,
                  extra_tasks: list[Task] | tuple[Task, ...] = (),
-                 com_planner: CoMPlanner | None = None) -> None:
+                 com_planner: CoMPlanner | None = None,
+                 swing_planner: SwingPlanner | None = None) -> None:
         """Args:
             params: the walk's parameters (defaults: the method's, i.e. the seed preset).
             log: record every tick (walking.recorder) for metrics, CSV and plots.
@@ -135,6 +74,8 @@ class Walker:
                 objective at every tick beside the walker's own.
             com_planner: a CoM planner of your own (walking.com_planners.CoMPlanner); by
                 default the one `params.com_planner` names.
+            swing_planner: a swing rule of your own (walking.swing.SwingPlanner); by
+                default the method's rule `params.swing_rule` names.
         """
         for task in extra_tasks:
             if not callable(getattr(task, "rows", None)):
@@ -144,7 +85,11 @@ class Walker:
         if com_planner is not None and not callable(getattr(com_planner, "phase_plan", None)):
             raise ParameterError(f"com_planner {com_planner!r} has no phase_plan(ctx) method "
                                  "(subclass walking.com_planners.CoMPlanner)")
+        if swing_planner is not None and not callable(getattr(swing_planner, "plan", None)):
+            raise ParameterError(f"swing_planner {swing_planner!r} has no plan(ctx) method "
+                                 "(subclass walking.swing.SwingPlanner)")
         self._own_planner = com_planner
+        self._own_swing_planner = swing_planner
         self._history_ticks = history_ticks
         self.robot = M.load_robot_model()
         self.params = params or WalkParams()
@@ -157,8 +102,9 @@ class Walker:
         }
         self._sim_key = (self.params.ground_friction, self.params.joint_damping)
         self.sim = DartSim(*self._sim_key)
-        self._non_foot_frames = [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES]
-        self._qp_now = self.controllers[("left", "right")]  # set by each phase
+        self.falls = FallDetector(self.robot.pelvis_frame_id,
+                                   [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES])
+        self.qp_now = self.controllers[("left", "right")]  # the phase's controller
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -176,104 +122,118 @@ class Walker:
             qp.reset_warm_start()
         self.kin.update(*self.sim.state())
         # The orientations at yaw 0, in WalkingTasks' order: left foot, right foot, chest,
-        # pelvis. Turning rotates them about the world z axis (_fill_rotation_rows).
-        self._rotations_at_zero_yaw = np.array(
-            [self.kin.rotation(self.robot.foot_frame_id["left"]),
-             self.kin.rotation(self.robot.foot_frame_id["right"]),
-             self.kin.rotation(self.robot.chest_frame_id),
-             self.kin.rotation(self.robot.pelvis_frame_id)])
-        self._rotations_desired = self._rotations_at_zero_yaw.copy()
-        # Angular velocity and acceleration references of the same frames (4, 2, 3).
-        self._angular_rows = np.zeros((4, 2, 3))
-        feet = initial_feet(p.spread)
-        self._feet_landed = {s: feet[s].position_world_m.copy() for s in M.SIDES}
-        self._feet_yaw = {s: 0.0 for s in M.SIDES}
-        self._start_path(1.0, p)
-        self.schedule: list[PhaseSpec] = build_schedule(self.footsteps, p.t_dsp, p.t_ssp)
+        # pelvis. Turning rotates them about the world z axis (TickReferences).
+        kin, robot = self.kin, self.robot
+        self.references = TickReferences(np.array(
+            [kin.rotation(robot.foot_frame_id["left"]), kin.rotation(robot.foot_frame_id["right"]),
+             kin.rotation(robot.chest_frame_id), kin.rotation(robot.pelvis_frame_id)]),
+            TIME_STEP_S)
+        self.plan = GaitPlan(p)
         self.planner = self._own_planner or make_planner(p.com_planner)
-        self.phase_index = 0
+        self.swing_planner = self._own_swing_planner or make_swing_planner(p.swing_rule)
         self.phase_time = 0.0
-        self.fell = False
-        self.fault = ""  # set when the controller stopped the walk (QP unusable)
-        self.fall_reason = ""
-        self.fall_time_s: float | None = None
-        self.fault_time_s: float | None = None
-        self.stopped_reason = ""  # set by run() when its time limit ends the walk
-        self.finish_time_s: float | None = None  # when the walk ended standing
-        self.message = ""
+        self.verdict = Verdict()
+        self.falls.reset()
         self.stats = WalkStats(self.robot.na, self._history_ticks)
         self.log = Recorder(self.robot.na)
-        self._last_solution: QPSolution | None = None
-        self._task_stack: TaskStack | None = None  # the tasks of the last tick's QP
-        self._extra_rows = tuple(0 for _ in self.extra_tasks)  # rows of each extra task
+        self.last_solution: QPSolution | None = None
+        self.tasks_now: TaskStack | None = None  # the tasks of the last tick's QP
+        self.extra_rows = tuple(0 for _ in self.extra_tasks)  # rows of each extra task
         # The last tick's QP status code, solve time [us] and iterations (for snapshots).
-        self._qp_tick: tuple[int, float, int] = (STATUS_CODE["NOT_RUN"], float("nan"), 0)
+        self.qp_tick: tuple[int, float, int] = (STATUS_CODE["NOT_RUN"], float("nan"), 0)
         self._hold_ticks = 0
-        self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
         self._pending_params: WalkParams | None = None
-        self._anchor: dict[str, np.ndarray] = {}
         self._mu_key: tuple[float, str] | None = None  # (mu, cone) of _mu_tilde
         self._mu_tilde = 0.0
-        self._com_plan: CoMTrajectory | None = None
-        self._com_samples = np.zeros((1, 3, 3))  # the phase's CoM plan every tick
+        self.phase_plan: PhasePlan | None = None
         self._last_phase_s = 0.0  # how long the phase before this one lasted
-        self._swing: SwingTrajectory | None = None
-        self._swing_yaw: CubicHermite | None = None  # the swing foot's heading [rad]
-        # Rows of WalkingTasks' references (CoM, left foot, right foot; p, v, a each).
-        self._reference_rows = np.zeros((9, 3))
         self._start_phase()
 
+    # ------------------------------------------------------------------ the plan
     @property
-    def phase(self) -> Phase:
-        return Phase.FALLEN if self.fell else self.schedule[self.phase_index].phase
+    def schedule(self) -> list[PhaseSpec]:
+        return self.plan.schedule
+
+    @property
+    def footsteps(self) -> list:
+        return self.plan.footsteps
+
+    @property
+    def phase_index(self) -> int:
+        return self.plan.phase_index
 
     @property
     def spec(self) -> PhaseSpec:
-        return self.schedule[self.phase_index]
+        return self.plan.spec
+
+    @property
+    def phase(self) -> Phase:
+        return Phase.FALLEN if self.fell else self.plan.spec.phase
 
     @property
     def time_s(self) -> float:
         return self.sim.time_s
 
+    # ------------------------------------------------------------------ the verdict
+    @property
+    def fell(self) -> bool:
+        return self.verdict.fell
+
+    @property
+    def fault(self) -> str:
+        """Why the controller stopped the walk ("" if it did not)."""
+        return self.verdict.fault
+
+    @property
+    def fall_reason(self) -> str:
+        return self.verdict.fall_reason
+
+    @property
+    def fall_time_s(self) -> float | None:
+        return self.verdict.fall_time_s
+
+    @property
+    def fault_time_s(self) -> float | None:
+        return self.verdict.fault_time_s
+
+    @property
+    def stopped_reason(self) -> str:
+        return self.verdict.stopped_reason
+
+    @property
+    def finish_time_s(self) -> float | None:
+        return self.verdict.finish_time_s
+
+    @property
+    def message(self) -> str:
+        return self.verdict.message
+
     @property
     def standing_at_end(self) -> bool:
         """In the final stand for FINAL_SETTLE_S, not fallen, no fault."""
-        return (not self.fell and not self.fault and self.phase_index == len(self.schedule) - 1
-                and self.phase_time >= FINAL_SETTLE_S)
+        return not self.verdict.over and self.plan.at_end and self.phase_time >= FINAL_SETTLE_S
 
     @property
     def finished(self) -> bool:
         """Nothing more will happen: standing at the end of the walk, fallen, stopped by a
         fault or by run()'s time limit."""
-        return self.fell or bool(self.fault) or bool(self.stopped_reason) \
-            or self.standing_at_end
+        return self.verdict.over or bool(self.stopped_reason) or self.standing_at_end
 
     @property
     def outcome(self) -> str:
-        """How the walk ended, or "" while it goes on: "walked" (standing at
-        the end), "fell", "fault" (the controller stopped it) or "stopped" (run()'s time
-        limit came first)."""
-        if self.fell:
-            return "fell"
-        if self.fault:
-            return "fault"
-        if self.standing_at_end:
-            return "walked"
-        return "stopped" if self.stopped_reason else ""
+        """How the walk ended, or "" while it goes on: "walked" (standing at the end),
+        "fell", "fault" (the controller stopped it) or "stopped" (run()'s time limit came
+        first)."""
+        return self.verdict.outcome(self.standing_at_end)
 
     @property
     def outcome_reason(self) -> str:
-        return {"fell": self.fall_reason, "fault": self.fault,
-                "walked": "standing at the end of the walk",
-                "stopped": self.stopped_reason, "": ""}[self.outcome]
+        return self.verdict.reason(self.outcome)
 
     @property
     def outcome_time_s(self) -> float | None:
         """When the outcome was decided [s of sim time] (None while the walk goes on)."""
-        return {"fell": self.fall_time_s, "fault": self.fault_time_s,
-                "walked": self.finish_time_s,
-                "stopped": self.time_s if self.stopped_reason else None,
-                "": None}[self.outcome]
+        return self.verdict.time_s(self.outcome)
 
     # ------------------------------------------------------------------ params
     def set_params(self, params: WalkParams) -> None:
@@ -293,53 +253,14 @@ class Walker:
         """At a DSP start: adopt new gait params and re-plan the footsteps still ahead."""
         if self._pending_params is None:
             return
-        p = self._pending_params
+        p, old = self._pending_params, self.params
         self._pending_params = None
-        old = self.params
         self.params = p
         if self._own_planner is None and p.com_planner != old.com_planner:
             self.planner = make_planner(p.com_planner)
-        if (p.turn_deg, p.distance) != (old.turn_deg, old.distance):
-            # A new path from where the feet are, bent as a fresh walk of these values
-            # would be, over what is left of the distance.
-            travelled = abs(self._path_s_now())  # the path starts at s = 0
-            self._start_path(self._direction, p, remaining_m=max(0.0, p.distance - travelled))
-        next_step = self.spec.footstep
-        self._replan(next_step.side if next_step is not None else FIRST_SWING_SIDE)
-
-    def _path_s_now(self) -> float:
-        """Where the landed feet are along the path (mean arc length) [m]."""
-        return float(np.mean([self.path.coordinates(self._feet_landed[s])[0]
-                              for s in M.SIDES]))
-
-    def _path_from_landed_feet(self, p: WalkParams) -> WalkPath:
-        """The path from the landed feet's mid-point and mean heading, bent as a walk of
-        `p.distance` turning by `p.turn_deg` is."""
-        mid = (self._feet_landed["left"] + self._feet_landed["right"]) / 2
-        heading = float(np.mean([self._feet_yaw[s] for s in M.SIDES]))
-        return turning_path(mid, heading, p.distance if p.distance > 0 else 1.0, p.turn_rad)
-
-    def _start_path(self, direction: float, p: WalkParams,
-                    remaining_m: float | None = None) -> None:
-        """A path from the landed feet (_path_from_landed_feet); the goal `remaining_m`
-        (default: the whole distance) along it, forward (direction +1) or back (-1)."""
-        distance = p.distance if remaining_m is None else remaining_m
-        self.path: WalkPath = self._path_from_landed_feet(p)
-        self._direction = 1.0 if direction >= 0 else -1.0
-        self._goal_s = self._direction * distance
-        self.footsteps = plan_footsteps(self._feet_landed, self._goal_s, p.step_length,
-                                        p.spread, FIRST_SWING_SIDE, self.path)
-
-    def _replan(self, first_side: str) -> None:
-        """Replace the schedule from the current phase on with a walk from the landed feet
-        to the goal. The current phase must be a DSP or the final STAND."""
-        p = self.params
-        steps = plan_footsteps(self._feet_landed, self._goal_s, p.step_length, p.spread,
-                               first_side, self.path)
-        done = self.schedule[: self.phase_index]
-        completed = [s.footstep for s in done if s.phase.swing_side and s.footstep]
-        self.footsteps = completed + steps
-        self.schedule = done + build_schedule(steps, p.t_dsp, p.t_ssp, initial_stand_s=0.0)[1:]
+        if self._own_swing_planner is None and p.swing_rule != old.swing_rule:
+            self.swing_planner = make_swing_planner(p.swing_rule)
+        self.plan.adopt(p, old)
 
     def walk_again(self, direction: float = 1.0) -> bool:
         """After a walk ends standing: walk `distance` again, forward (+1) or back (-1).
@@ -347,19 +268,13 @@ class Walker:
         Returns False (and does nothing) unless the robot is standing at the end of a walk
         and the walk stays on the ground (WALK_AREA_HALF_M; `message` says why not).
         """
-        if self.fell or self.fault or self.phase_index != len(self.schedule) - 1:
+        if self.verdict.over or not self.plan.at_end:
             return False
-        p = self.params
-        end = self._path_from_landed_feet(p).point((1.0 if direction >= 0 else -1.0)
-                                                   * p.distance)
-        if np.abs(end[:2]).max() > WALK_AREA_HALF_M:
-            self.message = (f"a walk to ({end[0]:.1f}, {end[1]:.1f}) m would leave the "
-                            f"ground (+-{WALK_AREA_HALF_M:g} m): walk back, or Reset")
+        why_not = self.plan.walk_again(self.params, direction, WALK_AREA_HALF_M)
+        if why_not:
+            self.verdict.message = why_not
             return False
-        self.finish_time_s = None
-        self.stopped_reason = ""
-        self._start_path(direction, p)
-        self._replan(FIRST_SWING_SIDE)
+        self.verdict.walk_on()
         self.phase_time = 0.0
         self._start_phase()
         return True
@@ -369,57 +284,26 @@ class Walker:
         spec = self.spec
         kin = self.kin
         qp = self.controllers[spec.phase.support_sides]  # this phase's controller
-        if qp is not self._qp_now:
+        if qp is not self.qp_now:
             qp.expect_all_points_loaded()
-        self._qp_now = qp
-        for s in M.SIDES:
-            self._anchor[s] = kin.position(self.robot.foot_frame_id[s]).copy()
-        p = self.params
-        ctx = PlanContext(p, tuple(self.schedule), self.phase_index, kin.com.copy(),
-                          kin.com_velocity.copy(),
-                          dict(self._anchor), dict(self._feet_yaw), self._com_plan,
-                          self._last_phase_s)
-        self._com_plan = self.planner.phase_plan(ctx)
-        self._com_samples = np.ascontiguousarray(self._com_plan.samples(TIME_STEP_S))
-        side = spec.phase.swing_side
-        self._swing = self._swing_yaw = None
-        if side is not None:
-            if spec.footstep is None:
-                raise WalkingError("a single support needs its footstep")
-            self._swing = swing_trajectory(self._anchor[side], spec.footstep.position_world_m,
-                                           p.swing_height, spec.duration_s, p.swing_rule)
-            self._swing_yaw = swing_yaw_trajectory(self._feet_yaw[side],
-                                                   spec.footstep.yaw_rad, spec.duration_s)
-        self._fill_rotation_rows()
-        # What tick() needs of this phase, looked up once: the reference rows (the feet's
-        # anchors now; kernels.walking_references refills the CoM and swing rows), the
-        # splines' control values and the log's phase code.
-        refs = self._reference_rows
-        for k, s in enumerate(M.SIDES):
-            refs[3 + 3 * k] = self._anchor[s]
-            refs[4 + 3 * k: 6 + 3 * k] = 0.0
-        swing = self._swing
-        if swing is not None and side is not None:
-            if swing.second.duration_s != swing.first.duration_s:
-                raise WalkingError("the swing's two segments must last equally long")
-            self._swing_splines = (swing.first.control, swing.second.control,
-                                   swing.first.duration_s, 3 + 3 * M.SIDES.index(side))
-        else:
-            self._swing_splines = (_NO_SPLINE, _NO_SPLINE, 1.0, -1)
+        self.qp_now = qp
+        feet = {s: kin.position(self.robot.foot_frame_id[s]).copy() for s in M.SIDES}
+        previous = self.phase_plan.com if self.phase_plan is not None else None
+        plan = self.plan.phase_plan(self.params, self.planner, self.swing_planner, kin.com,
+                                    kin.com_velocity, feet, previous, self._last_phase_s)
+        self.phase_plan = plan
+        self.references.start_phase(plan.com, plan.swing, spec.phase.swing_side,
+                                    plan.swing_yaw, feet, self.plan.feet_yaw)
         self._phase_code = PHASE_CODE[spec.phase]
 
     def _advance_phase(self, touched_down: bool) -> None:
         """To the next phase; `touched_down`: DART reports the swing foot on the ground (a
         step counts only then; otherwise the swing timed out in the air)."""
-        spec = self.spec
-        if spec.phase.swing_side and spec.footstep is not None:
-            self._feet_landed[spec.phase.swing_side] = spec.footstep.position_world_m.copy()
-            self._feet_yaw[spec.phase.swing_side] = spec.footstep.yaw_rad
+        if self.plan.advance() is not None:
             if touched_down:
                 self.stats.steps_completed += 1
             else:
                 self.stats.missed_touchdowns += 1
-        self.phase_index += 1
         self._last_phase_s = self.phase_time
         self.phase_time = 0.0
         if self.spec.phase is Phase.DSP:
@@ -427,84 +311,25 @@ class Walker:
         self._start_phase()
 
     # ------------------------------------------------------------------ control
-    def _references(self) -> tuple[Reference, dict[str, Reference]]:
-        """The CoM's and the feet's references now, as Reference tuples (copies of
-        `_fill_reference_rows`, the rows the loop uses)."""
-        rows = self._fill_reference_rows().copy()
-        com_ref = Reference(rows[0], rows[1], rows[2])
-        feet = {s: Reference(rows[3 + 3 * k], rows[4 + 3 * k], rows[5 + 3 * k])
-                for k, s in enumerate(M.SIDES)}
-        return com_ref, feet
-
-    def _fill_reference_rows(self) -> np.ndarray:
-        """The references of the tick, as the rows WalkingTasks.update_rows takes (9, 3):
-        CoM, left foot, right foot (position, velocity, acceleration each), a view refilled
-        at every call. The CoM row is the phase plan's sample at the phase time, the
-        swing foot's its spline's (walking.trajectories), and once the swing is overdue
-        the foot keeps descending at TOUCHDOWN_DESCENT_M_S until it touches down."""
-        first, second, half_s, swing_row = self._swing_splines
-        kernels.walking_references(self._com_samples, TIME_STEP_S, first, second, half_s,
-                                   swing_row, self.phase_time, TOUCHDOWN_DESCENT_M_S,
-                                   self._reference_rows)
-        return self._reference_rows
-
-    def _fill_rotation_rows(self) -> None:
-        """The desired orientations (and their angular velocity and acceleration about z)
-        of the feet, chest and pelvis now: each foot at its heading (the swing foot's
-        turning on a rest-to-rest cubic over the swing), the chest and pelvis at the mean
-        of the feet's headings."""
-        yaw = dict(self._feet_yaw)
-        rate = {s: 0.0 for s in M.SIDES}
-        rate_dot = {s: 0.0 for s in M.SIDES}
-        side = self.spec.phase.swing_side
-        if self._swing_yaw is not None and side is not None:
-            y, yd, ydd = self._swing_yaw.evaluate(min(self.phase_time,
-                                                      self._swing_yaw.duration_s))
-            yaw[side], rate[side], rate_dot[side] = float(y[0]), float(yd[0]), float(ydd[0])
-        yaws = (yaw["left"], yaw["right"], (yaw["left"] + yaw["right"]) / 2)
-        rates = (rate["left"], rate["right"], (rate["left"] + rate["right"]) / 2)
-        rates_dot = (rate_dot["left"], rate_dot["right"],
-                     (rate_dot["left"] + rate_dot["right"]) / 2)
-        for k in range(4):
-            j = min(k, 2)  # chest and pelvis share the mean heading
-            self._rotations_desired[k] = yaw_rotation(yaws[j]) @ self._rotations_at_zero_yaw[k]
-            self._angular_rows[k, 0, 2] = rates[j]
-            self._angular_rows[k, 1, 2] = rates_dot[j]
-
-    def _weights(self) -> tuple[float, float, float, float, float, float]:
-        """Task weights of this phase: CoM, left foot, right foot, chest, pelvis, posture."""
-        p = self.params
-        phase = self.spec.phase
-        if phase is Phase.STAND:
-            w_com, w_left, w_right = p.w_com_stand, p.w_foot_stand, p.w_foot_stand
-        elif phase is Phase.DSP:
-            w_com, w_left, w_right = p.w_com_dsp, p.w_foot_dsp, p.w_foot_dsp
-        else:
-            w_com = p.w_com_ssp
-            swing_left = phase.swing_side == "left"
-            w_left = p.w_foot_swing if swing_left else p.w_foot_stance
-            w_right = p.w_foot_stance if swing_left else p.w_foot_swing
-        return w_com, w_left, w_right, p.w_chest, p.w_pelvis, p.w_posture
+    def references_now(self) -> tuple[Reference, dict[str, Reference]]:
+        """The CoM's and the feet's references now (copies of the loop's rows)."""
+        return self.references.now(self.phase_time)
 
     def task_stack(self, com_ref: Reference, foot_refs: dict[str, Reference]) -> TaskStack:
         """The QP's tasks at the state in `kin` (walking.tasks.WalkingTasks)."""
-        return self.tasks.update(com_ref, foot_refs, self._rotations_desired, self.q0,
-                                 self._gains(), self._weights(), self._angular_rows)
-
-    def _gains(self) -> tuple[float, float, float, float]:
-        """Task stiffnesses: CoM, feet, orientations, posture [1/s^2]."""
-        p = self.params
-        return p.kp_com, p.kp_foot, p.kp_orientation, p.kp_posture
+        return self.tasks.update(com_ref, foot_refs, self.references.rotations, self.q0,
+                                 task_gains(self.params),
+                                 phase_weights(self.params, self.spec.phase),
+                                 self.references.angular)
 
     def _solve(self, tasks: TaskStack) -> QPSolution | None:
         p = self.params
-        qp = self._qp_now
+        qp = self.qp_now
         if self._mu_key != (p.mu, p.cone):
             self._mu_key = (p.mu, p.cone)
             self._mu_tilde = pyramid_mu(p.mu, p.cone)
-        mu_tilde = self._mu_tilde
-        args = (self.kin, tasks, mu_tilde, p.regularization, p.torque_limits, p.joint_limits,
-                p.joint_damping)
+        args = (self.kin, tasks, self._mu_tilde, p.regularization, p.torque_limits,
+                p.joint_limits, p.joint_damping)
         try:
             return qp.solve(*args)
         except QPError:
@@ -514,7 +339,7 @@ class Walker:
                 return qp.solve(*args)
             except QPError as err:
                 self.stats.qp_failures += 1
-                self.message = str(err)
+                self.verdict.message = str(err)
                 return None
 
     def tick(self) -> None:
@@ -522,12 +347,12 @@ class Walker:
         standing under control; after a fall or a fault nothing happens.
 
         Each piece of math runs once, in its one definition: the references
-        (`_fill_reference_rows`), the tasks (walking.kernels.walking_task_rows), the QP
-        (walking.qp), the log row (walking.kernels.fill_log_row). At 1 kHz, right after the
-        physics step has evicted the caches, each Python-level step costs about a
-        microsecond, so the loop makes few of them.
+        (walking.references.TickReferences), the tasks (walking.tasks.walking_task_rows),
+        the QP (walking.qp), the log row (walking.recorder.fill_log_row). At 1 kHz, right
+        after the physics step has evicted the caches, each Python-level step costs about
+        a microsecond, so the loop makes few of them.
         """
-        if self.fell or self.fault:
+        if self.verdict.over:
             return
         clock = time.perf_counter
         t0 = clock()
@@ -540,104 +365,66 @@ class Walker:
         force_left, force_right = sim.vertical_forces_n(
             placements[0, 0, 3], placements[0, 1, 3], placements[1, 0, 3],
             placements[1, 1, 3])
-        if self._check_fall(q, v):
+        fall = self.falls.check(kin, q, v)
+        if fall:
+            self.verdict.declare_fall(fall, sim.time_s)
             return
         spec = self.spec
         # Phase transitions (time-based; a swing waits for touchdown up to a bound).
-        if self.phase_time >= spec.duration_s - 1e-9:
-            side = spec.phase.swing_side
-            overdue = self.phase_time - spec.duration_s
-            landed = side is not None and (force_left if side == "left" else force_right
-                                           ) > TOUCHDOWN_FORCE_N
-            if side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
-                self._advance_phase(landed)
-        refs = self._fill_reference_rows()
-        if self._swing_yaw is not None:
-            self._fill_rotation_rows()
-        tasks = self.tasks.update_rows(refs, self._rotations_desired, self.q0, self._gains(),
-                                       self._weights(), self._angular_rows)
+        over, landed = swing_over(self.phase_time, spec.duration_s, spec.phase.swing_side,
+                                  force_left, force_right)
+        if over:
+            self._advance_phase(landed)
+        references = self.references
+        refs = references.fill(self.phase_time)
+        if references.turning:
+            references.fill_rotations(self.phase_time)
+        p = self.params
+        tasks = self.tasks.update_rows(refs, references.rotations, self.q0, task_gains(p),
+                                       phase_weights(p, self.spec.phase), references.angular)
         if self.extra_tasks:
             extra = [checked_rows(task, kin) for task in self.extra_tasks]
-            self._extra_rows = tuple(len(rows.acceleration) for rows in extra)
+            self.extra_rows = tuple(len(rows.acceleration) for rows in extra)
             tasks = stack_with_tasks(tasks, extra)
-        self._task_stack = tasks
+        self.tasks_now = tasks
         t2 = clock()
         sol = self._solve(tasks)
         t3 = clock()
         stats = self.stats
         if sol is None:
             self._hold_ticks += 1
-            if self._last_solution is None or self._hold_ticks > QP_HOLD_MAX_TICKS:
-                self._declare_fault(f"QP failed for {self._hold_ticks} ticks in a row "
-                                    f"({self.message}); walk stopped")
+            if self.last_solution is None or self._hold_ticks > QP_HOLD_MAX_TICKS:
+                self.verdict.declare_fault(f"QP failed for {self._hold_ticks} ticks in a row "
+                                           f"({self.verdict.message}); walk stopped", sim.time_s)
                 return
-            tau = self._last_solution.tau_nm
+            tau = self.last_solution.tau_nm
             status, solve_us, iters = _HELD_CODE, float("nan"), 0
         else:
             self._hold_ticks = 0
-            self._last_solution = sol
+            self.last_solution = sol
             tau = sol.tau_nm
             status, solve_us, iters = _SOLVED_CODE, sol.solve_time_us, sol.iterations
             stats.qp_solve_us.append(solve_us)
             stats.qp_update_us.append(sol.update_time_us)
             stats.qp_iterations.append(iters)
-        self._qp_tick = (status, solve_us, iters)
-        tau = kernels.limit_torques(tau, self.robot.effort_limit_nm, self.params.torque_limits,
-                                    stats.peak_tau_nm)
+        self.qp_tick = (status, solve_us, iters)
+        tau = limit_torques(tau, self.robot.effort_limit_nm, p.torque_limits, stats.peak_tau_nm)
         if self._log_enabled:
             # Desired and actual at the same instant; actual = DART's state (q, v read from
             # DART this tick) through forward kinematics; tau as applied.
             self.log.append_row(
                 sim.time_s, self._phase_code, refs[0], kin.com, refs[3], placements[0, :3, 3],
                 refs[6], placements[1, :3, 3], force_left, force_right, solve_us, status,
-                iters, q, v, tau, placements, self._rotations_desired)
+                iters, q, v, tau, placements, references.rotations)
         t4 = clock()
         sim.step(tau)
         t5 = clock()
         self.phase_time += TIME_STEP_S
-        if self.finish_time_s is None and self.standing_at_end:
-            self.finish_time_s = sim.time_s
+        if self.verdict.finish_time_s is None and self.standing_at_end:
+            self.verdict.finish_time_s = sim.time_s
         # In STAGES order, then the whole tick.
         stats.times_us.append(((t1 - t0) * 1e6, (t2 - t1) * 1e6, (t3 - t2) * 1e6,
                                (t4 - t3) * 1e6, (t5 - t4) * 1e6, (t5 - t0) * 1e6))
-
-    # ------------------------------------------------------------------ faults
-    def _declare_fault(self, reason: str) -> None:
-        self.fault = reason
-        self.fault_time_s = self.sim.time_s
-        self.message = f"stopped at t = {self.sim.time_s:.3f} s: {reason}"
-
-    def _declare_fall(self, reason: str) -> None:
-        self.fell = True
-        self.fall_reason = reason
-        self.fall_time_s = self.sim.time_s
-        self.message = f"fell at t = {self.sim.time_s:.3f} s: {reason}"
-
-    def _check_fall(self, q: np.ndarray, v: np.ndarray) -> bool:
-        """Fall detection on the state read from DART this tick (so within one tick of
-        the event): non-finite state, pelvis too low or tilted, a non-foot body at the
-        ground. Declares the fall and returns True."""
-        if not math.isfinite(q.sum() + v.sum()):  # NaN and inf propagate through sums
-            self._declare_fall("non-finite simulation state")
-            return True
-        kin = self.kin
-        pelvis = self.robot.pelvis_frame_id
-        height = kin.position(pelvis)[2]
-        cos_tilt = kin.rotation(pelvis)[2, 2]
-        # The tilt angle (an acos) only when the pelvis z axis is not clearly upright.
-        tilt = (math.acos(max(-1.0, min(1.0, cos_tilt))) if cos_tilt < _UPRIGHT_COS
-                else 0.0)
-        if height < FALL_PELVIS_HEIGHT_M:
-            self._declare_fall(f"pelvis height {height:.3f} m < {FALL_PELVIS_HEIGHT_M} m")
-        elif tilt > FALL_TILT_RAD:
-            self._declare_fall(f"pelvis tilt {tilt:.2f} rad > {FALL_TILT_RAD} rad")
-        elif self._ticks_since_body_check >= NON_FOOT_CHECK_EVERY_TICKS:
-            self._ticks_since_body_check = 0
-            low = min(kin.position(fid)[2] for fid in self._non_foot_frames)
-            if low < NON_FOOT_CONTACT_M:
-                self._declare_fall(f"a non-foot body touched the ground (height {low:.3f} m)")
-        self._ticks_since_body_check += 1
-        return self.fell
 
     # ------------------------------------------------------------------ running
     def run(self, max_sim_time_s: float | None = None,
@@ -662,22 +449,27 @@ class Walker:
         if self.finished:
             return
         if max_sim_time_s is None:
-            self._declare_fault(f"the walk had not ended {RUN_OVERTIME_S:g} s after its plan "
-                                f"({limit:.3f} s)")
+            self.verdict.declare_fault(f"the walk had not ended {RUN_OVERTIME_S:g} s after "
+                                       f"its plan ({limit:.3f} s)", self.sim.time_s)
         else:
-            self.stopped_reason = f"time limit of {limit:g} s reached"
-            self.message = f"stopped at t = {self.sim.time_s:.3f} s: {self.stopped_reason}"
+            self.verdict.declare_stopped(f"time limit of {limit:g} s reached", self.sim.time_s)
 
     def planned_duration_s(self) -> float:
-        return sum(s.duration_s for s in self.schedule if math.isfinite(s.duration_s)) \
-            + FINAL_SETTLE_S
+        return self.plan.planned_duration_s() + FINAL_SETTLE_S
 
     def snapshot(self) -> Snapshot:
+        """An immutable picture of the walk now (walking.walker_snapshot)."""
         return make_snapshot(self)
 
     def record(self) -> RunRecord:
-        """What the run's files are written from, now (walking.run_record, walking.report)."""
-        return RunRecord.of(self)
+        """What the run's files are written from, now (walking.run_record, walking.report):
+        the log frozen as it is, copies of the counters, a snapshot."""
+        return RunRecord(
+            log=self.log.frozen(), stats=copy.deepcopy(self.stats), robot=self.robot,
+            params=self.params, schedule=tuple(self.schedule), footsteps=tuple(self.footsteps),
+            time_s=self.time_s, outcome=self.outcome, outcome_reason=self.outcome_reason,
+            outcome_time_s=self.outcome_time_s, fell=self.fell, fall_time_s=self.fall_time_s,
+            fall_reason=self.fall_reason, fault=self.fault, final=self.snapshot())
 
     def push(self, impulse_world_ns: np.ndarray, duration_s: float = PUSH_DURATION_S) -> None:
         """A push on the pelvis: `impulse_world_ns` [N s] spread over `duration_s` (a shove;
@@ -686,92 +478,3 @@ class Walker:
             raise ParameterError(f"push impulse {impulse_world_ns!r} over {duration_s!r} s: "
                                  "need finite values and a duration in [0.001, 1] s")
         self.sim.push(np.asarray(impulse_world_ns, float) / duration_s, duration_s)
-
-
-LIVE_FIELDS = live_fields()
-STEP_FIELDS = step_fields()
-
-
-PLAN_SAMPLES = 30  # points of a drawn trajectory
-
-
-def _sample(traj: CoMTrajectory | SwingTrajectory) -> np.ndarray:
-    return traj.positions(np.linspace(0.0, traj.duration_s, PLAN_SAMPLES))
-
-
-
-
-def qp_view(w: Walker) -> QPView:
-    """The QP's state after the walker's last tick (walking.observe.QPView)."""
-    status_code, solve_us, iterations = w._qp_tick
-    qp = w._qp_now
-    sol = w._last_solution
-    planned: dict[str, float] = {}
-    blocks = dict(w.tasks.blocks)
-    row = w.tasks.jacobian.shape[0]
-    stack = w._task_stack
-    for task, m in zip(w.extra_tasks, w._extra_rows, strict=True):  # after the walker's own
-        blocks[getattr(task, "name", type(task).__name__)] = slice(row, row + m)
-        row += m
-    residuals = {name: float("nan") for name in blocks}
-    if sol is not None and stack is not None:
-        forces = sol.forces_n.reshape(len(qp.contact_sides), -1, 3)
-        planned = {side: float(forces[i, :, 2].sum())
-                   for i, side in enumerate(qp.contact_sides)}
-        residuals = task_residuals(stack.jacobian, stack.target, stack.sqrt_weight, sol.dv,
-                                   blocks)
-    return QPView(QP_STATUSES[status_code], int(iterations), float(solve_us),
-                  qp.contact_sides, residuals, qp.active_constraints(), qp.rows_by_kind(),
-                  planned)
-
-
-def make_snapshot(w: Walker) -> Snapshot:
-    """An immutable picture of `w` now (all arrays copied; DART values for 'actual')."""
-    sim = w.sim
-    q, _ = sim.state()
-    contacts = sim.foot_contacts()
-    # Before the first physics step DART has reported no contact yet (the feet start
-    # exactly on the ground): a foot flat on the ground then counts as in contact.
-    kin = w.kin
-    on_ground = {s: sim.time_s == 0.0 and abs(kin.position(w.robot.foot_frame_id[s])[2])
-                 < GROUND_CONTACT_TOLERANCE_M for s in M.SIDES}
-    in_contact = tuple(s for s in M.SIDES if contacts[s].in_contact or on_ground[s])
-    corners = {}
-    for s in M.SIDES:
-        T = sim.body_transform(M.SOLE_FRAME[s])
-        local = M.foot_corners_in_sole()
-        corners[s] = local @ T[:3, :3].T + T[:3, 3]
-    points = np.vstack([contacts[s].points_world_m for s in M.SIDES])
-    forces = np.vstack([contacts[s].point_forces_world_n for s in M.SIDES])
-    done = sum(1 for s in w.schedule[: w.phase_index] if s.phase.swing_side)
-    com_ref, foot_refs = w._references()
-    ghost_com, ghost_zmp = w.planner.ghost()
-    robot = w.robot
-    at_torque_limit: tuple[str, ...] = ()
-    if w._last_solution is not None:
-        at_torque_limit = joints_at_torque_limit(robot.joint_names, w._last_solution.tau_nm,
-                                                 robot.effort_limit_nm)
-    at_position_limit = joints_at_position_limit(robot.joint_names, q[M.NQ_BASE:],
-                                                 robot.lower_position_rad,
-                                                 robot.upper_position_rad)
-    return Snapshot(
-        t=sim.time_s, phase=w.phase.value, q=q, com=sim.com_world_m(),
-        com_des=com_ref.position.copy(), footsteps=tuple(w.footsteps),
-        next_footstep_index=done, feet_in_contact=in_contact, foot_corners=corners,
-        contact_points=points, contact_forces=forces,
-        mu_tilde=pyramid_mu(w.params.mu, w.params.cone),
-        com_plan=_sample(w._com_plan) if w._com_plan is not None else np.zeros((0, 3)),
-        com_ghost=ghost_com.copy(), zmp_reference=ghost_zmp.copy(),
-        swing_plan=_sample(w._swing) if w._swing is not None else np.zeros((0, 3)),
-        fell=w.fell, fall_reason=w.fall_reason, fault=w.fault, finished=w.finished,
-        message=w.message, outcome=w.outcome, steps_landed=w.stats.steps_completed,
-        missed_touchdowns=w.stats.missed_touchdowns,
-        cop=centre_of_pressure(points, forces),
-        zmp_plan=planned_zmp(com_ref.position, com_ref.acceleration, GRAVITY_M_S2),
-        slip_ratio=slip_ratios(forces, w.params.mu),
-        foot_des={s: foot_refs[s].position.copy() for s in M.SIDES},
-        feet={s: kin.position(robot.foot_frame_id[s]).copy() for s in M.SIDES},
-        force_z_n={s: float(contacts[s].force_world_n[2]) for s in M.SIDES},
-        qp=qp_view(w), joints_at_torque_limit=at_torque_limit,
-        joints_at_position_limit=at_position_limit,
-        params=w.params)

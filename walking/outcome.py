@@ -1,0 +1,148 @@
+"""How a walk ends, judged from DART's state: falls, faults, touchdowns.
+
+- A fall (`FallDetector`): a non-finite state, the pelvis too low or tilted too far, or a
+  body other than the feet at the ground (checked every NON_FOOT_CHECK_EVERY_TICKS ticks),
+  all from the state read from DART at the tick, so within one tick of the event.
+- A fault: the controller stopped the walk (no usable QP solution for too long, or the
+  walk not ended long after its plan): the walker declares it.
+- A touchdown (`swing_over`): a swing ends when its planned time is up and DART reports
+  the swing foot on the ground (its vertical force above TOUCHDOWN_FORCE_N), or when it
+  has waited TOUCHDOWN_WAIT_MAX_S for that (a swing that timed out in the air).
+
+`Verdict` holds it: "walked" (standing at the end), "fell", "fault", "stopped"
+(a time limit came first) or "" while the walk goes on, with its reason and time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from walking.kinematics import Kinematics
+
+# --- falls ---
+FALL_PELVIS_HEIGHT_M = 0.30  # pelvis origin below this (standing: about 0.58 m)
+FALL_TILT_RAD = 0.7  # pelvis z axis this far from vertical
+NON_FOOT_CONTACT_M = 0.05  # a non-foot body's origin this close to the ground
+# Non-foot bodies are checked every this many ticks (10 ms: falls are to be caught within
+# 20 ms); height, tilt and finiteness every tick.
+NON_FOOT_CHECK_EVERY_TICKS = 10
+# A pelvis z-axis component above this is surely within FALL_TILT_RAD (the margin keeps
+# the shortcut on the safe side of acos' rounding).
+_UPRIGHT_COS = math.cos(FALL_TILT_RAD) + 1e-9
+# --- touchdown ---
+TOUCHDOWN_FORCE_N = 5.0  # vertical force on the swing foot that counts as touchdown
+TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing end
+# A phase is over this close to its planned duration [s] (phase time is a sum of ticks).
+PHASE_END_TOLERANCE_S = 1e-9
+
+
+def swing_over(phase_time_s: float, duration_s: float, swing_side: str | None,
+               force_left_n: float, force_right_n: float) -> tuple[bool, bool]:
+    """(the phase is over, the swing foot has touched down) at `phase_time_s` of a phase
+    of `duration_s` whose swing foot is `swing_side` (None: no swing), given DART's
+    vertical force on each foot (module docstring)."""
+    if phase_time_s < duration_s - PHASE_END_TOLERANCE_S:
+        return False, False
+    if swing_side is None:
+        return True, False
+    landed = (force_left_n if swing_side == "left" else force_right_n) > TOUCHDOWN_FORCE_N
+    return landed or phase_time_s - duration_s >= TOUCHDOWN_WAIT_MAX_S, landed
+
+
+class FallDetector:
+    """Fall detection on the state read from DART this tick (module docstring)."""
+
+    def __init__(self, pelvis_frame_id: int, non_foot_frame_ids: list[int]) -> None:
+        self._pelvis = pelvis_frame_id
+        self.non_foot_frame_ids = non_foot_frame_ids
+        self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
+
+    def reset(self) -> None:
+        self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
+
+    def check(self, kin: Kinematics, q: np.ndarray, v: np.ndarray) -> str:
+        """Why the robot has fallen, or "" (kin updated at q, v this tick)."""
+        if not math.isfinite(q.sum() + v.sum()):  # NaN and inf propagate through sums
+            return "non-finite simulation state"
+        height = kin.position(self._pelvis)[2]
+        cos_tilt = kin.rotation(self._pelvis)[2, 2]
+        # The tilt angle (an acos) only when the pelvis z axis is not clearly upright.
+        tilt = (math.acos(max(-1.0, min(1.0, cos_tilt))) if cos_tilt < _UPRIGHT_COS
+                else 0.0)
+        reason = ""
+        if height < FALL_PELVIS_HEIGHT_M:
+            reason = f"pelvis height {height:.3f} m < {FALL_PELVIS_HEIGHT_M} m"
+        elif tilt > FALL_TILT_RAD:
+            reason = f"pelvis tilt {tilt:.2f} rad > {FALL_TILT_RAD} rad"
+        elif self._ticks_since_body_check >= NON_FOOT_CHECK_EVERY_TICKS:
+            self._ticks_since_body_check = 0
+            low = min(kin.position(fid)[2] for fid in self.non_foot_frame_ids)
+            if low < NON_FOOT_CONTACT_M:
+                reason = f"a non-foot body touched the ground (height {low:.3f} m)"
+        self._ticks_since_body_check += 1
+        return reason
+
+
+class Verdict:
+    """The walk's verdict so far (module docstring); `message` is the last thing said."""
+
+    def __init__(self) -> None:
+        self.fell = False
+        self.fall_reason = ""
+        self.fall_time_s: float | None = None
+        self.fault = ""  # set when the controller stopped the walk
+        self.fault_time_s: float | None = None
+        self.stopped_reason = ""  # set when a time limit ended the walk
+        self.stopped_time_s: float | None = None
+        self.finish_time_s: float | None = None  # when the walk ended standing
+        self.message = ""
+
+    def declare_fall(self, reason: str, t_s: float) -> None:
+        self.fell = True
+        self.fall_reason = reason
+        self.fall_time_s = t_s
+        self.message = f"fell at t = {t_s:.3f} s: {reason}"
+
+    def declare_fault(self, reason: str, t_s: float) -> None:
+        self.fault = reason
+        self.fault_time_s = t_s
+        self.message = f"stopped at t = {t_s:.3f} s: {reason}"
+
+    def declare_stopped(self, reason: str, t_s: float) -> None:
+        self.stopped_reason = reason
+        self.stopped_time_s = t_s
+        self.message = f"stopped at t = {t_s:.3f} s: {reason}"
+
+    def walk_on(self) -> None:
+        """A walk that ended standing goes again: no finish, no time limit yet."""
+        self.finish_time_s = None
+        self.stopped_reason = ""
+        self.stopped_time_s = None
+
+    @property
+    def over(self) -> bool:
+        """Fallen or stopped by a fault: nothing more happens."""
+        return self.fell or bool(self.fault)
+
+    def outcome(self, standing_at_end: bool) -> str:
+        if self.fell:
+            return "fell"
+        if self.fault:
+            return "fault"
+        if standing_at_end:
+            return "walked"
+        return "stopped" if self.stopped_reason else ""
+
+    def reason(self, outcome: str) -> str:
+        """Why the walk ended as `outcome` (one of `outcome()`'s answers)."""
+        return {"fell": self.fall_reason, "fault": self.fault,
+                "walked": "standing at the end of the walk",
+                "stopped": self.stopped_reason, "": ""}[outcome]
+
+    def time_s(self, outcome: str) -> float | None:
+        """When the walk ended as `outcome` [s of sim time] (None while it goes on)."""
+        return {"fell": self.fall_time_s, "fault": self.fault_time_s,
+                "walked": self.finish_time_s, "stopped": self.stopped_time_s,
+                "": None}[outcome]
