@@ -77,3 +77,19 @@ def test_custom_swing_rule_lifts_before_it_steps():
     errors = [float(x) for x in re.findall(r"RMS error ([0-9.]+) mm", res.stdout)]
     assert len(travel) == 2 and travel[1] < travel[0]
     assert max(errors) < 5.0
+
+
+def test_cartesian_task_holds_the_hand_up():
+    """A Cartesian task of a student's (a frame Jacobian row, the drift): the right hand
+    held 8 cm above its start over the walk's second half, and the walk walks."""
+    import re
+
+    res = run(EXAMPLES / "cartesian_task.py", "--distance", "0.1")
+    assert res.returncode == 0, res.stdout + res.stderr
+    start, target = (float(x) for x in re.search(r"starts at ([0-9.]+) m, target ([0-9.]+) m",
+                                                 res.stdout).groups())
+    assert target - start == pytest.approx(0.08, abs=1e-3)
+    low, high = (float(x) for x in re.search(r"walk ([0-9.]+) \.\. ([0-9.]+) m",
+                                             res.stdout).groups())
+    assert abs(low - target) <= 0.005 and abs(high - target) <= 0.005
+    assert "walk: walked" in res.stdout

@@ -68,7 +68,13 @@ CoMTrajectory = Trajectory
 
 @dataclass(frozen=True)
 class PlanContext:
-    """What a planner knows when a phase starts."""
+    """What a planner knows when a phase starts.
+
+    `previous` is the plan this planner returned for the last phase. A planner that wraps
+    another and changes its plan (shifts it, say) must show the inner one its own last
+    plan and the CoM as if unchanged, or the inner planner, which starts from them,
+    applies the change again at every phase (the README's `Lowered` does so).
+    """
 
     params: WalkParams
     schedule: tuple[PhaseSpec, ...]

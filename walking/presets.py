@@ -7,8 +7,9 @@
 - `seed-feasible`: the method's geometry at short phase durations (0.25 s) with a lower
   swing apex (0.05 m): what of the method's gait iCub can walk within its joint limits.
 - `classroom`: a calm gait that looks good at real time.
-- `fast`: the zmp-preview CoM planner (walking.com_planners) at 0.15 m steps every 0.4 s,
-  the fastest walk here that keeps every requirement with margin (0.36 m/s over 10 m).
+- `fast`: the zmp-preview CoM planner (walking.com_planners) at 0.13 m steps every 0.4 s
+  (T_DSP 0.05 s, T_SSP 0.35 s), the fastest walk here whose plan passes the feasibility
+  check (0.314 m/s over 10 m).
 """
 
 from __future__ import annotations
