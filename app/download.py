@@ -11,7 +11,7 @@ from view.meshes import RobotMeshes
 from view.replay import ReplaySource, replay_html
 
 if TYPE_CHECKING:
-    from app.runner import RunExport
+    from app.export import RunExport
 
 
 def run_archive(export: RunExport, meshes: RobotMeshes | None = None) -> bytes:

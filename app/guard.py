@@ -43,7 +43,7 @@ from viser._messages import (
     ShareUrlRequest,
 )
 
-from app.runner import NoticeBoard
+from app.notices import NoticeBoard
 
 # --- limits on what a client may send ---
 MAX_UUID_CHARS = 64  # viser's uuids are 32 hex digits

@@ -15,7 +15,7 @@ import shutil
 import sys
 import time
 
-from app.runner import Pause, Walk
+from app.protocol import Pause, Walk
 from app.server import TeachingApp
 from view.browser import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
 

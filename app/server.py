@@ -3,7 +3,8 @@
 Threads:
 - viser's event loop and its callback pool: callbacks only validate a value (with
   `walking.params.clamp_value`) and submit a command to the `SimRunner`.
-- the sim process (`app.runner`): the only code that touches the Walker.
+- the sim process (`app.sim_process`, behind `app.sim_proxy.SimRunner`): the only code
+  that touches the Walker.
 - the renderer thread (`TeachingApp._render_loop`): about 30 times a second it draws the
   latest published state, shows notices, and writes the authoritative values back into
   the controls (so a value a client sent that was clamped, rejected, or slipped past
@@ -26,19 +27,16 @@ import numpy as np
 import viser
 
 from app.download import run_archive
+from app.export import JOINTS_CSV, METRICS_JSON, TRAJECTORY_CSV
 from app.guard import ClientGate, ErrorLog, Role, guarded
+from app.notices import Notice, NoticeBoard
 from app.panels.explain import ExplainPanel
 from app.panels.plan import PlanPanel
 from app.panels.plots import PlotsPanel
 from app.panels.qp import QPPanel
-from app.runner import (
-    JOINTS_CSV,
-    METRICS_JSON,
-    TRAJECTORY_CSV,
+from app.protocol import (
     LoadPreset,
     NextPhase,
-    Notice,
-    NoticeBoard,
     Pause,
     PauseAtPhaseChange,
     Push,
@@ -46,12 +44,12 @@ from app.runner import (
     RunnerState,
     SetParam,
     SetSpeed,
-    SimRunner,
     SingleStep,
     Speed,
     Walk,
     WalkBack,
 )
+from app.sim_proxy import SimRunner
 from view import REPLAY_FILE
 from view.meshes import RobotMeshes
 from view.scene import SceneRenderer

@@ -20,7 +20,7 @@ import time
 import numpy as np
 import pytest
 
-from app.runner import LoadPreset, NextPhase, Pause, Reset, SetSpeed, Speed, Walk
+from app.protocol import LoadPreset, NextPhase, Pause, Reset, SetSpeed, Speed, Walk
 from app.server import (
     PortInUseError,
     TeachingApp,
@@ -430,7 +430,7 @@ def test_apply_note_lists_every_field_from_the_params_metadata():
 def test_server_process_loads_neither_dart_nor_the_kernels():
     """The app's server process draws snapshots only; DART and numba (about 150 MB) belong
     to the sim process (README, Performance: the app's memory)."""
-    code = ("import sys, app.__main__, app.server, view.scene, app.runner; "
+    code = ("import sys, app.__main__, app.server, view.scene, app.sim_proxy; "
             "print(sorted(m for m in ('dartpy', 'numba', 'walking.walker', 'walking.kernels') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -13,7 +13,7 @@ import shutil
 import pytest
 from PIL import Image
 
-from app.runner import Reset, SetParam
+from app.protocol import Reset, SetParam
 from tests.app_helpers import wait_for as shared_wait_for
 
 # Flags that render viser headless without a GPU and keep chromium off the network.

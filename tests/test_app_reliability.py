@@ -27,7 +27,7 @@ from unittest import mock
 import pytest
 
 from app.guard import UPDATES_PER_S
-from app.runner import LoadPreset, Pause, Reset, SetParam, SetSpeed, Speed, Walk
+from app.protocol import LoadPreset, Pause, Reset, SetParam, SetSpeed, Speed, Walk
 from app.server import PUSH_MAX_NS, ROBOT_OPACITY_MIN, TeachingApp
 from app.wire_client import RawClient
 from tests.app_helpers import free_port

@@ -16,19 +16,15 @@ from unittest import mock
 import numpy as np
 import pytest
 
-from app.runner import (
+from app.export import (
     APP_LOG_KEEP_TICKS,
     APP_LOG_MAX_TICKS,
     JOINTS_CSV,
     METRICS_JSON,
     TRAJECTORY_CSV,
-    Pause,
-    Reset,
-    SetSpeed,
-    Speed,
-    Walk,
     build_run_export,
 )
+from app.protocol import Pause, Reset, SetSpeed, Speed, Walk
 from tests.app_helpers import free_port, wait_for
 from tests.test_replay import decode_replay, frames_of
 from view import REPLAY_FILE

@@ -17,7 +17,7 @@ from app.guard import (
     ErrorLog,
     value_problem,
 )
-from app.runner import NoticeBoard
+from app.notices import NoticeBoard
 from tests.app_helpers import free_port
 
 OPTIONS = ("inner", "outer")

@@ -8,7 +8,7 @@ import numpy as np
 import viser
 
 from app.panels.plots import BLUE, ORANGE
-from app.runner import PLAN_CHECK_MAX_STEPS, PlanLesson, RunnerState
+from app.protocol import PLAN_CHECK_MAX_STEPS, PlanLesson, RunnerState
 from walking.params import SWING_RULES
 
 SWING_CHART_HEIGHT_PX = 140

@@ -18,7 +18,7 @@ import numpy as np
 import viser
 
 from app.panels.stability_map import StabilityMapPanel
-from app.runner import RunnerState
+from app.protocol import RunnerState
 from walking.snapshot import Snapshot
 
 PLOT_WINDOW_S = 5.0  # sim seconds shown

@@ -7,7 +7,7 @@ import time
 
 import viser
 
-from app.runner import RunnerState
+from app.protocol import RunnerState
 
 QP_PANEL_PERIOD_S = 0.2  # the text is rewritten at most this often
 CONTROLLER_NAMES = {("left", "right"): "both feet (controller)", ("left",): "left foot "

@@ -1,0 +1,144 @@
+"""What the app and its sim process say to each other: the commands the GUI submits and
+the state the sim process publishes (`RunnerState`, with its `PlanLesson`).
+
+Everything here is immutable and picklable (it crosses the process boundary), and this
+module imports neither viser nor the walker: the panels and the renderer import the state
+they draw from here, and the sim process the commands it applies.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from walking.params import WalkParams
+from walking.snapshot import Snapshot
+
+# The page's plan check covers at most this many footsteps of the walk: its start, steps
+# like all later ones and its stop (a 3 m walk of short steps would take a minute to check).
+PLAN_CHECK_MAX_STEPS = 6
+
+
+class Speed(enum.Enum):
+    """Playback speed: sim seconds per wall second."""
+
+    SLOW_MOTION = "0.25x (slow motion)"
+    REAL_TIME = "1x (real time)"
+    AS_FAST_AS_POSSIBLE = "as fast as possible"
+
+    @property
+    def factor(self) -> float:
+        return {Speed.SLOW_MOTION: 0.25, Speed.REAL_TIME: 1.0,
+                Speed.AS_FAST_AS_POSSIBLE: math.inf}[self]
+
+
+# --------------------------------------------------------------------------- commands
+@dataclass(frozen=True)
+class SetParam:
+    """Set one WalkParams field (the value has been validated by the caller; the sim
+    process validates again, together with the other fields)."""
+
+    name: str
+    value: Any
+
+
+@dataclass(frozen=True)
+class LoadPreset:
+    name: str
+
+
+@dataclass(frozen=True)
+class Walk:
+    """Run (or resume). At the end of a walk, walk the distance again, forward."""
+
+
+@dataclass(frozen=True)
+class WalkBack:
+    """At the end of a walk: walk the distance back (backwards) to where it started."""
+
+
+@dataclass(frozen=True)
+class Pause:
+    pass
+
+
+@dataclass(frozen=True)
+class Reset:
+    """Back to the exact initial standing state, with the current parameter store."""
+
+
+@dataclass(frozen=True)
+class SingleStep:
+    """Advance one control tick (TIME_STEP_S) while paused."""
+
+
+@dataclass(frozen=True)
+class PauseAtPhaseChange:
+    """Run on, and pause when the FSM next changes phase (one shot)."""
+
+
+@dataclass(frozen=True)
+class NextPhase:
+    """Run until the FSM's next phase change, then pause."""
+
+
+@dataclass(frozen=True)
+class SetSpeed:
+    speed: Speed
+
+
+@dataclass(frozen=True)
+class Push:
+    """An impulse on the pelvis [N s], world frame, from the next tick on (the walker
+    spreads it over a few tens of ms)."""
+
+    impulse_world_ns: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Export:
+    """Send the app the run's files (`app.export.RunExport`), as request number
+    `request`."""
+
+    request: int
+
+
+Command = (SetParam | LoadPreset | Walk | WalkBack | Pause | Reset | SingleStep | SetSpeed
+           | Push | PauseAtPhaseChange | NextPhase | Export)
+
+
+# --------------------------------------------------------------------------- state
+@dataclass(frozen=True)
+class PlanLesson:
+    """The plan of the gait in the parameter store, for the page: its feasibility report
+    (walking.feasibility) and one full swing under both mid-point rules
+    (`app.plan_lesson.compute_plan_lesson`)."""
+
+    gait: tuple[Any, ...]  # the step fields' values it was computed for
+    feasible: bool
+    checks: tuple[tuple[str, bool, str], ...]  # (requirement, passes, numbers)
+    swing_t_s: np.ndarray  # (n,) time in the swing [s]
+    # rule -> (position, velocity, acceleration), each (n, 3)
+    swing: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    rule_in_use: str
+
+
+@dataclass(frozen=True)
+class RunnerState:
+    """What the sim process publishes; never mutated after publication."""
+
+    snapshot: Snapshot
+    params: WalkParams  # the validated store: what the controls must show
+    running: bool
+    speed: Speed
+    processed_seq: int  # every command with seq <= this has been applied
+    real_time_factor: float  # measured sim s per wall s (app.pacing.RATE_WINDOW_S)
+    ticks: int  # control ticks since the app started
+    fault: str  # why the controller stopped the walk ("" if it did not): snapshot.fault
+    plan: PlanLesson | None = None  # of the store's gait; None until first computed
+    plan_current: bool = False  # plan is of the gait now in the store
+    pause_at_phase_change: bool = False  # armed: the walk pauses at the next phase change
