@@ -42,8 +42,8 @@ import numpy as np
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from app.param_widgets import control_label  # noqa: E402
 from app.protocol import Speed  # noqa: E402
-from app.server import control_label  # noqa: E402
 from app.wire_client import RawClient  # noqa: E402
 from walking.params import param_field  # noqa: E402
 

@@ -20,15 +20,9 @@ import time
 import numpy as np
 import pytest
 
+from app.param_widgets import applies_when, control_label, slider_step
 from app.protocol import LoadPreset, NextPhase, Pause, Reset, SetSpeed, Speed, Walk
-from app.server import (
-    PortInUseError,
-    TeachingApp,
-    applies_when,
-    control_label,
-    port_is_free,
-    slider_step,
-)
+from app.server import PortInUseError, TeachingApp, port_is_free
 from app.wire_client import RawClient
 from tests.app_helpers import wait_for as shared_wait_for
 from view.meshes import RobotMeshes
@@ -220,9 +214,9 @@ def test_nan_inf_and_wrong_types_are_rejected(fresh, client):
     state = app.runner.state()
     assert state.params.step_length == before and state.params.cone == "inner"
     # The controls show the authoritative values again, for every client.
-    wait_for(lambda: app._controls["step_length"].handle.value == before,
+    wait_for(lambda: app.controls.handle("step_length").value == before,
              what="the step length control re-synced")
-    wait_for(lambda: app._controls["cone"].handle.value == "inner",
+    wait_for(lambda: app.controls.handle("cone").value == "inner",
              what="the cone control re-synced")
     assert app.server.get_clients(), "the bad values must not drop the client"
 
@@ -270,7 +264,7 @@ def test_out_of_range_is_clamped_and_resynced(fresh, client):
     client.set_value(label_of("t_ssp"), 1e9)
     wait_for(lambda: app.runner.state().params.t_ssp == hi, what="t_ssp clamped")
     assert any("t_ssp: 1e+09 clamped to" in t for t in notice_texts(app))
-    wait_for(lambda: app._controls["t_ssp"].handle.value == hi, what="the control re-synced")
+    wait_for(lambda: app.controls.handle("t_ssp").value == hi, what="the control re-synced")
     messages = client.read(1.0)  # the write-back reaches the client that sent 1e9 too
     uuid = client.controls[label_of("t_ssp")]["uuid"]
     echoed = [m["updates"]["value"] for m in messages
@@ -286,9 +280,9 @@ def test_a_client_that_skips_the_callbacks_cannot_change_the_walk(fresh):
     try:
         before = app.runner.state().params.spread
         rogue.set_value(label_of("spread"), 0.09)
-        wait_for(lambda: app._controls["spread"].handle.value == 0.09, timeout_s=2.0,
+        wait_for(lambda: app.controls.handle("spread").value == 0.09, timeout_s=2.0,
                  what="viser to store the rogue value")
-        wait_for(lambda: app._controls["spread"].handle.value == before,
+        wait_for(lambda: app.controls.handle("spread").value == before,
                  what="the control re-synced")
         assert app.runner.state().params.spread == before
     finally:
@@ -304,7 +298,7 @@ def test_updates_naming_internal_fields_are_dropped(fresh, client):
     client.send({"type": "GuiUpdateMessage", "uuid": uuid,
                  "updates": {"value": 500.0, "extra": 1}})
     time.sleep(0.3)
-    assert app._controls["w_chest"].handle.value == PRESETS["classroom"].w_chest
+    assert app.controls.handle("w_chest").value == PRESETS["classroom"].w_chest
     client.set_value(label_of("w_chest"), 2.5)  # the callbacks are still there
     wait_for(lambda: app.runner.state().params.w_chest == 2.5, what="w_chest via callback")
 
@@ -313,7 +307,7 @@ def test_preset_dropdown_loads_every_field(fresh, client):
     app = fresh
     client.set_value("preset", "seed-feasible")
     wait_for(lambda: app.runner.state().params == PRESETS["seed-feasible"], what="the preset")
-    wait_for(lambda: app._controls["t_dsp"].handle.value == PRESETS["seed-feasible"].t_dsp,
+    wait_for(lambda: app.controls.handle("t_dsp").value == PRESETS["seed-feasible"].t_dsp,
              what="the t_dsp control showing the preset")
     client.set_value("preset", "no-such-preset")
     wait_for(lambda: any("rejected: preset" in t for t in notice_texts(app)))
@@ -337,7 +331,7 @@ def test_a_hard_push_makes_it_fall_pause_and_say_why(fresh, client):
     client.set_value("speed", Speed.AS_FAST_AS_POSSIBLE.value)
     client.set_value("impulse [N s]", 1e6)  # clamped to the slider's maximum
     client.set_value("direction", "backward (-x)")
-    wait_for(lambda: app._push_direction == "backward (-x)")
+    wait_for(lambda: app.controls.values.push_direction == "backward (-x)")
     client.click("Walk")
     wait_for(lambda: app.runner.state().running, what="walking")
     client.click("Push")
@@ -345,7 +339,7 @@ def test_a_hard_push_makes_it_fall_pause_and_say_why(fresh, client):
     state = app.runner.state()
     assert not state.running and state.snapshot.fall_reason
     assert any("fell" in t for t in notice_texts(app))
-    assert "FELL" in app._status.content or state.snapshot.fell
+    assert "FELL" in app.controls.status.content or state.snapshot.fell
     client.click("Walk")  # refused until Reset
     wait_for(lambda: any("press Reset first" in t for t in notice_texts(app)))
     client.click("Reset")
@@ -420,7 +414,7 @@ def test_support_polygon_shows_at_the_initial_state(fresh):
 
 
 def test_apply_note_lists_every_field_from_the_params_metadata():
-    from app.server import APPLY_NOTE
+    from app.param_widgets import APPLY_NOTE
     from walking.params import RESET_FIELDS, fields_applying
 
     for name in fields_applying("tick") + fields_applying("step") + RESET_FIELDS:
@@ -497,7 +491,7 @@ def test_joints_at_their_limit_are_highlighted(fresh):
     snap = state.snapshot
     for joint in snap.joints_at_torque_limit:
         assert app.scene.highlighted[joint] == AT_TORQUE_LIMIT_RGB
-        for i in app._meshes.meshes_of_joint(joint):
+        for i in app.meshes.meshes_of_joint(joint):
             assert tuple(app.scene._robot[i].color) == AT_TORQUE_LIMIT_RGB
     app.runner.submit(Reset())
 
@@ -541,8 +535,8 @@ def test_camera_follow_and_plots_refuse_bad_values(fresh, client):
     client.set_value("camera follows the robot", "yes")
     client.set_value("camera follows the robot", 1)
     time.sleep(0.3)
-    assert app._camera_follow is True
+    assert app.controls.values.camera_follow is True
     client.set_value("camera follows the robot", False)
-    wait_for(lambda: app._camera_follow is False, what="follow off")
+    wait_for(lambda: app.controls.values.camera_follow is False, what="follow off")
     client.set_value("camera follows the robot", True)
-    wait_for(lambda: app._camera_follow is True, what="follow on")
+    wait_for(lambda: app.controls.values.camera_follow is True, what="follow on")

@@ -26,9 +26,10 @@ from unittest import mock
 
 import pytest
 
+from app.controls import PUSH_MAX_NS, ROBOT_OPACITY_MIN
 from app.guard import UPDATES_PER_S
 from app.protocol import LoadPreset, Pause, Reset, SetParam, SetSpeed, Speed, Walk
-from app.server import PUSH_MAX_NS, ROBOT_OPACITY_MIN, TeachingApp
+from app.server import TeachingApp
 from app.wire_client import RawClient
 from tests.app_helpers import free_port
 from tests.app_helpers import wait_for as shared_wait_for
@@ -338,8 +339,8 @@ def test_fuzz_every_control_while_walking(app):
     assert flood_fraction > MIN_PACE_FLOOD * baseline, f"flood: {flood_fraction:.2f} x wall"
     assert app.gate.counters.rate_limited - limited_before > FLOOD_MESSAGES / 2
     # Display controls: clamped or rejected, never outside their range.
-    assert ROBOT_OPACITY_MIN <= app._robot_opacity <= 1.0
-    assert 0.0 <= app._push_impulse_ns <= PUSH_MAX_NS
+    assert ROBOT_OPACITY_MIN <= app.controls.values.robot_opacity <= 1.0
+    assert 0.0 <= app.controls.values.push_impulse_ns <= PUSH_MAX_NS
     counters = app.gate.counters
     assert counters.bad_value > counters_before.bad_value
     assert counters.malformed > counters_before.malformed
@@ -437,7 +438,7 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
     student.click("Walk")
     messages = student.read(1.5)
     assert app.runner.state().params.w_chest == before and not app.runner.state().running
-    assert app._controls["w_chest"].handle.value == before
+    assert app.controls.handle("w_chest").value == before
     resync = [m["updates"]["value"] for m in messages
               if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid]
     assert resync == [before]
@@ -567,13 +568,13 @@ def test_oversized_and_mistyped_values_never_reach_viser_state(app):
     """The gate drops them before viser casts them (bool("false") would be True)."""
     client = RawClient(app.port)
     checkbox = next(lbl for lbl in client.controls if lbl.startswith("torque limits"))
-    before = app._controls["torque_limits"].handle.value
+    before = app.controls.handle("torque_limits").value
     client.set_value(checkbox, "false")
     client.set_value("cone", "x" * OVERSIZED_CHARS)
     client.set_value(next(lbl for lbl in client.controls if lbl.startswith("mu")), "0.5")
     time.sleep(0.5)
-    assert app._controls["torque_limits"].handle.value == before
-    assert app._controls["cone"].handle.value in ("inner", "outer")
+    assert app.controls.handle("torque_limits").value == before
+    assert app.controls.handle("cone").value in ("inner", "outer")
     texts = [n.text for n in app.notices.latest(50)]
     assert any("is not true or false" in t for t in texts)
     assert any("200000-character text" in t for t in texts)

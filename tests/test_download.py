@@ -144,18 +144,18 @@ def test_the_download_button_sends_one_zip_of_the_walk(tmp_path: Path):
     app.start()
     try:
         nothing = FakeClient()
-        app._on_download(nothing)
+        app.downloads.request(nothing)
         wait_for(lambda: any("Nothing to download" in b for b, _ in nothing.notices),
                  WAIT_S, "the 'nothing yet' notice")
-        wait_for(lambda: not app._download_busy, WAIT_S, "the first request to end")
+        wait_for(lambda: not app.downloads.busy, WAIT_S, "the first request to end")
 
         app.runner.submit(SetSpeed(Speed.AS_FAST_AS_POSSIBLE))
         app.runner.submit(Walk())
         wait_for(lambda: app.runner.state().snapshot.t >= WALK_S, WAIT_S, "the walk")
         app.runner.submit(Pause())
         first, second = FakeClient(), FakeClient()
-        app._on_download(first)
-        app._on_download(second)  # while the first is being packed
+        app.downloads.request(first)
+        app.downloads.request(second)  # while the first is being packed
         assert any("being packed already" in body for body, _ in second.notices)
         assert first.sent.wait(WAIT_S), first.notices
         assert not second.files
@@ -177,7 +177,7 @@ def test_the_download_button_sends_one_zip_of_the_walk(tmp_path: Path):
         assert metrics["parameters"] == PRESETS["classroom"].to_dict()
         frames = frames_of(decode_replay(html))
         assert len(frames) == len(frame_rows(t, FRAME_RATE_HZ))
-        assert app.downloads_sent == 1
+        assert app.downloads.sent == 1
 
         seq = app.runner.submit(Reset())
         wait_for(lambda: app.runner.state().processed_seq >= seq, WAIT_S, "the reset")

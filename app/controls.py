@@ -1,0 +1,371 @@
+"""The side panel: its tabs, every widget, and the callbacks of those that take input.
+
+A callback runs on viser's thread pool. It validates the value a client sent
+(`walking.params.clamp_value` for the parameters), submits a command to the sim process
+(`app.sim_proxy.SimRunner.submit`) or keeps an app-side value (`PanelValues`), and never
+touches the walker. The renderer (`app.render_loop`) writes the authoritative values
+back into the controls.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import viser
+
+from app.download import RunDownloads
+from app.export import JOINTS_CSV, METRICS_JSON, TRAJECTORY_CSV
+from app.guard import ClientGate, ErrorLog, Role, guarded
+from app.notices import NoticeBoard
+from app.panels.explain import ExplainPanel
+from app.panels.plan import PlanPanel
+from app.panels.plots import PlotsPanel
+from app.panels.qp import QPPanel
+from app.param_widgets import (
+    APPLY_NOTE,
+    GROUP_TITLES,
+    GROUPS_EXPANDED,
+    add_param_widget,
+    applies_summary,
+)
+from app.protocol import (
+    LoadPreset,
+    NextPhase,
+    Pause,
+    PauseAtPhaseChange,
+    Push,
+    Reset,
+    RunnerState,
+    SetParam,
+    SetSpeed,
+    SingleStep,
+    Speed,
+    Walk,
+    WalkBack,
+)
+from app.sim_proxy import SimRunner
+from view import REPLAY_FILE
+from walking.errors import ParameterError
+from walking.params import PUSH_DURATION_S, WalkParams, clamp_value, param_fields
+
+# --- tabs: (label, parameter groups shown in it) ---
+TABS = (("Walk", ()), ("Gait", ("gait", "planner", "contact")),
+        ("Controller", ("weights", "gains", "sim")),
+        ("QP", ()), ("Plots", ()), ("Plan", ()), ("Explain", ()))
+# --- push ---
+PUSH_DEFAULT_NS = 3.0
+PUSH_MAX_NS = 15.0
+PUSH_STEP_NS = 0.1
+PUSH_DIRECTIONS = {
+    "forward (+x)": (1.0, 0.0, 0.0),
+    "backward (-x)": (-1.0, 0.0, 0.0),
+    "left (+y)": (0.0, 1.0, 0.0),
+    "right (-y)": (0.0, -1.0, 0.0),
+}
+# --- display ---
+ROBOT_OPACITY_DEFAULT = 1.0  # opaque: it reads on a projector (lower it to see the CoM)
+ROBOT_OPACITY_MIN = 0.1
+ROBOT_OPACITY_STEP = 0.05
+WATCHER_BANNER_ORDER = -1.0  # above everything else in a client's panel
+# Keys of the controls that are not WalkParams fields (those are keyed by field name).
+SPEED, PRESET = "__speed", "__preset"
+PUSH_IMPULSE, PUSH_DIRECTION = "__push_impulse", "__push_direction"
+CAMERA_FOLLOW, ROBOT_OPACITY = "__camera_follow", "__robot_opacity"
+
+
+@dataclass
+class PanelValues:
+    """The values of the controls that live in the app's process, not in the sim's
+    store (guarded by `lock`; the renderer reads the display ones)."""
+
+    speed: Speed = Speed.REAL_TIME
+    preset: str = ""
+    push_impulse_ns: float = PUSH_DEFAULT_NS
+    push_direction: str = next(iter(PUSH_DIRECTIONS))
+    robot_opacity: float = ROBOT_OPACITY_DEFAULT
+    camera_follow: bool = True
+    camera_targets: dict[int, Any] = field(default_factory=dict)  # per client: followed to
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+
+
+@dataclass
+class Control:
+    """A GUI input and where its authoritative value comes from."""
+
+    handle: Any
+    authoritative: Callable[[RunnerState], Any]
+    pending_seq: int = 0  # last command submitted for it (0: none)
+
+
+def same(a: Any, b: Any) -> bool:
+    """a == b, False where they cannot be compared."""
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):
+        return False
+
+
+def finite_clamped(raw: Any, lo: float, hi: float) -> float | None:
+    """`raw` clamped to [lo, hi], or None if it is not a finite number."""
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
+        return None
+    return min(max(float(raw), lo), hi)
+
+
+class Controls:
+    """Builds the side panel on `server` and answers its callbacks.
+
+    Args:
+        server: the viser server (its shared GUI).
+        runner: where commands go.
+        notices, errors: where the callbacks' notices and exceptions go.
+        params: the parameter store the controls start with.
+        presets: the parameter sets of the preset dropdown; `preset` is the one loaded.
+        downloads: what the download button asks for a zip.
+    """
+
+    def __init__(self, server: viser.ViserServer, runner: SimRunner, notices: NoticeBoard,
+                 errors: ErrorLog, params: WalkParams, presets: dict[str, WalkParams],
+                 preset: str, downloads: RunDownloads) -> None:
+        self._gui = server.gui
+        self._runner = runner
+        self._notices = notices
+        self._errors = errors
+        self._presets = presets
+        self._downloads = downloads
+        self.values = PanelValues(preset=preset)
+        self._lock = threading.Lock()  # guards `controls` and their pending_seq
+        self.controls: dict[str, Control] = {}
+        self._build(params)
+
+    # ------------------------------------------------------------------ reading
+    def handle(self, key: str) -> Any:
+        """The widget of a WalkParams field (by name) or of another control (by key)."""
+        return self.controls[key].handle
+
+    def pending_seq(self, key: str) -> int:
+        """The sequence number of the last command a callback of `key` submitted."""
+        with self._lock:
+            return self.controls[key].pending_seq
+
+    def targets(self, state: RunnerState) -> list[tuple[Any, Any, int]]:
+        """(handle, authoritative value, pending command) of every control."""
+        with self._lock:
+            return [(c.handle, c.authoritative(state), c.pending_seq)
+                    for c in self.controls.values()]
+
+    def _guard(self, name: str, fn: Callable[..., Any]) -> Callable[..., None]:
+        return guarded(self._errors, self._notices, name, fn)
+
+    # ------------------------------------------------------------------ building
+    def _build(self, params: WalkParams) -> None:
+        gui = self._gui
+        gui.add_markdown("**iCub walking under a whole-body QP.** Live from the simulation; "
+                         "the Explain tab says what each thing drawn means.")
+        tabs = gui.add_tab_group()
+        fields = param_fields()
+        for label, groups in TABS:
+            with tabs.add_tab(label):
+                if label == "Walk":
+                    self._build_walk_tab()
+                for group in groups:
+                    group_fields = [f for f in fields if f.metadata["group"] == group]
+                    with gui.add_folder(GROUP_TITLES.get(group, group),
+                                        expand_by_default=group in GROUPS_EXPANDED):
+                        gui.add_markdown(applies_summary(group_fields))
+                        for f in group_fields:
+                            self._add_param_control(f.name, add_param_widget(
+                                gui, f, getattr(params, f.name)))
+                if label == "QP":
+                    self.qp_panel = QPPanel(gui)
+                elif label == "Plots":
+                    self.plots_panel = PlotsPanel(gui)
+                elif label == "Plan":
+                    self.plan_panel = PlanPanel(gui)
+                elif label == "Explain":
+                    ExplainPanel(gui)
+                    gui.add_markdown(APPLY_NOTE)
+        self.panels = (self.qp_panel, self.plots_panel, self.plan_panel)
+
+    def _build_walk_tab(self) -> None:
+        gui = self._gui
+        values = self.values
+        self.status = gui.add_markdown("starting...")
+        walk = gui.add_button("Walk", icon=viser.Icon.PLAYER_PLAY, color="green",
+                              hint="run; at the end of a walk, walk the distance again")
+        walk_back = gui.add_button("Walk back", icon=viser.Icon.PLAYER_TRACK_PREV,
+                                   hint="at the end of a walk: walk the distance back")
+        pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+        step = gui.add_button("Single step (1 ms)", icon=viser.Icon.PLAYER_SKIP_FORWARD)
+        next_phase = gui.add_button("Next phase", icon=viser.Icon.PLAYER_TRACK_NEXT,
+                                    hint="run until the state machine changes phase, then "
+                                    "pause")
+        pause_at = gui.add_button("Pause at the next phase change",
+                                  icon=viser.Icon.PLAYER_STOP,
+                                  hint="keep walking; pause when the phase changes")
+        reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, color="red")
+        for button, command in ((walk, Walk()), (walk_back, WalkBack()), (pause, Pause()),
+                                (step, SingleStep()), (next_phase, NextPhase()),
+                                (pause_at, PauseAtPhaseChange()), (reset, Reset())):
+            button.on_click(self._guard(
+                f"button {button.label}", lambda _event, c=command: self._runner.submit(c)))
+        speed = gui.add_dropdown("speed", [s.value for s in Speed],
+                                 initial_value=values.speed.value,
+                                 hint="sim seconds per wall second")
+        self._add_app_control(SPEED, speed, "speed", self._on_speed,
+                              lambda: self.values.speed.value)
+        preset = gui.add_dropdown("preset", list(self._presets), initial_value=values.preset,
+                                  hint="load a named parameter set (applies like any "
+                                  "other change; Reset to start from it)")
+        self._add_app_control(PRESET, preset, "preset", self._on_preset,
+                              lambda: self.values.preset)
+        download = gui.add_button(
+            "Download this run", icon=viser.Icon.DOWNLOAD,
+            hint=f"one zip: {TRAJECTORY_CSV}, {JOINTS_CSV}, {METRICS_JSON} (as python -m "
+            f"walking writes them) and {REPLAY_FILE} (plays in any browser, offline) of "
+            "the walk since the last Reset (at most its last 50 to 65 s)")
+        download.on_click(self._guard("download",
+                                      lambda event: self._downloads.request(event.client)))
+        with gui.add_folder("Push the robot", expand_by_default=False):
+            impulse = gui.add_slider("impulse [N s]", 0.0, PUSH_MAX_NS, PUSH_STEP_NS,
+                                     PUSH_DEFAULT_NS,
+                                     hint=f"range 0 to {PUSH_MAX_NS:g} N s, on the pelvis, "
+                                     f"spread over {PUSH_DURATION_S * 1000:g} ms")
+            self._add_app_control(PUSH_IMPULSE, impulse, "push impulse",
+                                  self._on_push_impulse, lambda: self.values.push_impulse_ns)
+            direction = gui.add_dropdown("direction", list(PUSH_DIRECTIONS),
+                                         initial_value=values.push_direction)
+            self._add_app_control(PUSH_DIRECTION, direction, "push direction",
+                                  self._on_push_direction, lambda: self.values.push_direction)
+            push = gui.add_button("Push", icon=viser.Icon.HAND_STOP)
+            push.on_click(self._guard("push", lambda _e: self._on_push()))
+        with gui.add_folder("Display", expand_by_default=False):
+            follow = gui.add_checkbox("camera follows the robot", values.camera_follow,
+                                      hint="move every camera with the robot (your orbit "
+                                      "and zoom are kept)")
+            self._add_app_control(CAMERA_FOLLOW, follow, "camera follow", self._on_follow,
+                                  lambda: self.values.camera_follow)
+            opacity = gui.add_slider("robot opacity", ROBOT_OPACITY_MIN, 1.0,
+                                     ROBOT_OPACITY_STEP, values.robot_opacity,
+                                     hint="lower it to see the CoM through the robot")
+            self._add_app_control(ROBOT_OPACITY, opacity, "robot opacity",
+                                  self._on_robot_opacity, lambda: self.values.robot_opacity)
+        self.notice_box = gui.add_markdown("**Notices:** none")
+
+    def _add_app_control(self, key: str, handle: Any, name: str,
+                         on_update: Callable[[Any], Any], current: Callable[[], Any]) -> None:
+        """A control whose value lives in `values`: `on_update(raw)` takes a client's
+        value (and returns the value to show: the accepted one, or the current one)."""
+
+        def callback(_event: Any) -> None:
+            on_update(handle.value)
+
+        handle.on_update(self._guard(name, callback))
+        with self._lock:
+            self.controls[key] = Control(handle, lambda _state: current())
+
+    def _add_param_control(self, name: str, handle: Any) -> None:
+        handle.on_update(self._guard(name, lambda _event: self._on_param(name, handle)))
+        with self._lock:
+            self.controls[name] = Control(handle, lambda s: getattr(s.params, name))
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_param(self, name: str, handle: Any) -> None:
+        """Validate a client's value and queue it; never touches the walker."""
+        raw = handle.value
+        try:
+            value, notice = clamp_value(name, raw)
+        except ParameterError as err:
+            self._notices.post("warning", f"rejected: {err}")
+            return  # the renderer writes the authoritative value back
+        if notice:
+            self._notices.post("warning", notice)
+        seq = self._runner.submit(SetParam(name, value))
+        with self._lock:
+            self.controls[name].pending_seq = seq
+
+    def _on_preset(self, name: Any) -> str:
+        if name not in self._presets:
+            self._notices.post("warning", f"rejected preset {name!r}; available: "
+                               f"{sorted(self._presets)}")
+            return self.values.preset
+        with self.values.lock:
+            self.values.preset = name
+        seq = self._runner.submit(LoadPreset(name))
+        with self._lock:  # every parameter control waits for the preset to land
+            for key, control in self.controls.items():
+                if not key.startswith("__"):
+                    control.pending_seq = seq
+        return name
+
+    def _on_speed(self, raw: Any) -> str:
+        try:
+            speed = Speed(raw)
+        except ValueError:
+            self._notices.post("warning", f"rejected speed {raw!r}; choose one of "
+                               f"{[s.value for s in Speed]}")
+            return self.values.speed.value
+        with self.values.lock:
+            self.values.speed = speed
+        self._runner.submit(SetSpeed(speed))
+        return speed.value
+
+    def _on_push_impulse(self, raw: Any) -> float:
+        value = finite_clamped(raw, 0.0, PUSH_MAX_NS)
+        if value is None:
+            self._notices.post("warning", f"rejected push impulse {raw!r}: expected a "
+                               "finite number of N s")
+            return self.values.push_impulse_ns
+        if value != raw:
+            self._notices.post("warning", f"push impulse {raw:g} clamped to {value:g} N s "
+                               f"(range [0, {PUSH_MAX_NS:g}])")
+        with self.values.lock:
+            self.values.push_impulse_ns = value
+        return value
+
+    def _on_robot_opacity(self, raw: Any) -> float:
+        value = finite_clamped(raw, ROBOT_OPACITY_MIN, 1.0)
+        if value is None:
+            self._notices.post("warning", f"rejected robot opacity {raw!r}")
+            return self.values.robot_opacity
+        with self.values.lock:
+            self.values.robot_opacity = value
+        return value
+
+    def _on_follow(self, raw: Any) -> bool:
+        if not isinstance(raw, bool):
+            self._notices.post("warning", f"rejected camera follow {raw!r}")
+            return self.values.camera_follow
+        with self.values.lock:
+            self.values.camera_follow = raw
+            self.values.camera_targets.clear()  # follow from where each camera is now
+        return raw
+
+    def _on_push_direction(self, raw: Any) -> str:
+        if raw not in PUSH_DIRECTIONS:
+            self._notices.post("warning", f"rejected push direction {raw!r}")
+            return self.values.push_direction
+        with self.values.lock:
+            self.values.push_direction = raw
+        return raw
+
+    def _on_push(self) -> None:
+        with self.values.lock:
+            magnitude = self.values.push_impulse_ns
+            direction = PUSH_DIRECTIONS[self.values.push_direction]
+        self._runner.submit(Push(tuple(magnitude * d for d in direction)))
+
+
+def show_role(gate: ClientGate, client: viser.ClientHandle) -> None:
+    """Teacher mode: tell each client, in its own panel, whether it controls."""
+    if gate.role(client.client_id) is Role.WATCHER:
+        text = ("### You are watching (teacher mode)\nThe teacher controls the simulation: the "
+                "buttons and sliders here are the teacher's, and what you change is not "
+                "applied. The tabs, the plots and the camera are yours.")
+    else:
+        text = "**Teacher mode: you control the simulation;** the other clients watch."
+    client.gui.add_markdown(text, order=WATCHER_BANNER_ORDER)
