@@ -18,8 +18,9 @@ from typing import Any
 import viser
 
 from app.download import RunDownloads
+from app.error_log import ErrorLog, guarded
 from app.export import JOINTS_CSV, METRICS_JSON, TRAJECTORY_CSV
-from app.guard import ClientGate, ErrorLog, Role, guarded
+from app.guard import ClientGate, Role
 from app.notices import NoticeBoard
 from app.panels.explain import ExplainPanel
 from app.panels.plan import PlanPanel

@@ -16,18 +16,17 @@ other clients:
 - share-tunnel requests (which would open a public URL to this machine) are refused for
   every client; the share button is hidden as well.
 
-`ErrorLog` collects what went wrong anywhere in the app's server side (callbacks,
-viser's event loop, the websocket library's connection handler), so tests and the
-status can check it instead of scraping stderr.
+The gate reaches viser's handlers through `app.viser_adapter` alone, which works with
+the pinned viser version only: with another one, `install` returns False and says why
+(`problem`), and viser runs unguarded (the callbacks and the sim process still validate
+every value). What goes wrong on the way is recorded in the `app.error_log.ErrorLog`.
 """
 
 from __future__ import annotations
 
 import asyncio
-import collections
 import enum
 import hmac
-import logging
 import math
 import threading
 import time
@@ -37,13 +36,18 @@ from dataclasses import dataclass
 from typing import Any
 
 import viser
-from viser._messages import (
+
+from app.error_log import ErrorLog, WebsocketErrors
+from app.notices import NoticeBoard
+from app.viser_adapter import (
+    ClientConnection,
     GuiUpdateMessage,
+    InputView,
+    ServerInternals,
     ShareUrlDisconnect,
     ShareUrlRequest,
+    ViserMismatch,
 )
-
-from app.notices import NoticeBoard
 
 # --- limits on what a client may send ---
 MAX_UUID_CHARS = 64  # viser's uuids are 32 hex digits
@@ -59,44 +63,6 @@ UPDATE_BURST = 120.0
 TOKEN_QUERY_KEY = "token"  # ws://host:port/?token=... on the websocket URL
 REFUSAL_NOTICE_PERIOD_S = 1.0  # at most one "you are watching" toast per client per second
 REFUSAL_TOAST_S = 4.0
-# --- error log ---
-ERROR_HISTORY = 200
-WEBSOCKET_LOGGER = "websockets"  # its children (the server's connection handler) propagate
-
-
-class ErrorLog:
-    """Thread-safe counts and latest texts of server-side errors, by kind."""
-
-    def __init__(self, history: int = ERROR_HISTORY) -> None:
-        self._lock = threading.Lock()
-        self._latest: collections.deque[tuple[str, str]] = collections.deque(maxlen=history)
-        self.counts: collections.Counter[str] = collections.Counter()
-
-    def record(self, kind: str, text: str) -> None:
-        with self._lock:
-            self.counts[kind] += 1
-            self._latest.append((kind, text))
-
-    def latest(self, kind: str | None = None) -> list[str]:
-        with self._lock:
-            return [t for k, t in self._latest if kind is None or k == kind]
-
-    def total(self, kind: str | None = None) -> int:
-        with self._lock:
-            return sum(self.counts.values()) if kind is None else self.counts[kind]
-
-
-class _LogToErrorLog(logging.Handler):
-    """Feeds ERROR records of the websocket library (a connection handler that raised,
-    e.g. on a frame that is not msgpack) into the ErrorLog."""
-
-    def __init__(self, errors: ErrorLog) -> None:
-        super().__init__(level=logging.ERROR)
-        self._errors = errors
-
-    def emit(self, record: logging.LogRecord) -> None:
-        detail = f": {record.exc_info[1]!r}" if record.exc_info else ""
-        self._errors.record("connection", f"{record.getMessage()}{detail}")
 
 
 class Role(enum.Enum):
@@ -120,7 +86,7 @@ class ClientGate:
     """Wraps viser's handlers for client messages; see the module docstring.
 
     Args:
-        server: the viser server (its private handler table is wrapped; viser 1.1.1).
+        server: the viser server (its handlers are wrapped, through app.viser_adapter).
         notices: the app's notice board (rejections are posted there).
         errors: where server-side errors are recorded.
         teacher_token: None: every client controls. Otherwise teacher mode: a client
@@ -136,13 +102,14 @@ class ClientGate:
         self._token = teacher_token
         self._lock = threading.Lock()
         self._roles: dict[int, Role] = {}
-        self._connections: dict[int, Any] = {}  # client id -> viser's client connection
+        self._connections: dict[int, ClientConnection] = {}  # by client id
         self._seat: int | None = None  # the client holding the first-connected seat
         self._last_refusal_s: dict[int, float] = {}
         self._buckets: dict[int, tuple[float, float]] = {}  # id -> (tokens, at time)
         self.counters = GateCounters()
         self.installed = False
-        self._log_handler = _LogToErrorLog(errors)
+        self.problem = ""  # why the gate is not installed
+        self._log_handler = WebsocketErrors(errors)
 
     @property
     def teacher_mode(self) -> bool:
@@ -150,60 +117,51 @@ class ClientGate:
 
     # ------------------------------------------------------------------ install
     def install(self) -> bool:
-        """Wrap viser's handlers. Returns False (viser unchanged) if the private
-        attributes of the pinned viser version are not there."""
-        interface = getattr(self._server, "_websock_server", None)
-        handlers = getattr(interface, "_incoming_handlers", None)
-        inputs = getattr(self._server.gui, "_gui_input_handle_from_uuid", None)
-        if not isinstance(handlers, dict) or not handlers.get(GuiUpdateMessage) \
-                or not isinstance(inputs, dict):
+        """Wrap viser's handlers. Returns False (viser unchanged; `problem` says why)
+        unless the installed viser is the pinned one (app.viser_adapter)."""
+        try:
+            internals = ServerInternals(self._server)
+        except ViserMismatch as err:
+            self.problem = str(err)
             return False
-        self._interface = interface
-        self._inputs = inputs
-        originals = list(handlers[GuiUpdateMessage])
-        interface.unregister_handler(GuiUpdateMessage)
+        self._internals = internals
+        originals = internals.handlers_of(GuiUpdateMessage)
+        internals.replace_handlers(GuiUpdateMessage, self._gated(originals))
+        internals.remove_handlers(ShareUrlDisconnect)
+        internals.replace_handlers(ShareUrlRequest, self._refuse_share)
+        internals.on_connect(self._on_connect)
+        internals.on_disconnect(self._on_disconnect)
+        internals.on_loop_error(self._on_loop_error)
+        self._log_handler.attach()
+        internals.wrap_uuid_handlers(self._uuid_checked)
+        self.installed = True
+        return True
+
+    def _gated(self, handlers: list[Callable[..., Any]]) -> Callable[..., Any]:
+        """viser's GUI-update `handlers`, run only for what `_admit` admits."""
 
         async def gated(client_id: int, message: GuiUpdateMessage) -> None:
             if not self._admit(client_id, message):
                 return
-            for handler in originals:
+            for handler in handlers:
                 result = handler(client_id, message)
                 if asyncio.iscoroutine(result):
                     await result
 
-        interface.register_handler(GuiUpdateMessage, gated)
-        for kind in (ShareUrlRequest, ShareUrlDisconnect):
-            if kind in handlers:
-                interface.unregister_handler(kind)
-        interface.register_handler(ShareUrlRequest, self._refuse_share)
-        interface.on_client_connect(self._on_connect)
-        interface.on_client_disconnect(self._on_disconnect)
-        loop = getattr(interface, "_background_event_loop", None)
-        if loop is not None:
-            loop.call_soon_threadsafe(loop.set_exception_handler, self._on_loop_error)
-        logging.getLogger(WEBSOCKET_LOGGER).addHandler(self._log_handler)
-        self._require_string_uuids(handlers)
-        self.installed = True
-        return True
+        return gated
 
     def uninstall_logging(self) -> None:
-        logging.getLogger(WEBSOCKET_LOGGER).removeHandler(self._log_handler)
+        self._log_handler.detach()
 
     def _on_loop_error(self, loop: asyncio.AbstractEventLoop, context: dict) -> None:
         err = context.get("exception")
         self._errors.record("event_loop", f"{context.get('message', '')}: {err!r}")
 
-    # ------------------------------------------------------------------ roles
-    def _require_string_uuids(self, handlers: dict) -> None:
-        """Every handler of a message naming a `uuid` (GUI updates, button holds, form
-        submits, commands...) first checks that it is a short string: viser looks it up
-        in a dict, and a list there raises inside viser's task."""
-        for kind, callbacks in list(handlers.items()):
-            if "uuid" not in getattr(kind, "__dataclass_fields__", {}):
-                continue
-            handlers[kind] = [self._uuid_checked(cb) for cb in callbacks]
-
     def _uuid_checked(self, callback: Callable[..., Any]) -> Callable[..., Any]:
+        """`callback`, a handler of a message naming a `uuid` (GUI updates, button holds,
+        form submits, commands...), run only if that is a short string: viser looks it
+        up in a dict, and a list there raises inside viser's task."""
+
         async def checked(client_id: int, message: Any) -> None:
             uuid = getattr(message, "uuid", None)
             if not isinstance(uuid, str) or len(uuid) > MAX_UUID_CHARS:
@@ -219,19 +177,17 @@ class ClientGate:
 
         return checked
 
-    def _on_connect(self, connection: Any) -> None:
+    # ------------------------------------------------------------------ roles
+    def _on_connect(self, connection: ClientConnection) -> None:
         client_id = connection.client_id
         with self._lock:
             self._connections[client_id] = connection
         # The client's own handlers (viser's per-client GUI and scene) were registered
         # just before this callback runs, and before any message of this client.
-        client_handlers = getattr(connection, "_incoming_handlers", None)
-        if isinstance(client_handlers, dict):
-            self._require_string_uuids(client_handlers)
+        connection.wrap_uuid_handlers(self._uuid_checked)
         self.role(client_id)
 
-    def _on_disconnect(self, connection: Any) -> None:
-        client_id = connection.client_id
+    def _on_disconnect(self, client_id: int) -> None:
         with self._lock:
             self._connections.pop(client_id, None)
             self._roles.pop(client_id, None)
@@ -263,9 +219,7 @@ class ClientGate:
 
     def _presented_token(self, client_id: int) -> bool:
         """True if the client's websocket URL carries the teacher token (lock held)."""
-        connection = getattr(self._interface, "_live_connections", {}).get(client_id)
-        request = getattr(connection, "request", None)
-        path = getattr(request, "path", "") or ""
+        path = self._internals.websocket_path(client_id)
         query = urllib.parse.parse_qs(urllib.parse.urlsplit(path).query)
         presented = query.get(TOKEN_QUERY_KEY, [""])[0]
         return bool(presented) and hmac.compare_digest(presented.encode(),
@@ -291,31 +245,29 @@ class ClientGate:
                 or not isinstance(updates, dict) or set(updates) != {"value"}):
             self.counters.malformed += 1
             return False
-        handle = self._inputs.get(uuid)
-        if handle is None or handle._impl.removed:
+        control = self._internals.input_view(uuid)
+        if control is None:
             self.counters.malformed += 1
             return False
         if not self.may_control(client_id):
             self.counters.refused_watcher += 1
-            self._resync_client(client_id, uuid, handle)
+            self._resync_client(client_id, uuid, control)
             self._tell_watcher(client_id)
             return False
-        options = getattr(handle._impl.props, "options", None)
-        problem = value_problem(handle._impl.value, updates["value"], options)
+        problem = value_problem(control.value, updates["value"], control.options)
         if problem:
             self.counters.bad_value += 1
-            label = getattr(handle._impl.props, "label", uuid)
-            self._notices.post("warning", f"rejected: {label}: {problem}")
-            self._resync_client(client_id, uuid, handle)
+            self._notices.post("warning", f"rejected: {control.label}: {problem}")
+            self._resync_client(client_id, uuid, control)
             return False
         return True
 
-    def _resync_client(self, client_id: int, uuid: str, handle: Any) -> None:
+    def _resync_client(self, client_id: int, uuid: str, control: InputView) -> None:
         """Send one client the control's current value (its browser shows its own)."""
         with self._lock:
             connection = self._connections.get(client_id)
-        if connection is not None and not handle._impl.is_button:
-            connection.queue_message(GuiUpdateMessage(uuid, {"value": handle._impl.value}))
+        if connection is not None and not control.is_button:
+            connection.send_value(uuid, control.value)
 
     def _tell_watcher(self, client_id: int) -> None:
         now = time.monotonic()
@@ -366,25 +318,3 @@ def value_problem(current: Any, value: Any, options: tuple[str, ...] | None = No
         return ""
     return f"{type(current).__name__} controls accept no client updates"
 
-
-def guarded(errors: ErrorLog, notices: NoticeBoard, name: str,
-            fn: Callable[..., Any]) -> Callable[..., None]:
-    """`fn` as a GUI callback that never raises: an exception is recorded, counted and
-    posted as an error notice (viser's pool would only print it).
-
-    Events without a client (client_id None) are ignored: viser runs the callbacks
-    synchronously when the app itself assigns `.value` (its write-back of the
-    authoritative value), and that is not a request. (Re-running the preset callback on
-    a write-back would reload the preset over every change made since.)
-    """
-
-    def callback(*args: Any) -> None:
-        if args and hasattr(args[0], "client_id") and args[0].client_id is None:
-            return
-        try:
-            fn(*args)
-        except Exception as err:  # noqa: BLE001 -- recorded, and the user is told
-            errors.record("callback", f"{name}: {err!r}")
-            notices.post("error", f"internal error in {name}: {err!r}")
-
-    return callback

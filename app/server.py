@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import secrets
 import socket
+import sys
 
 import viser
 
 from app.controls import Controls, show_role
 from app.download import RunDownloads
-from app.guard import ClientGate, ErrorLog, guarded
+from app.error_log import ErrorLog, guarded
+from app.guard import ClientGate
 from app.notices import NoticeBoard
 from app.render_loop import RenderLoop
 from app.sim_proxy import SimRunner
@@ -93,6 +95,9 @@ class TeachingApp:
             if teacher else None
         self.gate = ClientGate(self.server, self.notices, self.errors, self.teacher_token)
         self.update_filter_installed = self.gate.install()
+        if not self.update_filter_installed:  # another viser: said on the console and page
+            print(f"warning: {self.gate.problem}", file=sys.stderr, flush=True)
+            self.notices.post("warning", self.gate.problem)
         if teacher:
             self.server.on_client_connect(guarded(
                 self.errors, self.notices, "role panel",

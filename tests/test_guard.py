@@ -3,21 +3,26 @@ verdict on each kind of client message (ClientGate._admit), without the callback
 parameter store or the sim process behind it (which would catch some of the same values
 and hide a broken guard)."""
 
+import ast
 import math
+import pathlib
+import re
+from unittest import mock
 
 import pytest
 import viser
 from viser._messages import GuiUpdateMessage
 
+from app.error_log import ErrorLog
 from app.guard import (
     MAX_TEXT_CHARS,
     MAX_UUID_CHARS,
     UPDATE_BURST,
     ClientGate,
-    ErrorLog,
     value_problem,
 )
 from app.notices import NoticeBoard
+from app.viser_adapter import PINNED_VISER_VERSION, version_problem
 from tests.app_helpers import free_port
 
 OPTIONS = ("inner", "outer")
@@ -129,3 +134,70 @@ def test_gate_limits_each_clients_rate(gate):
     assert admitted <= UPDATE_BURST + 2 and g.counters.rate_limited >= 48
     # another client has its own budget
     assert g._admit(8, _update(uuid, {"value": 0.5}))
+
+
+# ---------------------------------------------------------------------------- the adapter
+REPO = pathlib.Path(__file__).resolve().parents[1]
+# viser's private names the gate needs: only app/viser_adapter.py may spell them.
+VISER_PRIVATE_NAMES = ("_websock_server", "_incoming_handlers", "_gui_input_handle_from_uuid",
+                       "_live_connections", "_background_event_loop", "_impl")
+PRIVATE_MODULE = re.compile(r"\bviser\._(?!_)")  # viser._messages, not viser.__version__
+
+
+def test_the_adapters_viser_is_the_one_pyproject_pins():
+    pins = re.findall(r'"viser==([^"]+)"', (REPO / "pyproject.toml").read_text())
+    assert pins == [PINNED_VISER_VERSION]
+    assert version_problem() is None, "the installed viser is not the pinned one"
+
+
+def test_another_viser_version_leaves_viser_unguarded_and_says_so():
+    problem = version_problem("9.9.9")
+    assert "viser 9.9.9" in problem and f"viser {PINNED_VISER_VERSION}" in problem
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        handlers = dict(server._websock_server._incoming_handlers)
+        gate = ClientGate(server, NoticeBoard(), ErrorLog())
+        with mock.patch.object(viser, "__version__", "9.9.9"):
+            assert not gate.install()
+        assert not gate.installed and gate.problem == problem
+        assert server._websock_server._incoming_handlers == handlers  # untouched
+    finally:
+        server.stop()
+
+
+def test_the_app_warns_when_its_guard_stays_off(capsys):
+    from app.server import TeachingApp
+
+    with mock.patch.object(viser, "__version__", "9.9.9"), \
+            mock.patch("viser._client_autobuild.ensure_client_is_built"):
+        app = TeachingApp(port=free_port())
+    try:
+        assert not app.update_filter_installed
+        warning = f"warning: {version_problem('9.9.9')}"
+        assert warning in capsys.readouterr().err.splitlines()
+        assert any(n.text == version_problem("9.9.9") for n in app.notices.latest(5))
+    finally:
+        app.stop()
+
+
+def test_no_module_but_the_adapter_touches_viser_privates():
+    """No `x._name` on anything but self or cls, no import of a private module, and none
+    of viser's private names, in app/ outside app/viser_adapter.py."""
+    found = []
+    for path in sorted((REPO / "app").rglob("*.py")):
+        if path.name == "viser_adapter.py":
+            continue
+        text = path.read_text()
+        found += [f"{path.name}: {name}" for name in VISER_PRIVATE_NAMES if name in text]
+        found += [f"{path.name}: {m.group()}" for m in PRIVATE_MODULE.finditer(text)]
+        for node in ast.walk(ast.parse(text)):
+            if (isinstance(node, ast.Attribute) and node.attr.startswith("_")
+                    and not node.attr.startswith("__")
+                    and not (isinstance(node.value, ast.Name)
+                             and node.value.id in ("self", "cls"))):
+                found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
+            if isinstance(node, ast.ImportFrom) and any(
+                    part.startswith("_") and not part.startswith("__")
+                    for part in (node.module or "").split(".")):
+                found.append(f"{path.name}:{node.lineno}: from {node.module}")
+    assert found == []
