@@ -3,8 +3,11 @@
 A callback runs on viser's thread pool. It validates the value a client sent
 (`walking.params.clamp_value` for the parameters), submits a command to the sim process
 (`app.sim_proxy.SimRunner.submit`) or keeps an app-side value (`PanelValues`), and never
-touches the walker. The renderer (`app.render_loop`) writes the authoritative values
-back into the controls.
+touches the walker. A value it had to change (clamped, or refused) it writes back into
+the control at once, so every client shows the corrected value without waiting for the
+sim process (which, on a loaded machine, may take seconds to answer). The renderer's
+periodic write-back (`app.render_loop`) remains for what no callback saw: a client
+that skips the callbacks, a value the sim process refused.
 """
 
 from __future__ import annotations
@@ -115,6 +118,14 @@ def finite_clamped(raw: Any, lo: float, hi: float) -> float | None:
     if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
         return None
     return min(max(float(raw), lo), hi)
+
+
+def write_back(handle: Any, raw: Any, value: Any) -> None:
+    """Show `value` in `handle` (for every client) if it still shows the `raw` value a
+    callback judged (a newer value from a client is its own callback's to judge).
+    viser runs the callbacks at once, with no client: `guarded` ignores that."""
+    if same(handle.value, raw) and not same(raw, value):
+        handle.value = value
 
 
 class Controls:
@@ -259,11 +270,12 @@ class Controls:
 
     def _add_app_control(self, key: str, handle: Any, name: str,
                          on_update: Callable[[Any], Any], current: Callable[[], Any]) -> None:
-        """A control whose value lives in `values`: `on_update(raw)` takes a client's
-        value (and returns the value to show: the accepted one, or the current one)."""
+        """A control whose value lives in `values`: `on_update(raw)` returns the value to
+        show (the accepted one, or the current one for a refused value)."""
 
         def callback(_event: Any) -> None:
-            on_update(handle.value)
+            raw = handle.value
+            write_back(handle, raw, on_update(raw))
 
         handle.on_update(self._guard(name, callback))
         with self._lock:
@@ -276,18 +288,23 @@ class Controls:
 
     # ------------------------------------------------------------------ callbacks
     def _on_param(self, name: str, handle: Any) -> None:
-        """Validate a client's value and queue it; never touches the walker."""
+        """Validate a client's value, show the valid one and queue it; never touches the
+        walker."""
         raw = handle.value
         try:
             value, notice = clamp_value(name, raw)
         except ParameterError as err:
             self._notices.post("warning", f"rejected: {err}")
-            return  # the renderer writes the authoritative value back
+            state = self._runner.state()
+            if state is not None and self.pending_seq(name) <= state.processed_seq:
+                write_back(handle, raw, getattr(state.params, name))
+            return  # else the renderer writes the value of the pending command back
         if notice:
             self._notices.post("warning", notice)
         seq = self._runner.submit(SetParam(name, value))
         with self._lock:
             self.controls[name].pending_seq = seq
+        write_back(handle, raw, value)
 
     def _on_preset(self, name: Any) -> str:
         if name not in self._presets:

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import socket
+import subprocess
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 POLL_S = 0.02
 
@@ -25,3 +29,22 @@ def wait_for(condition: Callable[[], bool], timeout_s: float,
             return
         time.sleep(POLL_S)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+HOG_CODE = "while True:\n    pass\n"
+
+
+@contextlib.contextmanager
+def cpu_hogs(count: int | None = None) -> Iterator[None]:
+    """`count` processes that keep a core busy each while the block runs, as other work
+    on a shared machine does (default: one per core but one, at least one: the other
+    core of a 2-core machine)."""
+    count = count if count is not None else max(1, (os.cpu_count() or 1) - 1)
+    hogs = [subprocess.Popen([sys.executable, "-c", HOG_CODE]) for _ in range(count)]
+    try:
+        yield
+    finally:
+        for hog in hogs:
+            hog.kill()
+        for hog in hogs:
+            hog.wait()

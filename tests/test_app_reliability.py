@@ -16,12 +16,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
+import os
 import pathlib
 import random
 import subprocess
 import sys
 import threading
 import time
+from typing import Any
 from unittest import mock
 
 import pytest
@@ -31,12 +34,13 @@ from app.guard import UPDATES_PER_S
 from app.protocol import LoadPreset, Pause, Reset, SetParam, SetSpeed, Speed, Walk
 from app.server import TeachingApp
 from app.wire_client import RawClient
-from tests.app_helpers import free_port
+from tests.app_helpers import cpu_hogs, free_port
 from tests.app_helpers import wait_for as shared_wait_for
 from walking.params import param_fields, validate_value
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 WAIT_S = 15.0
+WRITEBACK_RESULT_S = 240.0  # runaway guard of the write-back test's client process
 POLL_S = 0.02
 SEED = 20240605
 # --- fuzz ---
@@ -415,8 +419,10 @@ def test_thirty_clients_come_and_go_while_walking(app):
 
 
 # ---------------------------------------------------------------------------- teacher
-@pytest.fixture(scope="module")
+@pytest.fixture
 def teacher_app():
+    """A second app, in teacher mode, for the one test that needs it (not kept: its
+    renderer would share this process with the tests after it)."""
     the_app = make_app(teacher=True, teacher_token="s3cret-token")
     yield the_app
     the_app.stop()
@@ -609,3 +615,141 @@ def test_ctrl_c_twice_stops_the_app_cleanly(when):
     assert "stopping" in stdout and "Traceback" not in stderr
     wait_for(lambda: listening_addresses(port) == set(), timeout_s=10.0,
              what="the port to be free")
+
+
+# ---------------------------------------------------------------------------- write-back
+# The clamp's write-back under load (issue 20): a burst of WRITEBACK_BURST hostile
+# messages at WRITEBACK_BURST_RATE per s while a CPU hog keeps the other core busy, then
+# one out-of-range value for every number control; every client must show the clamped
+# value within WRITEBACK_MAX_S of the bad one. The clients run in a process of their own,
+# as browsers would: decoding the scene's stream in the app's process would delay both.
+WRITEBACK_BURST = 3000
+WRITEBACK_BURST_RATE = 300.0
+WRITEBACK_MAX_S = 1.0
+NUMBER_CONTROLS = ("GuiSliderMessage", "GuiNumberMessage")
+
+
+def out_of_range(props: dict, index: int) -> float:
+    """A finite value outside the control's range (above it, or below every other time)."""
+    span = props["max"] - props["min"]
+    return props["max"] + 10 * span + 1.0 if index % 2 == 0 else props["min"] - 10 * span - 1.0
+
+
+class ValueTracker(threading.Thread):
+    """A client that keeps reading and follows the number controls' values as its page
+    would show them: (arrival time, value) for each change, by uuid."""
+
+    def __init__(self, port: int) -> None:
+        super().__init__(daemon=True)
+        self.client = RawClient(port)
+        self.numbers = {m["uuid"]: m for m in self.client.replay if m["type"] in NUMBER_CONTROLS}
+        self.history: dict[str, list[tuple[float, float]]] = {
+            uuid: [(-math.inf, m["value"])] for uuid, m in self.numbers.items()}
+        self.stop_event = threading.Event()
+        self.error: str | None = None
+        self.last_frame_s = -math.inf  # arrival of the latest frame
+
+    def run(self) -> None:
+        try:
+            while not self.stop_event.is_set():
+                for frame in self.client.frames(0.05):
+                    self.last_frame_s = frame.arrival_s
+                    for m in frame.messages:
+                        if (m["type"] == "GuiUpdateMessage" and m["uuid"] in self.history
+                                and "value" in m["updates"]):
+                            self.history[m["uuid"]].append((frame.arrival_s,
+                                                            m["updates"]["value"]))
+        except BaseException as err:  # noqa: BLE001 -- reported by the test
+            self.error = repr(err)
+
+    def finish(self) -> None:
+        self.stop_event.set()
+        self.join(WAIT_S)
+        self.client.close()
+
+
+def in_range_since(history: list[tuple[float, float]], props: dict, after_s: float) -> float:
+    """When a control last came back in range after `after_s` (inf: it did not)."""
+    since = math.inf
+    for t, value in history:
+        if t < after_s:
+            continue
+        if not props["min"] <= value <= props["max"]:
+            since = math.inf
+        elif since == math.inf:
+            since = t
+    return since
+
+
+def writeback_clients(port: int, results: Any) -> None:
+    """In a process of its own: a watching client, a sending one and a fuzzer; the burst,
+    the bad values, then a fresh client WRITEBACK_MAX_S after the last one. Puts what
+    every client saw, and when, on `results`."""
+    watcher, sender = ValueTracker(port), ValueTracker(port)
+    watcher.start()
+    sender.start()
+    fuzzer = RawClient(port)
+    flood = hostile_updates(random.Random(SEED + 2), fuzzer.controls)
+    start = time.perf_counter()
+    for i in range(WRITEBACK_BURST):
+        fuzzer.send(flood[i % len(flood)])
+        if i % FUZZ_DRAIN_EVERY == 0:
+            fuzzer.frames(0.001)
+        delay = start + (i + 1) / WRITEBACK_BURST_RATE - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+    sent_at = {}
+    for index, (uuid, m) in enumerate(sender.numbers.items()):
+        sender.client.send({"type": "GuiUpdateMessage", "uuid": uuid,
+                            "updates": {"value": out_of_range(m["props"], index)}})
+        sent_at[uuid] = time.perf_counter()
+    last_bad = max(sent_at.values())
+    time.sleep(max(0.0, last_bad + WRITEBACK_MAX_S - time.perf_counter()))
+    fresh = RawClient(port)
+    connected = time.perf_counter()
+    shown = {m["uuid"]: m["value"] for m in fresh.replay if m["type"] in NUMBER_CONTROLS}
+    # What arrived until the fresh client connected has been read once a frame arrives
+    # after it (the server streams the scene all the time).
+    while not all(t.last_frame_s > connected or t.error for t in (watcher, sender)):
+        time.sleep(POLL_S)
+    for tracker in (watcher, sender):
+        tracker.finish()
+    fresh.close()
+    fuzzer.close()
+    results.put({"numbers": sender.numbers, "sent_at": sent_at, "last_bad": last_bad,
+                 "connected": connected, "fresh": shown,
+                 "histories": {"watcher": watcher.history, "sender": sender.history},
+                 "errors": [t.error for t in (watcher, sender) if t.error]})
+
+
+@pytest.mark.timeout(300)
+def test_clamped_values_reach_every_client_within_a_second_under_load(app):
+    """The sender, a watching client and a client that connects WRITEBACK_MAX_S after the
+    last bad value all show every number control in range within WRITEBACK_MAX_S of its
+    bad value, while a CPU hog keeps the other core busy."""
+    start_walking(app)
+    context = multiprocessing.get_context("spawn")
+    results = context.Queue()
+    clients = context.Process(target=writeback_clients, args=(app.port, results),
+                              name="writeback-clients", daemon=True)
+    with cpu_hogs():
+        clients.start()
+        seen = results.get(timeout=WRITEBACK_RESULT_S)  # a runaway guard only
+        load = os.getloadavg()[0]
+    clients.join(WAIT_S)
+    numbers, sent_at = seen["numbers"], seen["sent_at"]
+    assert len(numbers) > 20 and seen["errors"] == []
+    out_fresh = sorted(numbers[u]["props"]["label"] for u, v in seen["fresh"].items()
+                       if not numbers[u]["props"]["min"] <= v <= numbers[u]["props"]["max"])
+    latencies = {f"{who}: {numbers[u]['props']['label']}":
+                 in_range_since(history[u], numbers[u]["props"], t) - t
+                 for who, history in seen["histories"].items() for u, t in sent_at.items()}
+    late = sorted(label for label, s in latencies.items() if not s <= WRITEBACK_MAX_S)
+    values = sorted(latencies.values())
+    print(f"write-back under load: {len(numbers)} controls x 2 clients, worst "
+          f"{values[-1]:.3f} s, median {values[len(values) // 2]:.3f} s, {len(late)} later "
+          f"than {WRITEBACK_MAX_S:g} s; a fresh client {seen['connected'] - seen['last_bad']:.2f}"
+          f" s after the last bad value saw {len(out_fresh)} out of range; load {load:.1f}")
+    assert out_fresh == [], out_fresh
+    assert late == [], {label: round(latencies[label], 3) for label in late}
+    app.runner.submit(Pause())
