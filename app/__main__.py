@@ -4,7 +4,8 @@ teaching app.
 By default the app listens on 127.0.0.1 only. Opening it to the network takes an
 explicit `--lan` (and prints a warning): viser has no authentication, so anyone who can
 reach the port can control the simulation. `--teacher` limits control to the teacher
-(see `app.guard`): the console prints a teacher link carrying a secret token.
+(see `app.guard`): the console prints a teacher link carrying a secret token. Ctrl+C
+(SIGINT) or SIGTERM stops the app and its sim process.
 """
 
 from __future__ import annotations
@@ -64,8 +65,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def _terminated(_signum: int, _frame: object) -> None:
+    """SIGTERM (a service manager, a test's terminate()) stops the app as Ctrl+C does.
+    Killed outright instead, a sim process still building its walker would go on for
+    tens of seconds before it notices that its parent is gone."""
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _terminated)
     args = parse_args(argv)
     host = args.host if args.host is not None else (LAN_HOST if args.lan else DEFAULT_HOST)
     if not is_loopback(host):
@@ -87,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_CANNOT_LISTEN
     except KeyboardInterrupt:  # Ctrl+C before the app exists: nothing to stop yet
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         print("stopping", flush=True)
         return 0
     print("loading the robot and the simulation...", flush=True)
@@ -102,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         # A second Ctrl+C must not cut the shutdown short (it is bounded: the sim process
         # is stopped, then terminated).
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         print("stopping", flush=True)
     finally:
         app.stop()

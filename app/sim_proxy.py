@@ -9,10 +9,12 @@ Reading the latest state is a single attribute load, so no lock is needed.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
+import signal
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
 from app.export import RunExport
@@ -26,6 +28,25 @@ if TYPE_CHECKING:  # the walker (DART, compiled kernels) is loaded by the sim pr
 
 STOP_TIMEOUT_S = 5.0
 EXPORT_TIMEOUT_S = 60.0  # longest wait for the sim process to send a run's files
+
+
+@contextlib.contextmanager
+def _interrupts_deferred() -> Iterator[None]:
+    """Ctrl+C and SIGTERM (which `python -m app` turns into KeyboardInterrupt) wait until
+    the block has run, in the main thread; elsewhere signals never interrupt."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = {signum: signal.signal(signum, lambda number, _frame: caught.append(number))
+                for signum in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        if caught:
+            signal.raise_signal(caught[0])  # to the handler of before
 
 
 class SimProcessError(RuntimeError):
@@ -78,7 +99,8 @@ class SimRunner:
 
     # ------------------------------------------------------------ any thread
     def start(self) -> None:
-        self._process.start()
+        with _interrupts_deferred():  # a half-started child would fail to unpickle its args
+            self._process.start()
         self._send_end.close()  # the child holds its own copy
         self._export_send_end.close()
         self._receiver.start()
@@ -145,6 +167,11 @@ class SimRunner:
     @property
     def preset_names(self) -> tuple[str, ...]:
         return tuple(self._presets)
+
+    @property
+    def alive(self) -> bool:
+        """The sim process runs (False before start and once it has ended)."""
+        return self._process.is_alive()
 
     # ------------------------------------------------------------ receiver thread
     def _receive(self) -> None:

@@ -617,6 +617,55 @@ def test_ctrl_c_twice_stops_the_app_cleanly(when):
              what="the port to be free")
 
 
+def descendants(pid: int) -> set[int]:
+    """The processes below `pid` (its children, theirs, ...), from /proc."""
+    found: set[int] = set()
+    todo = [pid]
+    while todo:
+        for task in pathlib.Path(f"/proc/{todo.pop()}/task").glob("*"):
+            try:
+                children = {int(c) for c in (task / "children").read_text().split()}
+            except OSError:  # the task ended meanwhile
+                continue
+            todo += sorted(children - found)
+            found |= children
+    return found
+
+
+def running(pid: int) -> bool:
+    """The process exists and is not a zombie."""
+    try:
+        stat = pathlib.Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def test_sigterm_while_loading_stops_the_sim_process_too():
+    """terminate() of `python -m app` while the walker is being built stops the app as
+    Ctrl+C does, and its sim process with it (killed outright, the app would leave the sim
+    process building a walker for tens of seconds)."""
+    port = free_port()
+    process = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)], cwd=REPO,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert process.stdout is not None
+        while "loading the robot" not in process.stdout.readline():
+            assert process.poll() is None, "the app exited before it loaded"
+        wait_for(lambda: descendants(process.pid), timeout_s=60.0,
+                 what="the sim process to start")
+        below = descendants(process.pid)
+        process.terminate()
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, stderr
+    assert "stopping" in stdout and "Traceback" not in stderr
+    wait_for(lambda: not any(running(pid) for pid in below), timeout_s=60.0,
+             what="the sim process to end")
+
+
 # ---------------------------------------------------------------------------- write-back
 # The clamp's write-back under load (issue 20): a burst of WRITEBACK_BURST hostile
 # messages at WRITEBACK_BURST_RATE per s while a CPU hog keeps the other core busy, then
