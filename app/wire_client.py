@@ -41,15 +41,24 @@ class Frame:
     size_bytes: int
 
 
-def decode_frame(frame: bytes) -> list[dict]:
-    """The messages of one server frame (binary buffers appended after the msgpack part
-    are not needed by these clients and are left undecoded)."""
+def frame_payload(frame: bytes) -> bytes:
+    """The msgpack part of one server frame, decompressed (binary buffers appended after
+    it are not needed by these clients and are left out)."""
     inner_len = int.from_bytes(frame[:8], "little")
     compressed_len = int.from_bytes(frame[8:FRAME_HEADER_BYTES], "little")
-    inner = zstandard.ZstdDecompressor().decompress(
+    return zstandard.ZstdDecompressor().decompress(
         frame[FRAME_HEADER_BYTES:FRAME_HEADER_BYTES + compressed_len],
         max_output_size=inner_len)
-    return msgpack.unpackb(inner, strict_map_key=False)["messages"]
+
+
+def decode_payload(payload: bytes) -> list[dict]:
+    """The messages of a frame's payload (`frame_payload`)."""
+    return msgpack.unpackb(payload, strict_map_key=False)["messages"]
+
+
+def decode_frame(frame: bytes) -> list[dict]:
+    """The messages of one server frame."""
+    return decode_payload(frame_payload(frame))
 
 
 class RawClient:
@@ -65,9 +74,14 @@ class RawClient:
 
     def __init__(self, port: int, send_camera: bool = True, path: str = "/",
                  timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+        # max_queue=None: frames queue without bound until read. A test reads only now
+        # and then (it waits on the sim meanwhile); with a bounded queue the websocket
+        # library would stop reading the socket, miss the keepalive pings, and either
+        # side would close the connection after 20 s.
         self.ws: ClientConnection = connect(
             f"ws://127.0.0.1:{port}{path}", subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None, open_timeout=timeout_s, close_timeout=CLOSE_TIMEOUT_S)
+            max_size=None, max_queue=None, open_timeout=timeout_s,
+            close_timeout=CLOSE_TIMEOUT_S)
         self.replay = self._read_until_replay_done(timeout_s)
         self.controls = {m["props"]["label"]: m for m in self.replay
                          if m["type"].startswith("Gui") and m.get("props", {}).get("label")}
@@ -95,6 +109,21 @@ class RawClient:
                 break
             frames.append(Frame(time.perf_counter(), decode_frame(raw), len(raw)))
         return frames
+
+    def payloads(self, duration_s: float) -> list[tuple[float, bytes]]:
+        """(arrival time, `frame_payload`) of every frame that arrives within
+        `duration_s`, undecoded: a client that looks for a few messages in the scene's
+        stream can skip the frames that do not name them (msgpack keeps strings as
+        they are), and so keep up with the stream on a busy machine."""
+        payloads: list[tuple[float, bytes]] = []
+        end = time.monotonic() + duration_s
+        while (left := end - time.monotonic()) > 0:
+            try:
+                raw = self.ws.recv(timeout=left)
+            except TimeoutError:
+                break
+            payloads.append((time.perf_counter(), frame_payload(raw)))
+        return payloads
 
     def read(self, duration_s: float) -> list[dict]:
         """Every message that arrives within `duration_s`."""

@@ -32,11 +32,11 @@ def app():
     from unittest import mock
 
     from app.server import TeachingApp
-    from tests.app_helpers import free_port
+    from tests.app_helpers import RUNAWAY_S, free_port
 
     # Hermetic: viser must not try to build its web client (node, network).
     with mock.patch("viser._client_autobuild.ensure_client_is_built"):
         the_app = TeachingApp(port=free_port())
-    the_app.start()
+    the_app.start(timeout_s=RUNAWAY_S)  # a loaded machine may take long to build the walker
     yield the_app
     the_app.stop()

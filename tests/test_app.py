@@ -24,7 +24,14 @@ from app.param_widgets import applies_when, control_label, slider_step
 from app.protocol import LoadPreset, NextPhase, Pause, Reset, SetSpeed, Speed, Walk
 from app.server import PortInUseError, TeachingApp, port_is_free
 from app.wire_client import RawClient
-from tests.app_helpers import wait_for as shared_wait_for
+from tests.app_helpers import (
+    APP_TEST_TIMEOUT_S,
+    RUNAWAY_S,
+    wait_applied,
+    wait_event,
+    wait_processed,
+    wait_sim,
+)
 from view.meshes import RobotMeshes
 from view.scene import (
     AT_TORQUE_LIMIT_RGB,
@@ -37,19 +44,29 @@ from walking.params import param_field, param_fields, step_fields
 from walking.presets import PRESETS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-WAIT_S = 10.0  # longest wait for an effect to show (the machine is shared and slow)
-POLL_S = 0.02
 SETTLE_TICKS = 10  # single steps after which both feet rest on their 4 corners
+# Sim time within which an effect must show once its cause is applied (the waits have no
+# wall-clock budget: they follow the sim, tests/app_helpers.py).
+FALL_WITHIN_SIM_S = 3.0  # a 15 N s push topples the robot within this
+SHORT_WALK_WITHIN_SIM_S = 10.0  # a 0.05 m walk (2 steps) ends standing within this
+PHASE_WITHIN_SIM_S = 2.0  # the FSM changes phase within this while walking
+GHOST_WITHIN_SIM_S = 3.0  # the zmp-preview plan's ghost shows within this of walking
+LIVE_FIELD_WITHIN_SIM_S = 0.1  # a tick field reaches the walker within this
+pytestmark = pytest.mark.timeout(APP_TEST_TIMEOUT_S)  # a runaway guard only
 
 
-def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition") -> None:
-    shared_wait_for(condition, timeout_s, what)
+def connect(app, **options) -> RawClient:
+    """A raw client, once the server has registered it (the client list grew)."""
+    before = set(app.server.get_clients())
+    c = RawClient(app.port, **options)
+    if options.get("send_camera", True):  # viser lists a client once it sent a camera
+        wait_event(lambda: set(app.server.get_clients()) - before, "the client to register")
+    return c
 
 
 @pytest.fixture
 def client(app):
-    c = RawClient(app.port)
-    wait_for(lambda: len(app.server.get_clients()) >= 1, what="the client to register")
+    c = connect(app)
     yield c
     c.close()
 
@@ -58,19 +75,29 @@ def client(app):
 def fresh(app):
     """Start each test from the classroom preset at the initial state."""
     app.runner.submit(SetSpeed(Speed.REAL_TIME))
-    seq = app.runner.submit(Reset())
-    wait_for(lambda: app.runner.state().processed_seq >= seq)
-    app.runner.submit(LoadPreset("classroom"))
-    wait_for(lambda: app.runner.state().params == PRESETS["classroom"], what="the preset")
-    seq = app.runner.submit(Reset())
-    wait_for(lambda: app.runner.state().processed_seq >= seq
-             and app.runner.state().snapshot.t == 0.0, what="the reset")
+    wait_processed(app, app.runner.submit(Reset()), "the reset")
+    wait_processed(app, app.runner.submit(LoadPreset("classroom")), "the preset")
+    assert app.runner.state().params == PRESETS["classroom"]
+    state = wait_processed(app, app.runner.submit(Reset()), "the reset")
+    assert state.snapshot.t == 0.0
     return app
 
 
 def label_of(name: str) -> str:
     """The label of a WalkParams field's control."""
     return control_label(param_field(name))
+
+
+def set_param(app, client: RawClient, name: str, value) -> object:
+    """Send a WalkParams field's value as a browser would; the state once the sim process
+    has applied what its callback submitted."""
+    before = app.controls.pending_seq(name)
+    client.set_value(label_of(name), value)
+    return wait_applied(app, name, before, f"{name} = {value!r}")
+
+
+def has_notice(app, text: str) -> bool:
+    return any(text in t for t in notice_texts(app))
 
 
 def notice_texts(app) -> list[str]:
@@ -156,7 +183,7 @@ def test_cli_exits_2_on_a_taken_port():
         taken.listen()
         port = taken.getsockname()[1]
         result = subprocess.run([sys.executable, "-m", "app", "--port", str(port)],
-                                cwd=REPO, capture_output=True, text=True, timeout=60,
+                                cwd=REPO, capture_output=True, text=True, timeout=RUNAWAY_S,
                                 check=False)
     assert result.returncode == 2
     assert f"port {port}" in result.stderr and "in use" in result.stderr
@@ -178,22 +205,21 @@ def test_replay_lists_every_parameter_with_its_range(app, client):
 def test_slider_changes_the_backend_and_the_walk_goes_on(fresh, client):
     app = fresh
     client.click("Walk")
-    wait_for(lambda: app.runner.state().running, what="walking")
+    wait_sim(app, lambda s: s.running, "walking")
     # A live field reaches the walker's own parameters at the next tick ...
-    client.set_value(label_of("w_com_dsp"), 20.0)
-    wait_for(lambda: app.runner.state().snapshot.params.w_com_dsp == 20.0,
-             what="w_com_dsp in the walker")
+    set_param(app, client, "w_com_dsp", 20.0)
+    wait_sim(app, lambda s: s.snapshot.params.w_com_dsp == 20.0, "w_com_dsp in the walker",
+             within_sim_s=LIVE_FIELD_WITHIN_SIM_S)
     # ... a gait field goes into the store now and into the walker from the next step.
-    client.set_value(label_of("swing_height"), 0.035)
-    wait_for(lambda: app.runner.state().params.swing_height == 0.035,
-             what="swing_height in the store")
+    state = set_param(app, client, "swing_height", 0.035)
+    assert state.params.swing_height == 0.035
     t0 = app.runner.state().snapshot.t
-    wait_for(lambda: app.runner.state().snapshot.t > t0 + 0.3, what="0.3 s of walking")
+    wait_sim(app, lambda s: s.snapshot.t > t0 + 0.3, "0.3 s of walking")
     state = app.runner.state()
     assert state.running and not state.snapshot.fell
     assert state.params.w_com_dsp == 20.0 and state.params.swing_height == 0.035
     client.click("Pause")
-    wait_for(lambda: not app.runner.state().running, what="the pause")
+    wait_sim(app, lambda s: not s.running, "the pause")
 
 
 def test_nan_inf_and_wrong_types_are_rejected(fresh, client):
@@ -202,28 +228,23 @@ def test_nan_inf_and_wrong_types_are_rejected(fresh, client):
     before = app.runner.state().params.step_length
     for bad in (float("nan"), "nan", float("inf"), "1e999", -math.inf):
         client.set_value(label, bad)
-        wait_for(lambda: any("rejected: step" in t for t in notice_texts(app)),
-                 what=f"a rejection notice for {bad!r}")
+        wait_event(lambda: has_notice(app, "rejected: step"),
+                   f"a rejection notice for {bad!r}")
         app.notices.post("info", "--")  # separates the next case's notice
     for bad in ("abc", [1, 2], {"x": 1}):  # viser's own float() cast refuses these
         client.set_value(label, bad)
     client.set_value(label_of("cone"), "square")
-    wait_for(lambda: any("rejected: cone" in t for t in notice_texts(app)),
-             what="a rejection notice for cone")
-    time.sleep(0.2)
+    # The gate handles one client's messages in order: once the last is refused, so are
+    # the ones before it (and none reached a callback or the sim).
+    wait_event(lambda: has_notice(app, "rejected: cone"), "a rejection notice for cone")
     state = app.runner.state()
     assert state.params.step_length == before and state.params.cone == "inner"
     # The controls show the authoritative values again, for every client.
-    wait_for(lambda: app.controls.handle("step_length").value == before,
-             what="the step length control re-synced")
-    wait_for(lambda: app.controls.handle("cone").value == "inner",
-             what="the cone control re-synced")
+    wait_event(lambda: app.controls.handle("step_length").value == before,
+               "the step length control re-synced")
+    wait_event(lambda: app.controls.handle("cone").value == "inner",
+               "the cone control re-synced")
     assert app.server.get_clients(), "the bad values must not drop the client"
-
-
-# Each change re-runs the Plan tab's feasibility check in the sim process, which competes
-# with the walk for the machine's cores: these waits allow for it.
-PLAN_WAIT_S = 30.0
 
 
 def test_planner_switch_turn_and_their_bad_values(fresh, client):
@@ -231,27 +252,24 @@ def test_planner_switch_turn_and_their_bad_values(fresh, client):
     the next step and the zmp-preview plan's ghost and ZMP reference reach the snapshot;
     a turn that crosses the feet and an unknown planner name are refused with a notice."""
     app = fresh
-    client.set_value(label_of("com_planner"), "zmp-preview")
-    wait_for(lambda: app.runner.state().snapshot.params.com_planner == "zmp-preview",
-             PLAN_WAIT_S, what="the planner in the walker (at rest: at once)")
-    client.set_value(label_of("turn_deg"), 45.0)
-    wait_for(lambda: app.runner.state().snapshot.params.turn_deg == 45.0, PLAN_WAIT_S,
-             what="the turn in the walker")
+    state = set_param(app, client, "com_planner", "zmp-preview")
+    assert state.snapshot.params.com_planner == "zmp-preview"  # at rest: at once
+    state = set_param(app, client, "turn_deg", 45.0)
+    assert state.snapshot.params.turn_deg == 45.0
     client.click("Walk")
-    wait_for(lambda: len(app.runner.state().snapshot.com_ghost) > 0, PLAN_WAIT_S,
-             what="the LIPM ghost")
+    wait_sim(app, lambda s: len(s.snapshot.com_ghost) > 0, "the LIPM ghost",
+             within_sim_s=GHOST_WITHIN_SIM_S)
     snap = app.runner.state().snapshot
     assert snap.zmp_reference.shape == snap.com_ghost.shape
     assert abs(snap.footsteps[-1].yaw_rad - math.radians(45.0)) < 1e-9
     client.click("Pause")
     app.notices.post("info", "--")
-    client.set_value(label_of("distance"), 0.05)  # 45 deg over 0.05 m: the feet would cross
-    wait_for(lambda: any("feet would cross" in t for t in notice_texts(app)), PLAN_WAIT_S,
-             what="the crossing turn refused")
+    set_param(app, client, "distance", 0.05)  # 45 deg over 0.05 m: the feet would cross
+    # The sim process's notice comes over the pipe before the state that applied it.
+    assert has_notice(app, "feet would cross"), "the crossing turn refused"
     client.set_value(label_of("com_planner"), "dcm")
-    wait_for(lambda: any("rejected: com planner" in t and "dcm" in t
-                         for t in notice_texts(app)), PLAN_WAIT_S,
-             what="the unknown planner refused")
+    wait_event(lambda: any("rejected: com planner" in t and "dcm" in t
+                           for t in notice_texts(app)), "the unknown planner refused")
     state = app.runner.state()
     assert state.params.distance == PRESETS["classroom"].distance
     assert state.params.com_planner == "zmp-preview"
@@ -261,10 +279,10 @@ def test_planner_switch_turn_and_their_bad_values(fresh, client):
 def test_out_of_range_is_clamped_and_resynced(fresh, client):
     app = fresh
     hi = param_field("t_ssp").metadata["hi"]
-    client.set_value(label_of("t_ssp"), 1e9)
-    wait_for(lambda: app.runner.state().params.t_ssp == hi, what="t_ssp clamped")
+    state = set_param(app, client, "t_ssp", 1e9)
+    assert state.params.t_ssp == hi
     assert any("t_ssp: 1e+09 clamped to" in t for t in notice_texts(app))
-    wait_for(lambda: app.controls.handle("t_ssp").value == hi, what="the control re-synced")
+    wait_event(lambda: app.controls.handle("t_ssp").value == hi, "the control re-synced")
     messages = client.read(1.0)  # the write-back reaches the client that sent 1e9 too
     uuid = client.controls[label_of("t_ssp")]["uuid"]
     echoed = [m["updates"]["value"] for m in messages
@@ -276,14 +294,14 @@ def test_a_client_that_skips_the_callbacks_cannot_change_the_walk(fresh):
     """No camera message: viser stores the value but runs no callback. The sim reads only
     its own store, and the renderer writes the authoritative value back."""
     app = fresh
-    rogue = RawClient(app.port, send_camera=False)
+    rogue = connect(app, send_camera=False)
     try:
         before = app.runner.state().params.spread
         rogue.set_value(label_of("spread"), 0.09)
-        wait_for(lambda: app.controls.handle("spread").value == 0.09, timeout_s=2.0,
-                 what="viser to store the rogue value")
-        wait_for(lambda: app.controls.handle("spread").value == before,
-                 what="the control re-synced")
+        wait_event(lambda: app.controls.handle("spread").value == 0.09,
+                   "viser to store the rogue value")
+        wait_event(lambda: app.controls.handle("spread").value == before,
+                   "the control re-synced")
         assert app.runner.state().params.spread == before
     finally:
         rogue.close()
@@ -294,23 +312,26 @@ def test_updates_naming_internal_fields_are_dropped(fresh, client):
     app = fresh
     assert app.update_filter_installed
     uuid = client.controls[label_of("w_chest")]["uuid"]
+    malformed = app.gate.counters.malformed
     client.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"update_cb": []}})
     client.send({"type": "GuiUpdateMessage", "uuid": uuid,
                  "updates": {"value": 500.0, "extra": 1}})
-    time.sleep(0.3)
+    wait_event(lambda: app.gate.counters.malformed >= malformed + 2, "both dropped")
     assert app.controls.handle("w_chest").value == PRESETS["classroom"].w_chest
-    client.set_value(label_of("w_chest"), 2.5)  # the callbacks are still there
-    wait_for(lambda: app.runner.state().params.w_chest == 2.5, what="w_chest via callback")
+    state = set_param(app, client, "w_chest", 2.5)  # the callbacks are still there
+    assert state.params.w_chest == 2.5, "w_chest via callback"
 
 
 def test_preset_dropdown_loads_every_field(fresh, client):
     app = fresh
+    before = app.controls.pending_seq("t_dsp")  # a preset is pending for every field
     client.set_value("preset", "seed-feasible")
-    wait_for(lambda: app.runner.state().params == PRESETS["seed-feasible"], what="the preset")
-    wait_for(lambda: app.controls.handle("t_dsp").value == PRESETS["seed-feasible"].t_dsp,
-             what="the t_dsp control showing the preset")
+    state = wait_applied(app, "t_dsp", before, "the preset")
+    assert state.params == PRESETS["seed-feasible"]
+    wait_event(lambda: app.controls.handle("t_dsp").value == PRESETS["seed-feasible"].t_dsp,
+               "the t_dsp control showing the preset")
     client.set_value("preset", "no-such-preset")
-    wait_for(lambda: any("rejected: preset" in t for t in notice_texts(app)))
+    wait_event(lambda: has_notice(app, "rejected: preset"), "the preset refused")
     assert app.runner.state().params == PRESETS["seed-feasible"]
 
 
@@ -319,10 +340,10 @@ def test_single_step_and_reset_restore_the_initial_state(fresh, client):
     q0 = app.runner.state().snapshot.q.copy()
     for _ in range(3):
         client.click("Single step (1 ms)")
-    wait_for(lambda: app.runner.state().snapshot.t >= 0.003 - 1e-9, what="three ticks")
+    wait_sim(app, lambda s: s.snapshot.t >= 0.003 - 1e-9, "three ticks")
     assert not app.runner.state().running
     client.click("Reset")
-    wait_for(lambda: app.runner.state().snapshot.t == 0.0, what="the reset")
+    wait_sim(app, lambda s: s.snapshot.t == 0.0, "the reset")
     assert np.array_equal(app.runner.state().snapshot.q, q0)
 
 
@@ -331,33 +352,30 @@ def test_a_hard_push_makes_it_fall_pause_and_say_why(fresh, client):
     client.set_value("speed", Speed.AS_FAST_AS_POSSIBLE.value)
     client.set_value("impulse [N s]", 1e6)  # clamped to the slider's maximum
     client.set_value("direction", "backward (-x)")
-    wait_for(lambda: app.controls.values.push_direction == "backward (-x)")
+    wait_event(lambda: app.controls.values.push_direction == "backward (-x)", "the direction")
     client.click("Walk")
-    wait_for(lambda: app.runner.state().running, what="walking")
+    wait_sim(app, lambda s: s.running, "walking")
     client.click("Push")
-    wait_for(lambda: app.runner.state().snapshot.fell, timeout_s=30.0, what="the fall")
+    wait_sim(app, lambda s: s.snapshot.fell, "the fall", within_sim_s=FALL_WITHIN_SIM_S)
     state = app.runner.state()
     assert not state.running and state.snapshot.fall_reason
     assert any("fell" in t for t in notice_texts(app))
     assert "FELL" in app.controls.status.content or state.snapshot.fell
     client.click("Walk")  # refused until Reset
-    wait_for(lambda: any("press Reset first" in t for t in notice_texts(app)))
+    wait_event(lambda: has_notice(app, "press Reset first"), "the refusal")
     client.click("Reset")
-    wait_for(lambda: app.runner.state().snapshot.t == 0.0
-             and not app.runner.state().snapshot.fell, what="the reset")
+    wait_sim(app, lambda s: s.snapshot.t == 0.0 and not s.snapshot.fell, "the reset")
 
 
 def test_friction_pyramids_open_with_mu(fresh, client):
     app = fresh
-    client.set_value(label_of("mu"), 1.0)
-    wait_for(lambda: app.runner.state().snapshot.mu_tilde == pytest.approx(1 / math.sqrt(2)),
-             what="mu_tilde from the new mu")
+    state = set_param(app, client, "mu", 1.0)
+    assert state.snapshot.mu_tilde == pytest.approx(1 / math.sqrt(2)), "mu_tilde from mu"
     for _ in range(SETTLE_TICKS):  # DART reports all 8 corner contacts after a few steps
         client.click("Single step (1 ms)")
-    wait_for(lambda: app.runner.state().snapshot.t >= SETTLE_TICKS * 0.001 - 1e-9,
-             what="the single steps")
-    wait_for(lambda: app.scene._cones.visible and len(app.scene._cones.points) == 8 * 8,
-             what="a friction pyramid at each of the 8 loaded corners")
+    wait_sim(app, lambda s: s.snapshot.t >= SETTLE_TICKS * 0.001 - 1e-9, "the single steps")
+    wait_event(lambda: app.scene._cones.visible and len(app.scene._cones.points) == 8 * 8,
+               "a friction pyramid at each of the 8 loaded corners")
     segments = np.asarray(app.scene._cones.points)
     edges = segments[0::8, 1] - segments[0::8, 0]  # first edge of each pyramid
     assert len(edges) == 8  # 4 corners on each foot
@@ -367,21 +385,21 @@ def test_friction_pyramids_open_with_mu(fresh, client):
 def test_a_short_walk_ends_standing_then_walks_back(fresh, client):
     app = fresh
     client.click("Walk back")  # not at the end of a walk yet
-    wait_for(lambda: any("Walk back works once" in t for t in notice_texts(app)))
-    client.set_value(label_of("distance"), 0.05)  # at t = 0: the plan changes at once
-    wait_for(lambda: len(app.runner.state().snapshot.footsteps) == 2, what="a 2-step plan")
+    wait_event(lambda: has_notice(app, "Walk back works once"), "the refusal")
+    state = set_param(app, client, "distance", 0.05)  # at t = 0: the plan changes at once
+    assert len(state.snapshot.footsteps) == 2, "a 2-step plan"
     client.set_value("speed", Speed.AS_FAST_AS_POSSIBLE.value)
     client.click("Walk")
-    wait_for(lambda: app.runner.state().snapshot.finished, timeout_s=30.0,
-             what="the end of the walk")
+    wait_sim(app, lambda s: s.snapshot.finished, "the end of the walk",
+             within_sim_s=SHORT_WALK_WITHIN_SIM_S)
     state = app.runner.state()
     assert not state.running and not state.snapshot.fell
     x_end = np.mean([s.position_world_m[0] for s in state.snapshot.footsteps[-2:]])
     assert x_end == pytest.approx(0.05)
     client.click("Walk back")
-    wait_for(lambda: app.runner.state().running, what="walking back")
-    wait_for(lambda: app.runner.state().snapshot.finished, timeout_s=30.0,
-             what="the end of the walk back")
+    wait_sim(app, lambda s: s.running, "walking back")
+    wait_sim(app, lambda s: s.snapshot.finished, "the end of the walk back",
+             within_sim_s=SHORT_WALK_WITHIN_SIM_S)
     snap = app.runner.state().snapshot
     assert not snap.fell
     assert np.mean([s.position_world_m[0] for s in snap.footsteps[-2:]]) == pytest.approx(0.0)
@@ -389,8 +407,7 @@ def test_a_short_walk_ends_standing_then_walks_back(fresh, client):
 
 def test_renderer_keeps_up(fresh):
     app = fresh
-    seq = app.runner.submit(Walk())
-    wait_for(lambda: app.runner.state().processed_seq >= seq)
+    wait_processed(app, app.runner.submit(Walk()), "the walk")
     frames0, t0 = app.frames_drawn, time.monotonic()
     time.sleep(1.0)
     rate = (app.frames_drawn - frames0) / (time.monotonic() - t0)
@@ -405,9 +422,9 @@ def test_support_polygon_shows_at_the_initial_state(fresh):
     app = fresh
     snap = app.runner.state().snapshot
     assert snap.t == 0.0 and set(snap.feet_in_contact) == {"left", "right"}
-    wait_for(lambda: app.scene._support_line.visible, what="the support polygon")
+    wait_event(lambda: app.scene._support_line.visible, "the support polygon")
     # Contact points at t = 0 are DART's from the previous run (if any): not drawn.
-    wait_for(lambda: not app.scene._forces.visible, what="no stale contact forces")
+    wait_event(lambda: not app.scene._forces.visible, "no stale contact forces")
     points = np.asarray(app.scene._support_line.points)
     # The hull of both feet spans both soles laterally.
     assert np.ptp(points[:, :, 1]) > 2 * PRESETS["classroom"].spread
@@ -428,21 +445,19 @@ def test_server_process_loads_neither_dart_nor_the_kernels():
             "print(sorted(m for m in ('dartpy', 'numba', 'walking.walker', 'walking.kernels') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=60, check=True, cwd=pathlib.Path(__file__).parent.parent)
+                         timeout=RUNAWAY_S, check=True, cwd=pathlib.Path(__file__).parent.parent)
     assert out.stdout.strip() == "[]"
 
 
 # ---------------------------------------------------------------------------- the lesson
-def _walk_until(app, condition, what, timeout_s=30.0):
+def _walk_until(app, condition, what, within_sim_s):
     """Walk at full speed until `condition(snapshot)` holds, then pause; the state."""
     app.runner.submit(SetSpeed(Speed.AS_FAST_AS_POSSIBLE))
     app.runner.submit(Walk())
-    wait_for(lambda: condition(app.runner.state().snapshot), timeout_s=timeout_s, what=what)
-    seq = app.runner.submit(Pause())
-    wait_for(lambda: app.runner.state().processed_seq >= seq
-             and not app.runner.state().running, what="the pause")
-    state = app.runner.state()
-    wait_for(lambda: app.scene.drawn_t == state.snapshot.t, what="the paused frame drawn")
+    wait_sim(app, lambda s: condition(s.snapshot), what, within_sim_s=within_sim_s)
+    state = wait_processed(app, app.runner.submit(Pause()), "the pause")
+    assert not state.running
+    wait_event(lambda: app.scene.drawn_t == state.snapshot.t, "the paused frame drawn")
     return state
 
 
@@ -452,7 +467,7 @@ def test_centre_of_pressure_zmp_and_cones_drawn_as_published(fresh):
     colour is slip_color of its contact's published slip ratio."""
     app = fresh
     state = _walk_until(app, lambda s: s.phase == "ssp_right" and s.cop is not None,
-                        "single support")
+                        "single support", within_sim_s=6.0)
     snap = state.snapshot
     assert np.allclose(app.scene._cop.position[:2], snap.cop[:2])
     assert app.scene._cop.visible
@@ -467,7 +482,8 @@ def test_centre_of_pressure_zmp_and_cones_drawn_as_published(fresh):
 
 def test_qp_panel_shows_the_published_qp_state(fresh):
     app = fresh
-    state = _walk_until(app, lambda s: s.t > 1.0 and s.qp.status == "SOLVED", "a second")
+    state = _walk_until(app, lambda s: s.t > 1.0 and s.qp.status == "SOLVED", "a second",
+                        within_sim_s=2.0)
     app.qp_panel._last_s = -1.0
     app.qp_panel.update(state)
     qp = state.snapshot.qp
@@ -484,10 +500,10 @@ def test_joints_at_their_limit_are_highlighted(fresh):
     """The links of the joints the snapshot names as at a limit take the highlight
     colours; the others keep theirs."""
     app = fresh
-    app.runner.submit(LoadPreset("seed-feasible"))
-    wait_for(lambda: app.runner.state().params == PRESETS["seed-feasible"], what="preset")
+    state = wait_processed(app, app.runner.submit(LoadPreset("seed-feasible")), "preset")
+    assert state.params == PRESETS["seed-feasible"]
     state = _walk_until(app, lambda s: len(s.joints_at_torque_limit) > 0,
-                        "a joint at its torque limit")
+                        "a joint at its torque limit", within_sim_s=10.0)
     snap = state.snapshot
     for joint in snap.joints_at_torque_limit:
         assert app.scene.highlighted[joint] == AT_TORQUE_LIMIT_RGB
@@ -499,11 +515,9 @@ def test_joints_at_their_limit_are_highlighted(fresh):
 def test_next_phase_pauses_at_the_phase_change(fresh):
     app = fresh
     phase0 = app.runner.state().snapshot.phase
-    seq = app.runner.submit(NextPhase())
-    wait_for(lambda: app.runner.state().processed_seq >= seq, what="the command")
-    wait_for(lambda: not app.runner.state().running
-             and app.runner.state().snapshot.phase != phase0, timeout_s=20.0,
-             what="the pause at the phase change")
+    wait_processed(app, app.runner.submit(NextPhase()), "the command")
+    wait_sim(app, lambda s: not s.running and s.snapshot.phase != phase0,
+             "the pause at the phase change", within_sim_s=PHASE_WITHIN_SIM_S)
     snap = app.runner.state().snapshot
     assert snap.phase == "dsp" and not app.runner.state().pause_at_phase_change
     assert any("paused at the phase change" in t for t in notice_texts(app))
@@ -515,28 +529,29 @@ def test_the_plan_tab_shows_the_feasibility_of_the_gait_on_the_sliders(fresh, cl
     client.set_value(label_of("t_dsp"), 0.1)
     client.set_value(label_of("t_ssp"), 0.1)
     t_dsp_index = step_fields().index("t_dsp")
-    wait_for(lambda: app.runner.state().plan_current
-             and app.runner.state().plan.gait[t_dsp_index] == 0.1, timeout_s=30.0,
-             what="the plan of the new gait")
-    state = app.runner.state()
+    # The sim process computes the plan in a thread once the gait has settled (seconds of
+    # work on a loaded machine): an event of the sim process, not a tick.
+    state = wait_sim(app, lambda s: s.plan_current and s.plan.gait[t_dsp_index] == 0.1,
+                     "the plan of the new gait")
     assert not state.plan.feasible
-    wait_for(lambda: "✗" in app.plan_panel.verdict.content, what="the verdict drawn")
+    wait_event(lambda: "✗" in app.plan_panel.verdict.content, "the verdict drawn")
     assert "not possible" in app.plan_panel.verdict.content
     in_use = state.params.swing_rule
     assert "(in use)" in app.plan_panel._titles[in_use].content
     app.runner.submit(LoadPreset("classroom"))
-    wait_for(lambda: app.runner.state().plan_current and app.runner.state().plan.gait
+    wait_sim(app, lambda s: s.plan_current and s.plan.gait
              == tuple(getattr(PRESETS["classroom"], f) for f in step_fields()),
-             timeout_s=30.0, what="the classroom plan")
+             "the classroom plan")
 
 
 def test_camera_follow_and_plots_refuse_bad_values(fresh, client):
     app = fresh
+    bad_values = app.gate.counters.bad_value
     client.set_value("camera follows the robot", "yes")
     client.set_value("camera follows the robot", 1)
-    time.sleep(0.3)
+    wait_event(lambda: app.gate.counters.bad_value >= bad_values + 2, "both refused")
     assert app.controls.values.camera_follow is True
     client.set_value("camera follows the robot", False)
-    wait_for(lambda: app.controls.values.camera_follow is False, what="follow off")
+    wait_event(lambda: app.controls.values.camera_follow is False, "follow off")
     client.set_value("camera follows the robot", True)
-    wait_for(lambda: app.controls.values.camera_follow is True, what="follow on")
+    wait_event(lambda: app.controls.values.camera_follow is True, "follow on")

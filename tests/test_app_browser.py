@@ -8,16 +8,18 @@ Skipped (with the reason) only when no chromium binary is installed.
 from __future__ import annotations
 
 import pathlib
+import re
 import shutil
+import time
 
 import pytest
 from PIL import Image
 
 from app.protocol import Reset, SetParam
-from tests.app_helpers import wait_for as shared_wait_for
+from tests.app_helpers import RUNAWAY_S, wait_event, wait_sim
 
 # Flags that render viser headless without a GPU and keep chromium off the network.
-from view.browser import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
+from view.browser import CHROMIUM_FLAGS, VIEWPORT
 from walking.params import param_field
 from walking.presets import PRESETS
 
@@ -26,16 +28,13 @@ pytestmark = pytest.mark.skipif(CHROMIUM is None,
                                 reason="chromium is not installed (apt-get install chromium)")
 
 OUTPUT = pathlib.Path(__file__).resolve().parents[1] / "test-output"
-WAIT_S = 20.0
+BROWSER_TEST_TIMEOUT_S = 1800  # a runaway guard only
+PAGE_POLL_S = 0.5  # a look at the page (its charts' pixels) costs the page too
 SLIDER_DRAG_PX = 30  # drag the step-length thumb this far to the right
 SLIDER_DRAG_STEPS = 6
 WALK_S = 0.2  # sim time walked before the screenshot
 SCENE_FRACTION = 0.6  # the left part of the page shows only the 3D scene
 MIN_CANVAS_COLOURS = 50  # a rendered 3D scene has many; a blank canvas has one or two
-
-
-def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition") -> None:
-    shared_wait_for(condition, timeout_s, what)
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +44,9 @@ def page(app):
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_FLAGS)
         try:
             the_page = browser.new_page(viewport=VIEWPORT)
-            the_page.set_default_timeout(PAGE_TIMEOUT_MS)
+            # Playwright waits for what the page shows; its timeout is a runaway guard
+            # (with software WebGL on a loaded 2-core machine a tab takes many seconds).
+            the_page.set_default_timeout(RUNAWAY_S * 1000)
             the_page.goto(app.url)
             yield the_page
         finally:
@@ -56,6 +57,7 @@ TABS = ("Walk", "Gait", "Controller", "QP", "Plots", "Plan", "Explain")
 MIN_CHARTS_DRAWN = 4
 LONG_WALK_M = 2.0
 CHART_CHANGE_WAIT_S = 1.5  # sim keeps walking this long between two looks at the charts
+SIM_TIME = re.compile(r"Sim time:\s*([0-9.]+) s")
 
 
 def _charts(page) -> list[float]:
@@ -71,20 +73,47 @@ def _charts(page) -> list[float]:
         })""")
 
 
+def _page_sim_time(page) -> float:
+    """The sim time the page's status shows (-1 before it shows one)."""
+    match = SIM_TIME.search(page.inner_text("body"))
+    return float(match.group(1)) if match else -1.0
+
+
+def _changed(first: list[float], second: list[float]) -> int:
+    return sum(a != b for a, b in zip(first, second, strict=False))
+
+
+class Stages:
+    """Prints how long each stage of the test took (software WebGL on a loaded machine
+    makes some of them minutes long)."""
+
+    def __init__(self) -> None:
+        self._last = time.perf_counter()
+
+    def done(self, stage: str) -> None:
+        now = time.perf_counter()
+        print(f"browser test: {stage} in {now - self._last:.1f} s", flush=True)
+        self._last = now
+
+
 # Each full-page screenshot takes seconds with software WebGL (measured: about 50 s for
-# the whole test).
-@pytest.mark.timeout(240)
+# the whole test on a quiet machine, 10 min with other work on both cores); the timeout is
+# a runaway guard only.
+@pytest.mark.timeout(BROWSER_TEST_TIMEOUT_S)
 def test_every_tab_a_slider_and_live_charts(app, page):
     """Click through every tab (a screenshot of each in test-output/), drag the step-length
     slider in the Gait tab, walk, and see at least four uPlot charts drawn in the Plots tab
     that change while the robot walks."""
     OUTPUT.mkdir(exist_ok=True)
+    stages = Stages()
     page.wait_for_selector("canvas")
     walk = page.get_by_role("button", name="Walk", exact=True)
     walk.wait_for()
+    stages.done("the page")
     for tab in TABS:
         page.get_by_role("tab", name=tab).click()
         page.screenshot(path=str(OUTPUT / f"tab-{tab.lower()}.png"))
+    stages.done(f"{len(TABS)} tabs photographed")
     text = page.inner_text("body")
     assert "When changes apply" in text and "centre of pressure" in text.lower()
 
@@ -102,27 +131,31 @@ def test_every_tab_a_slider_and_live_charts(app, page):
     page.mouse.down()
     page.mouse.move(x + SLIDER_DRAG_PX, y, steps=SLIDER_DRAG_STEPS)
     page.mouse.up()
-    wait_for(lambda: app.runner.state().params.step_length > before,
-             what="the slider to reach the backend")
+    wait_event(lambda: app.runner.state().params.step_length > before,
+               "the slider to reach the backend")
     after = app.runner.state().params.step_length
     assert before < after <= meta["hi"]
+    stages.done("the slider")
 
     # A walk long enough to outlast the slow software-rendered page.
     app.runner.submit(SetParam("distance", LONG_WALK_M))
     page.get_by_role("tab", name="Walk").click()
     walk.click()
-    wait_for(lambda: app.runner.state().snapshot.t > WALK_S, what="some walking")
+    wait_event(lambda: _page_sim_time(page) > WALK_S, "the page to show some walking",
+               PAGE_POLL_S)
     page.get_by_role("tab", name="Plots").click()
-    wait_for(lambda: len(_charts(page)) >= MIN_CHARTS_DRAWN, what="the charts")
+    wait_event(lambda: sum(c > 0 for c in _charts(page)) >= MIN_CHARTS_DRAWN,
+               "the page to draw the charts", PAGE_POLL_S)
+    stages.done("walking, the charts drawn")
     first = _charts(page)
     assert sum(c > 0 for c in first) >= MIN_CHARTS_DRAWN, first
     t0 = app.runner.state().snapshot.t
-    state = app.runner.state()
-    wait_for(lambda: app.runner.state().snapshot.t > t0 + CHART_CHANGE_WAIT_S,
-             what=f"more walking (t = {t0}, running {state.running}, outcome "
-                  f"{state.snapshot.outcome!r}, {app.notices.latest(3)})")
+    wait_sim(app, lambda s: s.snapshot.t > t0 + CHART_CHANGE_WAIT_S, "more walking")
+    wait_event(lambda: _changed(first, _charts(page)) >= MIN_CHARTS_DRAWN,
+               "the page to redraw the charts", PAGE_POLL_S)
     second = _charts(page)
-    changed = sum(a != b for a, b in zip(first, second, strict=False))
+    changed = _changed(first, second)
+    stages.done("the charts redrawn")
     assert changed >= MIN_CHARTS_DRAWN, f"{changed} of {len(first)} charts changed"
     state = app.runner.state()
     assert not state.snapshot.fell

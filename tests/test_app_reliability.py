@@ -33,20 +33,27 @@ from app.controls import PUSH_MAX_NS, ROBOT_OPACITY_MIN
 from app.guard import UPDATES_PER_S
 from app.protocol import LoadPreset, Pause, Reset, SetParam, SetSpeed, Speed, Walk
 from app.server import TeachingApp
-from app.wire_client import RawClient
-from tests.app_helpers import cpu_hogs, free_port
-from tests.app_helpers import wait_for as shared_wait_for
+from app.wire_client import RawClient, decode_payload
+from tests.app_helpers import (
+    APP_TEST_TIMEOUT_S,
+    RUNAWAY_S,
+    cpu_hogs,
+    free_port,
+    wait_event,
+    wait_processed,
+    wait_sim,
+)
 from walking.params import param_fields, validate_value
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-WAIT_S = 15.0
-WRITEBACK_RESULT_S = 240.0  # runaway guard of the write-back test's client process
+WAIT_S = 15.0  # longest join of a test's own client thread (it reads in short windows)
+READ_WINDOW_S = 0.1  # read_until looks at what arrived this often
 POLL_S = 0.02
 SEED = 20240605
 # --- fuzz ---
 FUZZ_MESSAGES = 2500  # paced within the gate's per-client budget: all are validated
 FUZZ_PACE_FRACTION = 0.9  # of app.guard.UPDATES_PER_S
-FUZZ_MAX_S = 30.0
+FUZZ_MAX_S = 300.0  # a runaway guard of the paced sending (about 23 s)
 FLOOD_MESSAGES = 3000  # then as fast as the socket takes them: mostly rate-limited
 FUZZ_DRAIN_EVERY = 50  # the fuzzing client reads its inbox every this many messages
 SAMPLE_PERIOD_S = 0.002  # the parameter checker looks at the published state this often
@@ -72,8 +79,17 @@ POOL_THREAD_PREFIX = "ThreadPoolExecutor"  # viser's callback pool (32 workers a
 POOL_MAX_WORKERS = 32
 
 
-def wait_for(condition, timeout_s: float = WAIT_S, what: str = "condition") -> None:
-    shared_wait_for(condition, timeout_s, what)
+pytestmark = pytest.mark.timeout(APP_TEST_TIMEOUT_S)  # a runaway guard only
+
+
+def read_until(client: RawClient, done, what: str) -> list[dict]:
+    """Every message the client receives until `done(messages so far)` holds."""
+    messages: list[dict] = []
+    end = time.monotonic() + RUNAWAY_S
+    while not done(messages):
+        assert time.monotonic() < end, f"no {what} after {RUNAWAY_S} s (runaway guard)"
+        messages += client.read(READ_WINDOW_S)
+    return messages
 
 
 
@@ -97,14 +113,13 @@ def app():
 def start_walking(app: TeachingApp) -> None:
     """Classroom preset, a long walk, 1x real time, running."""
     runner = app.runner
-    seq = runner.submit(Reset())
-    wait_for(lambda: runner.state().processed_seq >= seq, what="the reset")
+    wait_processed(app, runner.submit(Reset()), "the reset")
     runner.submit(LoadPreset("classroom"))
     runner.submit(SetParam("distance", WALK_DISTANCE_M))
     runner.submit(SetSpeed(Speed.REAL_TIME))
     seq = runner.submit(Walk())
-    wait_for(lambda: runner.state().processed_seq >= seq and runner.state().running,
-             what="walking")
+    state = wait_processed(app, seq, "the walk")
+    assert state.running, "walking"
 
 
 def sim_pace(app: TeachingApp, duration_s: float = BASELINE_S) -> float:
@@ -305,7 +320,7 @@ def test_fuzz_every_control_while_walking(app):
             fuzzer.send(flood[i % len(flood)])
             if i % FUZZ_DRAIN_EVERY == 0:
                 fuzzer.frames(0.001)
-        time.sleep(1.0)  # the flood's messages are processed
+        time.sleep(1.0)  # the window of the flood's pace: its messages are processed
         wall2, sim2 = time.perf_counter(), app.runner.state().snapshot.t
         # Frames that cannot be decoded, each from a throwaway connection.
         for frame in UNDECODABLE_FRAMES:
@@ -313,8 +328,9 @@ def test_fuzz_every_control_while_walking(app):
             kamikaze.send_raw(frame)
             with pytest.raises(Exception):  # noqa: B017 -- any closed-connection error
                 while True:
-                    kamikaze.ws.recv(timeout=WAIT_S)
-        time.sleep(0.5)
+                    kamikaze.ws.recv(timeout=RUNAWAY_S)
+        wait_event(lambda: app.errors.total("connection") - errors_before["connection"]
+                   >= len(UNDECODABLE_FRAMES), "the undecodable frames logged")
         assert not tunnel.called, "a share tunnel was started"
     sampler.stop_event.set()
     sampler.join(WAIT_S)
@@ -352,7 +368,7 @@ def test_fuzz_every_control_while_walking(app):
     # The controls still work for a legitimate change after all that.
     label = next(lbl for lbl in fuzzer.controls if lbl.startswith("w chest"))
     fuzzer.set_value(label, 2.5)
-    wait_for(lambda: app.runner.state().params.w_chest == 2.5, what="a legitimate change")
+    wait_sim(app, lambda s: s.params.w_chest == 2.5, "a legitimate change")
     fuzzer.close()
     app.runner.submit(Pause())
 
@@ -364,7 +380,7 @@ def _churn(port: int, rounds: int, rng_seed: int, failures: list[str],
     time.sleep(start_delay_s)
     for _ in range(rounds):
         try:
-            client = RawClient(port, timeout_s=WAIT_S * 2)
+            client = RawClient(port, timeout_s=RUNAWAY_S)
             client.frames(rng.uniform(*CHURN_STAY_S))
             if rng_seed % 2:
                 client.cut()
@@ -382,7 +398,7 @@ def churn_round(port: int, rounds: int, seed: int) -> list[str]:
     for t in threads:
         t.start()
     for t in threads:
-        t.join(WAIT_S * 4)
+        t.join(RUNAWAY_S)
     return failures
 
 
@@ -390,7 +406,7 @@ def test_thirty_clients_come_and_go_while_walking(app):
     start_walking(app)
     baseline_clients = len(app.server.get_clients())
     assert churn_round(app.port, 1, seed=0) == []  # warm-up: viser's pool starts its workers
-    wait_for(lambda: len(app.server.get_clients()) == baseline_clients, what="warm-up exits")
+    wait_event(lambda: len(app.server.get_clients()) == baseline_clients, "warm-up exits")
     baseline_threads = non_pool_threads()
     baseline_gate = set(app.gate._connections)
     errors_before = error_counts(app)
@@ -400,10 +416,10 @@ def test_thirty_clients_come_and_go_while_walking(app):
     failures = churn_round(app.port, CHURN_ROUNDS, seed=1)
     wall1, sim1 = time.perf_counter(), app.runner.state().snapshot.t
     assert failures == []
-    wait_for(lambda: len(app.server.get_clients()) == baseline_clients,
-             what=f"{baseline_clients} clients again (now {len(app.server.get_clients())})")
-    wait_for(lambda: non_pool_threads() == baseline_threads,
-             what=f"the threads of before: {baseline_threads} (now {non_pool_threads()})")
+    wait_event(lambda: len(app.server.get_clients()) == baseline_clients,
+               f"{baseline_clients} clients again (now {len(app.server.get_clients())})")
+    wait_event(lambda: non_pool_threads() == baseline_threads,
+               f"the threads of before: {baseline_threads} (now {non_pool_threads()})")
     pool = [t for t in threading.enumerate() if t.name.startswith(POOL_THREAD_PREFIX)]
     assert len(pool) <= POOL_MAX_WORKERS
     assert error_counts(app) == errors_before, app.errors.latest()[-5:]
@@ -432,9 +448,9 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
     app = teacher_app
     assert app.teacher_url.endswith(f"?websocket=ws://127.0.0.1:{app.port}/?token=s3cret-token")
     teacher = RawClient(app.port)  # first to connect: holds the seat
-    wait_for(lambda: len(app.server.get_clients()) == 1, what="the teacher")
+    wait_event(lambda: len(app.server.get_clients()) == 1, "the teacher")
     student = RawClient(app.port)
-    wait_for(lambda: len(app.server.get_clients()) == 2, what="the student")
+    wait_event(lambda: len(app.server.get_clients()) == 2, "the student")
     label = next(lbl for lbl in teacher.controls if lbl.startswith("w chest"))
     uuid = teacher.uuid(label)
     before = app.runner.state().params.w_chest
@@ -442,7 +458,16 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
     # The student's change is refused: not applied, not echoed, re-synced, told why.
     student.set_value(label, 7.0)
     student.click("Walk")
-    messages = student.read(1.5)
+
+    def resynced_and_told(messages: list[dict]) -> bool:
+        return (any(m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid for m in messages)
+                and any(m["type"] == "NotificationShowMessage" for m in messages)
+                and any("You are watching" in m["props"]["_markdown"]
+                        for m in student.replay + messages
+                        if m["type"] == "GuiMarkdownMessage")
+                and app.gate.counters.refused_watcher >= 2)
+
+    messages = read_until(student, resynced_and_told, "re-sync, toast and banner")
     assert app.runner.state().params.w_chest == before and not app.runner.state().running
     assert app.controls.handle("w_chest").value == before
     resync = [m["updates"]["value"] for m in messages
@@ -459,27 +484,28 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
 
     # The teacher's change applies.
     teacher.set_value(label, 3.0)
-    wait_for(lambda: app.runner.state().params.w_chest == 3.0, what="the teacher's change")
+    wait_sim(app, lambda s: s.params.w_chest == 3.0, "the teacher's change")
 
     # A client presenting the token controls too; a wrong token does not.
     with_token = RawClient(app.port, path="/?token=s3cret-token")
     wrong = RawClient(app.port, path="/?token=guess")
+    refused = app.gate.counters.refused_watcher
     wrong.set_value(label, 9.0)
     with_token.set_value(label, 4.0)
-    wait_for(lambda: app.runner.state().params.w_chest == 4.0, what="the token holder")
-    time.sleep(0.3)
+    wait_sim(app, lambda s: s.params.w_chest == 4.0, "the token holder")
+    wait_event(lambda: app.gate.counters.refused_watcher == refused + 1, "the wrong token")
     assert app.runner.state().params.w_chest == 4.0
 
     # The seat frees when the teacher leaves and goes to the next client to connect,
     # not to a watcher already there.
     teacher.close()
-    wait_for(lambda: len(app.server.get_clients()) == 3, what="the teacher to leave")
+    wait_event(lambda: len(app.server.get_clients()) == 3, "the teacher to leave")
     student.set_value(label, 8.0)
-    time.sleep(0.3)
+    wait_event(lambda: app.gate.counters.refused_watcher == refused + 2, "the student refused")
     assert app.runner.state().params.w_chest == 4.0
     newcomer = RawClient(app.port)
     newcomer.set_value(label, 5.0)
-    wait_for(lambda: app.runner.state().params.w_chest == 5.0, what="the new seat holder")
+    wait_sim(app, lambda s: s.params.w_chest == 5.0, "the new seat holder")
     for c in (student, with_token, wrong, newcomer):
         c.close()
     assert app.errors.total() == 0, app.errors.latest()
@@ -515,19 +541,19 @@ def test_lan_needs_the_flag_and_warns():
     port = free_port()
     refused = subprocess.run([sys.executable, "-m", "app", "--host", "0.0.0.0", "--port",
                               str(port)], cwd=REPO, capture_output=True, text=True,
-                             timeout=60, check=False)
+                             timeout=RUNAWAY_S, check=False)
     assert refused.returncode == 2 and "--lan" in refused.stderr
     assert listening_addresses(port) == set()
     process = subprocess.Popen([sys.executable, "-m", "app", "--lan", "--port", str(port)],
                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
     try:
-        wait_for(lambda: listening_addresses(port) or process.poll() is not None,
-                 timeout_s=60.0, what="the --lan app to listen")
+        wait_event(lambda: listening_addresses(port) or process.poll() is not None,
+                   "the --lan app to listen")
         assert listening_addresses(port) == {ANY_HEX}
     finally:
         process.terminate()
-        _, stderr = process.communicate(timeout=30)
+        _, stderr = process.communicate(timeout=RUNAWAY_S)
     assert "WARNING: listening on 0.0.0.0" in stderr
 
 
@@ -536,8 +562,8 @@ def test_share_requests_are_refused(app):
     before = app.gate.counters.share_refused
     with mock.patch("viser._viser.ViserTunnel") as tunnel:
         client.send({"type": "ShareUrlRequest"})
-        wait_for(lambda: app.gate.counters.share_refused == before + 1, what="the refusal")
-        time.sleep(0.3)
+        # Refused on the event loop by the gate's handler, in viser's place.
+        wait_event(lambda: app.gate.counters.share_refused == before + 1, "the refusal")
     assert not tunnel.called and app.server._share_tunnel is None
     assert not [m for m in client.read(0.3) if m["type"] == "ShareUrlUpdated"]
     themes = [m for m in client.replay if m["type"] == "ThemeConfigurationMessage"]
@@ -565,7 +591,8 @@ def test_no_control_takes_free_text_paths_or_files(app):
     dropdown = next(m for m in client.replay if m["type"] == "GuiDropdownMessage"
                     and m["props"]["label"] == "cone")
     client.set_value("cone", "../../etc/passwd")
-    wait_for(lambda: any("rejected: cone" in n.text for n in app.notices.latest(50)))
+    wait_event(lambda: any("rejected: cone" in n.text for n in app.notices.latest(50)),
+               "the cone refused")
     assert app.runner.state().params.cone in dropdown["props"]["options"]
     client.close()
 
@@ -575,10 +602,11 @@ def test_oversized_and_mistyped_values_never_reach_viser_state(app):
     client = RawClient(app.port)
     checkbox = next(lbl for lbl in client.controls if lbl.startswith("torque limits"))
     before = app.controls.handle("torque_limits").value
+    bad_values = app.gate.counters.bad_value
     client.set_value(checkbox, "false")
     client.set_value("cone", "x" * OVERSIZED_CHARS)
     client.set_value(next(lbl for lbl in client.controls if lbl.startswith("mu")), "0.5")
-    time.sleep(0.5)
+    wait_event(lambda: app.gate.counters.bad_value >= bad_values + 3, "all three refused")
     assert app.controls.handle("torque_limits").value == before
     assert app.controls.handle("cone").value in ("inner", "outer")
     texts = [n.text for n in app.notices.latest(50)]
@@ -598,8 +626,8 @@ def test_ctrl_c_twice_stops_the_app_cleanly(when):
     process = subprocess.Popen([sys.executable, "-m", "app", "--port", str(port)], cwd=REPO,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        wait_for(lambda: listening_addresses(port) or process.poll() is not None,
-                 timeout_s=60.0, what="the app to listen")
+        wait_event(lambda: listening_addresses(port) or process.poll() is not None,
+                   "the app to listen")
         if when == "ready":
             assert process.stdout is not None
             while "ready" not in process.stdout.readline():
@@ -607,14 +635,13 @@ def test_ctrl_c_twice_stops_the_app_cleanly(when):
         process.send_signal(signal.SIGINT)
         time.sleep(0.05)
         process.send_signal(signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=30)
+        stdout, stderr = process.communicate(timeout=RUNAWAY_S)
     finally:
         if process.poll() is None:
             process.kill()
     assert process.returncode == 0, stderr
     assert "stopping" in stdout and "Traceback" not in stderr
-    wait_for(lambda: listening_addresses(port) == set(), timeout_s=10.0,
-             what="the port to be free")
+    wait_event(lambda: listening_addresses(port) == set(), "the port to be free")
 
 
 def descendants(pid: int) -> set[int]:
@@ -652,18 +679,16 @@ def test_sigterm_while_loading_stops_the_sim_process_too():
         assert process.stdout is not None
         while "loading the robot" not in process.stdout.readline():
             assert process.poll() is None, "the app exited before it loaded"
-        wait_for(lambda: descendants(process.pid), timeout_s=60.0,
-                 what="the sim process to start")
+        wait_event(lambda: descendants(process.pid), "the sim process to start")
         below = descendants(process.pid)
         process.terminate()
-        stdout, stderr = process.communicate(timeout=60)
+        stdout, stderr = process.communicate(timeout=RUNAWAY_S)
     finally:
         if process.poll() is None:
             process.kill()
     assert process.returncode == 0, stderr
     assert "stopping" in stdout and "Traceback" not in stderr
-    wait_for(lambda: not any(running(pid) for pid in below), timeout_s=60.0,
-             what="the sim process to end")
+    wait_event(lambda: not any(running(pid) for pid in below), "the sim process to end")
 
 
 # ---------------------------------------------------------------------------- write-back
@@ -699,15 +724,17 @@ class ValueTracker(threading.Thread):
         self.last_frame_s = -math.inf  # arrival of the latest frame
 
     def run(self) -> None:
+        needles = [uuid.encode() for uuid in self.history]
         try:
             while not self.stop_event.is_set():
-                for frame in self.client.frames(0.05):
-                    self.last_frame_s = frame.arrival_s
-                    for m in frame.messages:
+                for arrival_s, payload in self.client.payloads(0.05):
+                    self.last_frame_s = arrival_s
+                    if not any(needle in payload for needle in needles):
+                        continue  # the scene's stream: decoding it would slow this client
+                    for m in decode_payload(payload):
                         if (m["type"] == "GuiUpdateMessage" and m["uuid"] in self.history
                                 and "value" in m["updates"]):
-                            self.history[m["uuid"]].append((frame.arrival_s,
-                                                            m["updates"]["value"]))
+                            self.history[m["uuid"]].append((arrival_s, m["updates"]["value"]))
         except BaseException as err:  # noqa: BLE001 -- reported by the test
             self.error = repr(err)
 
@@ -730,12 +757,20 @@ def in_range_since(history: list[tuple[float, float]], props: dict, after_s: flo
     return since
 
 
-def writeback_clients(port: int, results: Any) -> None:
-    """In a process of its own: a watching client, a sending one and a fuzzer; the burst,
-    the bad values, then a fresh client WRITEBACK_MAX_S after the last one. Puts what
-    every client saw, and when, on `results`."""
-    watcher, sender = ValueTracker(port), ValueTracker(port)
-    watcher.start()
+def follow_until_due(tracker: ValueTracker, last_bad_s: float) -> None:
+    """Let `tracker` read until a frame has come WRITEBACK_MAX_S after the last bad value
+    (the server streams the scene all the time): all that was due by then is read."""
+    due_s = last_bad_s + WRITEBACK_MAX_S
+    while tracker.last_frame_s <= due_s and tracker.error is None:
+        time.sleep(POLL_S)
+    tracker.finish()
+
+
+def send_bad_values(port: int, tell: list, results: Any) -> None:
+    """A client process: a fuzzer's burst, then from another client one out-of-range
+    value for every number control; when the last was sent goes on each queue of `tell`,
+    and what the sending client saw, and when, on `results`."""
+    sender = ValueTracker(port)
     sender.start()
     fuzzer = RawClient(port)
     flood = hostile_updates(random.Random(SEED + 2), fuzzer.controls)
@@ -747,58 +782,92 @@ def writeback_clients(port: int, results: Any) -> None:
         delay = start + (i + 1) / WRITEBACK_BURST_RATE - time.perf_counter()
         if delay > 0:
             time.sleep(delay)
+    fuzzer.close()  # its stream would cost this process as much as a client's
     sent_at = {}
     for index, (uuid, m) in enumerate(sender.numbers.items()):
         sender.client.send({"type": "GuiUpdateMessage", "uuid": uuid,
                             "updates": {"value": out_of_range(m["props"], index)}})
         sent_at[uuid] = time.perf_counter()
     last_bad = max(sent_at.values())
-    time.sleep(max(0.0, last_bad + WRITEBACK_MAX_S - time.perf_counter()))
-    fresh = RawClient(port)
-    connected = time.perf_counter()
-    shown = {m["uuid"]: m["value"] for m in fresh.replay if m["type"] in NUMBER_CONTROLS}
-    # What arrived until the fresh client connected has been read once a frame arrives
-    # after it (the server streams the scene all the time).
-    while not all(t.last_frame_s > connected or t.error for t in (watcher, sender)):
-        time.sleep(POLL_S)
-    for tracker in (watcher, sender):
-        tracker.finish()
-    fresh.close()
-    fuzzer.close()
+    for queue in tell:
+        queue.put(last_bad)
+    follow_until_due(sender, last_bad)
     results.put({"numbers": sender.numbers, "sent_at": sent_at, "last_bad": last_bad,
-                 "connected": connected, "fresh": shown,
-                 "histories": {"watcher": watcher.history, "sender": sender.history},
-                 "errors": [t.error for t in (watcher, sender) if t.error]})
+                 "history": sender.history, "error": sender.error})
 
 
-@pytest.mark.timeout(300)
+def watch_values(port: int, bad_sent: Any, results: Any) -> None:
+    """A client process: a page that only watches; what it saw, and when, on `results`."""
+    watcher = ValueTracker(port)
+    watcher.start()
+    follow_until_due(watcher, bad_sent.get(timeout=RUNAWAY_S))
+    results.put({"history": watcher.history, "error": watcher.error})
+
+
+def connect_late(port: int, bad_sent: Any, results: Any) -> None:
+    """A client process: connect WRITEBACK_MAX_S after the last bad value; the number
+    controls' values it was sent, and when it connected, on `results`."""
+    last_bad = bad_sent.get(timeout=RUNAWAY_S)
+    time.sleep(max(0.0, last_bad + WRITEBACK_MAX_S - time.perf_counter()))
+    connecting = time.perf_counter()
+    fresh = RawClient(port)
+    results.put({"connecting": connecting, "connected": time.perf_counter(),
+                 "values": {m["uuid"]: m["value"] for m in fresh.replay
+                            if m["type"] in NUMBER_CONTROLS}})
+    fresh.close()
+
+
 def test_clamped_values_reach_every_client_within_a_second_under_load(app):
-    """The sender, a watching client and a client that connects WRITEBACK_MAX_S after the
-    last bad value all show every number control in range within WRITEBACK_MAX_S of its
-    bad value, while a CPU hog keeps the other core busy."""
+    """WRITEBACK_MAX_S after its bad value, every number control is back in range on the
+    server (what a client connecting then is sent), and the sender and a watching client
+    show it, while a CPU hog keeps the other core busy."""
     start_walking(app)
     context = multiprocessing.get_context("spawn")
-    results = context.Queue()
-    clients = context.Process(target=writeback_clients, args=(app.port, results),
-                              name="writeback-clients", daemon=True)
+    to_watcher, to_late_comer, to_test = context.Queue(), context.Queue(), context.Queue()
+    results = {name: context.Queue() for name in ("sender", "watcher", "late comer")}
+    processes = [  # one process per client, as browsers would be
+        context.Process(target=target, args=args, name=f"writeback-{name}", daemon=True)
+        for name, target, args in (
+            ("watcher", watch_values, (app.port, to_watcher, results["watcher"])),
+            ("late comer", connect_late, (app.port, to_late_comer, results["late comer"])),
+            ("sender", send_bad_values, (app.port, [to_watcher, to_late_comer, to_test],
+                                         results["sender"])))]
+    numbers_here = [c.handle for c in app.controls.controls.values() if hasattr(c.handle, "max")]
     with cpu_hogs():
-        clients.start()
-        seen = results.get(timeout=WRITEBACK_RESULT_S)  # a runaway guard only
+        for process in processes:
+            process.start()
+        # What the server holds WRITEBACK_MAX_S after the last bad value: what any client
+        # connecting then is sent (the late comer's replay shows the same, a moment later).
+        last_bad = to_test.get(timeout=RUNAWAY_S)
+        time.sleep(max(0.0, last_bad + WRITEBACK_MAX_S - time.perf_counter()))
+        out_on_server = sorted(h.label for h in numbers_here if not h.min <= h.value <= h.max)
+        seen = {name: queue.get(timeout=RUNAWAY_S)  # a runaway guard only
+                for name, queue in results.items()}
         load = os.getloadavg()[0]
-    clients.join(WAIT_S)
-    numbers, sent_at = seen["numbers"], seen["sent_at"]
-    assert len(numbers) > 20 and seen["errors"] == []
-    out_fresh = sorted(numbers[u]["props"]["label"] for u, v in seen["fresh"].items()
+    for process in processes:
+        process.join(WAIT_S)
+    sender, late_comer = seen["sender"], seen["late comer"]
+    numbers, sent_at = sender["numbers"], sender["sent_at"]
+    assert len(numbers) > 20
+    assert sender["error"] is None and seen["watcher"]["error"] is None
+    out_fresh = sorted(numbers[u]["props"]["label"] for u, v in late_comer["values"].items()
                        if not numbers[u]["props"]["min"] <= v <= numbers[u]["props"]["max"])
+    histories = {"sender": sender["history"], "watcher": seen["watcher"]["history"]}
     latencies = {f"{who}: {numbers[u]['props']['label']}":
                  in_range_since(history[u], numbers[u]["props"], t) - t
-                 for who, history in seen["histories"].items() for u, t in sent_at.items()}
+                 for who, history in histories.items() for u, t in sent_at.items()}
     late = sorted(label for label, s in latencies.items() if not s <= WRITEBACK_MAX_S)
     values = sorted(latencies.values())
+    worst = {who: max(v for k, v in latencies.items() if k.startswith(who))
+             for who in histories}
     print(f"write-back under load: {len(numbers)} controls x 2 clients, worst "
-          f"{values[-1]:.3f} s, median {values[len(values) // 2]:.3f} s, {len(late)} later "
-          f"than {WRITEBACK_MAX_S:g} s; a fresh client {seen['connected'] - seen['last_bad']:.2f}"
-          f" s after the last bad value saw {len(out_fresh)} out of range; load {load:.1f}")
+          f"{values[-1]:.3f} s ({', '.join(f'{k} {v:.3f}' for k, v in worst.items())}), "
+          f"median {values[len(values) // 2]:.3f} s, {len(late)} later "
+          f"than {WRITEBACK_MAX_S:g} s; a client connecting "
+          f"{late_comer['connecting'] - sender['last_bad']:.2f} s after the last bad value (in "
+          f"{late_comer['connected'] - late_comer['connecting']:.2f} s) saw {len(out_fresh)} "
+          f"out of range, the server {len(out_on_server)}; load {load:.1f}")
+    assert out_on_server == [], out_on_server
     assert out_fresh == [], out_fresh
     assert late == [], {label: round(latencies[label], 3) for label in late}
     app.runner.submit(Pause())

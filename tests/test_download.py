@@ -25,7 +25,13 @@ from app.export import (
     build_run_export,
 )
 from app.protocol import Pause, Reset, SetSpeed, Speed, Walk
-from tests.app_helpers import free_port, wait_for
+from tests.app_helpers import (
+    APP_TEST_TIMEOUT_S,
+    RUNAWAY_S,
+    wait_event,
+    wait_processed,
+    wait_sim,
+)
 from tests.test_replay import decode_replay, frames_of
 from view import REPLAY_FILE
 from view.replay import FRAME_RATE_HZ, frame_rows
@@ -33,7 +39,6 @@ from walking.presets import PRESETS
 
 MEMBERS = {TRAJECTORY_CSV, JOINTS_CSV, METRICS_JSON, REPLAY_FILE}
 WALK_S = 2.5  # sim time walked before the download [s] (past the first landing)
-WAIT_S = 120.0  # longest wait for the app (a shared, slow machine)
 FROZEN_TICKS = 50
 
 
@@ -135,51 +140,42 @@ class FakeClient:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(300)
-def test_the_download_button_sends_one_zip_of_the_walk(tmp_path: Path):
-    from app.server import TeachingApp
+@pytest.mark.timeout(APP_TEST_TIMEOUT_S)  # a runaway guard only
+def test_the_download_button_sends_one_zip_of_the_walk(app, tmp_path: Path):
+    nothing = FakeClient()
+    app.downloads.request(nothing)
+    wait_event(lambda: any("Nothing to download" in b for b, _ in nothing.notices),
+               "the 'nothing yet' notice")
+    wait_event(lambda: not app.downloads.busy, "the first request to end")
 
-    with mock.patch("viser._client_autobuild.ensure_client_is_built"):
-        app = TeachingApp(port=free_port())
-    app.start()
-    try:
-        nothing = FakeClient()
-        app.downloads.request(nothing)
-        wait_for(lambda: any("Nothing to download" in b for b, _ in nothing.notices),
-                 WAIT_S, "the 'nothing yet' notice")
-        wait_for(lambda: not app.downloads.busy, WAIT_S, "the first request to end")
+    app.runner.submit(SetSpeed(Speed.AS_FAST_AS_POSSIBLE))
+    app.runner.submit(Walk())
+    wait_sim(app, lambda s: s.snapshot.t >= WALK_S, "the walk")
+    wait_processed(app, app.runner.submit(Pause()), "the pause")
+    first, second = FakeClient(), FakeClient()
+    app.downloads.request(first)
+    app.downloads.request(second)  # while the first is being packed
+    assert any("being packed already" in body for body, _ in second.notices)
+    assert first.sent.wait(RUNAWAY_S), first.notices  # a runaway guard only
+    assert not second.files
+    (name, content), = first.files
+    assert name.endswith(".zip")
+    with zipfile.ZipFile(io.BytesIO(content)) as archive:
+        assert set(archive.namelist()) == MEMBERS
+        trajectory = archive.read(TRAJECTORY_CSV).decode()
+        metrics = json.loads(archive.read(METRICS_JSON))
+        html = archive.read(REPLAY_FILE).decode()
+    from walking.report import CSV_COLUMNS
 
-        app.runner.submit(SetSpeed(Speed.AS_FAST_AS_POSSIBLE))
-        app.runner.submit(Walk())
-        wait_for(lambda: app.runner.state().snapshot.t >= WALK_S, WAIT_S, "the walk")
-        app.runner.submit(Pause())
-        first, second = FakeClient(), FakeClient()
-        app.downloads.request(first)
-        app.downloads.request(second)  # while the first is being packed
-        assert any("being packed already" in body for body, _ in second.notices)
-        assert first.sent.wait(WAIT_S), first.notices
-        assert not second.files
-        (name, content), = first.files
-        assert name.endswith(".zip")
-        with zipfile.ZipFile(io.BytesIO(content)) as archive:
-            assert set(archive.namelist()) == MEMBERS
-            trajectory = archive.read(TRAJECTORY_CSV).decode()
-            metrics = json.loads(archive.read(METRICS_JSON))
-            html = archive.read(REPLAY_FILE).decode()
-        from walking.report import CSV_COLUMNS
+    table = list(csv.reader(io.StringIO(trajectory)))
+    assert table[0] == CSV_COLUMNS
+    t = np.array([float(row[0]) for row in table[1:]])
+    window = metrics["app_window"]
+    assert len(t) == window["log_ticks"] and np.all(np.diff(t) > 0)
+    assert t[0] == pytest.approx(window["log_start_s"]) and t[-1] >= WALK_S
+    assert metrics["parameters"] == PRESETS["classroom"].to_dict()
+    frames = frames_of(decode_replay(html))
+    assert len(frames) == len(frame_rows(t, FRAME_RATE_HZ))
+    assert app.downloads.sent == 1
 
-        table = list(csv.reader(io.StringIO(trajectory)))
-        assert table[0] == CSV_COLUMNS
-        t = np.array([float(row[0]) for row in table[1:]])
-        window = metrics["app_window"]
-        assert len(t) == window["log_ticks"] and np.all(np.diff(t) > 0)
-        assert t[0] == pytest.approx(window["log_start_s"]) and t[-1] >= WALK_S
-        assert metrics["parameters"] == PRESETS["classroom"].to_dict()
-        frames = frames_of(decode_replay(html))
-        assert len(frames) == len(frame_rows(t, FRAME_RATE_HZ))
-        assert app.downloads.sent == 1
-
-        seq = app.runner.submit(Reset())
-        wait_for(lambda: app.runner.state().processed_seq >= seq, WAIT_S, "the reset")
-    finally:
-        app.stop()
+    wait_processed(app, app.runner.submit(Reset()), "the reset")
