@@ -18,9 +18,10 @@ import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from tests.conftest import RUNAWAY_S  # a wait this long is a hang
+
 POLL_S = 0.02
-RUNAWAY_S = 300.0  # a wait this long is a hang
-APP_TEST_TIMEOUT_S = 600  # pytest's limit for a test that runs the app (a runaway guard)
+APP_TEST_TIMEOUT_S = 900  # pytest's limit for a test that runs the app (a runaway guard)
 HOG_CODE = "while True:\n    pass\n"
 
 

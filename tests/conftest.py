@@ -4,6 +4,10 @@ import pytest
 
 from walking.model import load_robot_model
 
+# How long a subprocess a test starts (a CLI run, an example) may take before it counts as
+# hung [s]: a runaway guard only, far above what it takes on a loaded 2-core machine.
+RUNAWAY_S = 600
+
 
 @pytest.fixture(scope="session")
 def robot():

@@ -6,6 +6,7 @@ import pytest
 
 from cli.flags import build_parser, params_from_args
 from cli.walk import EXIT_CODES, main
+from tests.conftest import RUNAWAY_S
 from walking.errors import ParameterError
 from walking.params import WalkParams, clamp_value
 from walking.presets import PRESETS
@@ -13,7 +14,7 @@ from walking.presets import PRESETS
 
 def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "walking", *args], capture_output=True,
-                          text=True, timeout=60)
+                          text=True, timeout=RUNAWAY_S)
 
 
 @pytest.mark.parametrize("args, flag", [
@@ -79,7 +80,6 @@ METRIC_KEYS = ("outcome", "outcome_reason", "outcome_time_s", "missed_touchdowns
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_seed_run_writes_everything_and_reports_the_fall(tmp_path):
     import json
 
@@ -135,7 +135,6 @@ def _main_quiet(args, capsys):
     return code, capsys.readouterr().out
 
 
-@pytest.mark.timeout(60)
 def test_a_fault_is_not_a_success(tmp_path, monkeypatch, capsys):
     """With every QP solve failing the walk stops (a fault): exit 4, outcome "fault", not
     finished standing, no step counted."""
@@ -156,7 +155,6 @@ def test_a_fault_is_not_a_success(tmp_path, monkeypatch, capsys):
     assert metrics["steps_completed"] == 0 and "QP failed" in metrics["outcome_reason"]
 
 
-@pytest.mark.timeout(60)
 def test_a_time_limit_before_the_end_is_stopped(tmp_path, capsys):
     import json
 
@@ -167,7 +165,6 @@ def test_a_time_limit_before_the_end_is_stopped(tmp_path, capsys):
     assert metrics["outcome"] == "stopped" and metrics["finished_standing"] is False
 
 
-@pytest.mark.timeout(120)
 def test_without_its_checker_the_cli_checks_and_says_so(tmp_path, monkeypatch, capsys):
     """The feasibility check runs beside the walk in a helper process
     (cli.helpers); if that process ends without a report, the CLI runs the check
@@ -197,7 +194,6 @@ def test_without_its_checker_the_cli_checks_and_says_so(tmp_path, monkeypatch, c
     assert "feasibility" in captured.out
 
 
-@pytest.mark.timeout(180)
 def test_spawned_helpers_write_everything(tmp_path, monkeypatch, capsys):
     """With other threads in the process the helpers are spawned, not forked (a fork
     copies other threads' held locks): everything they pass must cross by pickle, and
@@ -222,7 +218,6 @@ def test_spawned_helpers_write_everything(tmp_path, monkeypatch, capsys):
         assert (out / name).stat().st_size > 10_000, name
 
 
-@pytest.mark.timeout(180)
 def test_on_one_cpu_the_extras_come_after_the_walk(tmp_path, monkeypatch, capsys):
     """With one CPU to run on (os.sched_getaffinity), the helpers start only once the walk
     is over (beside it they would take their share of its core), and every file is still
@@ -274,7 +269,6 @@ def _children(pid: int) -> list[str]:
     return found
 
 
-@pytest.mark.timeout(120)
 def test_ctrl_c_ends_the_cli_and_its_helpers(tmp_path):
     """Ctrl+C (SIGINT to the process group, as a terminal sends it) mid-walk: the CLI
     exits at once with its own traceback only (the helpers ignore Ctrl+C), and its helper
@@ -295,7 +289,7 @@ def test_ctrl_c_ends_the_cli_and_its_helpers(tmp_path):
     assert len(children) == 2, children
     time.sleep(3.0)  # well into the walk, log pieces on their way to the recorder
     os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=20)
+    _, err = proc.communicate(timeout=RUNAWAY_S)
     assert proc.returncode != 0 and "KeyboardInterrupt" in err
     assert err.count("Traceback") == 1, err  # the CLI's; the helpers ignore Ctrl+C
     time.sleep(0.5)

@@ -62,7 +62,6 @@ def test_the_tail_of_a_log_keeps_its_last_rows(walked):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_a_frozen_log_stays_as_it_was_while_the_walk_goes_on():
     """The export reads the log in a thread while the sim loop appends to it, grows it
     and trims it."""
@@ -86,7 +85,6 @@ def test_a_frozen_log_stays_as_it_was_while_the_walk_goes_on():
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_run_export_is_what_the_cli_writes(walked, tmp_path):
     from walking import report
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.conftest import RUNAWAY_S
 from walking.presets import PRESETS
 from walking.walker import Walker
 
@@ -61,13 +62,12 @@ def record_in_fresh_process(preset: str) -> dict:
     from the first by 1 ulp after about 600 ticks (DART keeps process-wide state), then
     diverges, so a reproducible run is the first of its process."""
     out = subprocess.run([sys.executable, "-m", "tests.test_golden", "--print", preset],
-                         capture_output=True, text=True, timeout=120, check=True,
+                         capture_output=True, text=True, timeout=RUNAWAY_S, check=True,
                          cwd=Path(__file__).parent.parent)
     return json.loads(out.stdout)
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(180)
 @pytest.mark.parametrize("preset", sorted(CASES))
 def test_golden_trajectory(preset):
     golden = json.loads((GOLDEN_DIR / f"{preset}.json").read_text())
@@ -87,7 +87,6 @@ def test_golden_trajectory(preset):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_golden_detects_a_small_change():
     """A 1% change of one gain moves the classroom walk well beyond the tolerance: the
     comparison can fail."""

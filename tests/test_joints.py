@@ -152,7 +152,6 @@ def test_violation_is_the_distance_beyond_the_range(robot):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_a_joint_driven_into_its_limit_stops_there(robot):
     """Standing, the posture task pulls l_shoulder_pitch 0.5 rad past its upper limit
     (strongly). With DART's end stops off, only the QP's joint bounds can hold it: it

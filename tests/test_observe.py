@@ -12,8 +12,6 @@ from walking.qp import ACTIVE_TOLERANCE, WholeBodyQP
 from walking.sim import GRAVITY_M_S2
 from walking.walker import Walker
 
-pytestmark = pytest.mark.timeout(60)
-
 
 @pytest.fixture(scope="module")
 def walking_now():

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.conftest import RUNAWAY_S
+
 REPO = Path(__file__).resolve().parent.parent
 SNIPPET = re.compile(r"```python\n(.*?)```", re.DOTALL)
 # What each snippet prints first, when its walk ends standing.
@@ -29,13 +31,12 @@ def test_the_readme_has_its_snippets():
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(600)
 @pytest.mark.parametrize("index", range(len(snippets())))
 def test_snippet_runs_as_it_stands(index, tmp_path):
     script = tmp_path / f"snippet_{index}.py"
     script.write_text(snippets()[index])
     env = {**os.environ, "PYTHONPATH": str(REPO)}  # as if the file sat in the repository
     run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                         cwd=REPO, timeout=600, env=env)
+                         cwd=REPO, timeout=RUNAWAY_S, env=env)
     assert run.returncode == 0, run.stderr
     assert run.stdout.startswith(WALKED), run.stdout

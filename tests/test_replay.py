@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import zstandard
 
+from tests.conftest import RUNAWAY_S
 from view import REPLAY_FILE
 from view.meshes import RobotMeshes
 from view.replay import (
@@ -32,7 +33,6 @@ from walking.presets import PRESETS
 
 REPO = Path(__file__).resolve().parents[1]
 SHORT_WALK = ["--preset", "classroom", "--distance", "0.1", "--no-feasibility", "--no-plots"]
-CLI_TIMEOUT_S = 240
 # viser skips a pose or position update within numpy's default allclose of the last one
 # (relative 1e-5: 5 um at the CoM's height), and the scene skips link poses that moved
 # less than its tolerance: what a frame shows is the log to within these.
@@ -85,7 +85,6 @@ def test_frame_rows_one_per_frame_period():
 
 # ---------------------------------------------------------------------------- the walk
 @pytest.mark.slow
-@pytest.mark.timeout(240)
 def test_replay_shows_the_robot_as_dart_had_it():
     """A walk ticked by hand, DART's configuration kept before every tick (the state the
     tick logs): the page's link poses at every frame are the meshes posed at DART's
@@ -164,11 +163,10 @@ def test_a_replay_drawn_while_the_walk_goes_is_the_one_drawn_at_the_end():
 
 def run_cli(*args: str, out: Path) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "walking", *args, "--out", str(out)],
-                          capture_output=True, text=True, timeout=CLI_TIMEOUT_S, cwd=REPO)
+                          capture_output=True, text=True, timeout=RUNAWAY_S, cwd=REPO)
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(2 * CLI_TIMEOUT_S)
 def test_cli_writes_the_replay_and_no_replay_skips_it(tmp_path):
     run = run_cli(*SHORT_WALK, out=tmp_path / "run")
     assert run.returncode == 0, run.stderr
@@ -191,12 +189,11 @@ def test_cli_writes_the_replay_and_no_replay_skips_it(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(CLI_TIMEOUT_S)
 def test_cli_without_viser_warns_once_and_writes_the_rest(tmp_path):
     code = ("import sys; sys.modules['viser'] = None; from cli.walk import main; "
             f"sys.exit(main({[*SHORT_WALK, '--max-time', '0.05', '--out', str(tmp_path)]!r}))")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=CLI_TIMEOUT_S, cwd=REPO)
+                         timeout=RUNAWAY_S, cwd=REPO)
     assert run.returncode == 5, run.stderr
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("warning: no replay written"), run.stderr

@@ -22,6 +22,7 @@ from sweep.command import main
 from sweep.grid import Axis, Point, grid_points, parse_axis, parse_grid
 from sweep.run import run_local
 from sweep.table import PointResult, SweepFileError, SweepTable, read_sweep_csv, write_sweep_csv
+from tests.conftest import RUNAWAY_S
 from walking.errors import ParameterError
 from walking.presets import PRESETS
 
@@ -94,7 +95,7 @@ def test_bad_grids_are_one_line_and_exit_2_before_any_walk(args, says, capsys, t
 def test_no_out_and_the_real_entry_point_exit_2():
     result = subprocess.run([sys.executable, "-m", "walking.sweep", "--param",
                              "step_length=0.1:0.05"], cwd=REPO, capture_output=True,
-                            text=True, timeout=60, check=False)
+                            text=True, timeout=RUNAWAY_S, check=False)
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and "--out" in result.stderr
 
@@ -130,7 +131,6 @@ def test_a_point_that_raises_is_an_error_row(monkeypatch):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_an_exception_inside_a_worker_process_does_not_stop_the_sweep():
     """A real worker process: the first point's run raises (a max time that is not a
     number), the second walks (distance 0: standing)."""
@@ -164,7 +164,6 @@ def read_rows(path: pathlib.Path) -> list[dict[str, str]]:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_a_point_of_the_sweep_is_the_direct_run(small_sweep, tmp_path):
     code, out, progress = small_sweep
     assert code == 0
@@ -190,7 +189,6 @@ def test_a_point_of_the_sweep_is_the_direct_run(small_sweep, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_the_sweep_writes_its_map_and_description(small_sweep):
     _code, out, _progress = small_sweep
     png = (out / "sweep.png").read_bytes()
@@ -205,7 +203,6 @@ def test_the_sweep_writes_its_map_and_description(small_sweep):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 def test_the_dask_path_on_a_local_cluster(small_sweep, tmp_path):
     distributed = pytest.importorskip("distributed")
     _code, out, _progress = small_sweep

@@ -61,7 +61,6 @@ def _along(robot, q, v, dv, s_values):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(120)
 @pytest.mark.parametrize("ticks", [0, 700, 1100])  # standing, double support, single support
 def test_each_walking_task_asks_for_its_pd_acceleration(ticks):
     """Moving with a dv that meets a task block's rows exactly, the task's point or frame

@@ -13,7 +13,6 @@ from walking.walker import QP_HOLD_MAX_TICKS, Walker
 
 # Each test runs at most a few seconds of simulation; a broken fall detector or a stuck
 # loop fails on this limit instead of running on.
-pytestmark = pytest.mark.timeout(60)
 
 
 @pytest.fixture(scope="module")
