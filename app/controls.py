@@ -22,9 +22,11 @@ import viser
 
 from app.download import RunDownloads
 from app.error_log import ErrorLog, guarded
+from app.exercise_checks import ExerciseChecks
 from app.export import JOINTS_CSV, METRICS_JSON, TRAJECTORY_CSV
 from app.guard import ClientGate, Role
 from app.notices import NoticeBoard
+from app.panels.exercises import ExercisesPanel
 from app.panels.explain import ExplainPanel
 from app.panels.plan import PlanPanel
 from app.panels.plots import PlotsPanel
@@ -59,7 +61,7 @@ from walking.params import PUSH_DURATION_S, WalkParams, clamp_value, param_field
 # --- tabs: (label, parameter groups shown in it) ---
 TABS = (("Walk", ()), ("Gait", ("gait", "planner", "contact")),
         ("Controller", ("weights", "gains", "sim")),
-        ("QP", ()), ("Plots", ()), ("Plan", ()), ("Explain", ()))
+        ("QP", ()), ("Plots", ()), ("Plan", ()), ("Exercises", ()), ("Explain", ()))
 # --- push ---
 PUSH_DEFAULT_NS = 3.0
 PUSH_MAX_NS = 15.0
@@ -138,11 +140,14 @@ class Controls:
         params: the parameter store the controls start with.
         presets: the parameter sets of the preset dropdown; `preset` is the one loaded.
         downloads: what the download button asks for a zip.
+        checks: where the Exercises tab's checks run.
     """
 
     def __init__(self, server: viser.ViserServer, runner: SimRunner, notices: NoticeBoard,
                  errors: ErrorLog, params: WalkParams, presets: dict[str, WalkParams],
-                 preset: str, downloads: RunDownloads) -> None:
+                 preset: str, downloads: RunDownloads, checks: ExerciseChecks) -> None:
+        self._server = server
+        self._checks = checks
         self._gui = server.gui
         self._runner = runner
         self._notices = notices
@@ -181,7 +186,8 @@ class Controls:
         tabs = gui.add_tab_group()
         fields = param_fields()
         for label, groups in TABS:
-            with tabs.add_tab(label):
+            tab = tabs.add_tab(label)
+            with tab:
                 if label == "Walk":
                     self._build_walk_tab()
                 for group in groups:
@@ -198,6 +204,10 @@ class Controls:
                     self.plots_panel = PlotsPanel(gui)
                 elif label == "Plan":
                     self.plan_panel = PlanPanel(gui)
+                elif label == "Exercises":
+                    self.exercises_panel = ExercisesPanel(self._server, tab,
+                                                          self._runner.state, self._checks,
+                                                          self._errors, self._notices)
                 elif label == "Explain":
                     ExplainPanel(gui)
                     gui.add_markdown(APPLY_NOTE)

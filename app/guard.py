@@ -150,6 +150,29 @@ class ClientGate:
 
         return gated
 
+    def _own_page_gated(self, client_id: int, handlers: list[Callable[..., Any]]
+                        ) -> Callable[..., Any]:
+        """viser's handlers of a client's own GUI updates (the page's own controls, such
+        as the Exercises tab's), run only for a value of the control's type and size
+        and within the client's budget. A watcher may use its own page's controls."""
+
+        async def gated(sender: int, message: GuiUpdateMessage) -> None:
+            control = self._internals.client_input_view(client_id, message.uuid)
+            if control is not None:
+                if not self._within_budget(client_id):
+                    self.counters.rate_limited += 1
+                    return
+                if value_problem(control.value, message.updates.get("value"),
+                                 control.options):
+                    self.counters.bad_value += 1
+                    return
+            for handler in handlers:
+                result = handler(sender, message)
+                if asyncio.iscoroutine(result):
+                    await result
+
+        return gated
+
     def uninstall_logging(self) -> None:
         self._log_handler.detach()
 
@@ -185,6 +208,8 @@ class ClientGate:
         # The client's own handlers (viser's per-client GUI and scene) were registered
         # just before this callback runs, and before any message of this client.
         connection.wrap_uuid_handlers(self._uuid_checked)
+        connection.wrap_gui_updates(lambda handlers: self._own_page_gated(client_id,
+                                                                          handlers))
         self.role(client_id)
 
     def _on_disconnect(self, client_id: int) -> None:
@@ -237,6 +262,9 @@ class ClientGate:
         return True
 
     def _admit(self, client_id: int, message: GuiUpdateMessage) -> bool:
+        if (isinstance(message.uuid, str) and self._internals.input_view(message.uuid) is None
+                and self._internals.client_input_view(client_id, message.uuid) is not None):
+            return False  # the page's own control: its connection's handler applies it
         if not self._within_budget(client_id):
             self.counters.rate_limited += 1
             return False

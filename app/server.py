@@ -9,7 +9,9 @@ Threads and processes, and the module each one's code lives in:
   that touches the Walker;
 - the renderer thread (`app.render_loop`): draws the latest published state, shows
   notices, and writes the authoritative values back into the controls;
-- a thread per download (`app.download`).
+- a thread per download (`app.download`);
+- the Exercises tab's check thread and its child process, one check at a time
+  (`app.exercise_checks`).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import viser
 from app.controls import Controls, show_role
 from app.download import RunDownloads
 from app.error_log import ErrorLog, guarded
+from app.exercise_checks import ExerciseChecks
 from app.guard import ClientGate
 from app.notices import NoticeBoard
 from app.render_loop import RenderLoop
@@ -104,8 +107,10 @@ class TeachingApp:
                 lambda client: show_role(self.gate, client)))
         self.runner = SimRunner(PRESETS[preset], PRESETS, self.notices)
         self.downloads = RunDownloads(self.runner, self.notices)
+        self.checks = ExerciseChecks()
         self.controls = Controls(self.server, self.runner, self.notices, self.errors,
-                                 PRESETS[preset], dict(PRESETS), preset, self.downloads)
+                                 PRESETS[preset], dict(PRESETS), preset, self.downloads,
+                                 self.checks)
         self.qp_panel = self.controls.qp_panel
         self.plots_panel = self.controls.plots_panel
         self.plan_panel = self.controls.plan_panel
@@ -146,6 +151,7 @@ class TeachingApp:
         self.renderer.start(self.runner.wait_ready(timeout_s))
 
     def stop(self) -> None:
+        self.checks.stop()
         self.renderer.stop()
         self.runner.stop()
         self.server.stop()

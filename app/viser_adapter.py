@@ -88,6 +88,13 @@ class ClientConnection:
         if isinstance(handlers, dict):
             wrap_uuid_handlers(handlers, wrap)
 
+    def wrap_gui_updates(self, wrap: Callable[[list[Handler]], Handler]) -> None:
+        """Make `wrap(handlers)` the only handler of this client's own GUI updates (its
+        per-client controls), `handlers` being viser's."""
+        handlers = getattr(self._connection, "_incoming_handlers", None)
+        if isinstance(handlers, dict) and handlers.get(GuiUpdateMessage):
+            handlers[GuiUpdateMessage] = [wrap(list(handlers[GuiUpdateMessage]))]
+
 
 class ServerInternals:
     """The private parts of one ViserServer the gate uses.
@@ -109,6 +116,7 @@ class ServerInternals:
             raise ViserMismatch(f"viser {viser.__version__}'s message handlers or GUI inputs "
                                 "are not where the app's guard looks for them; the guard "
                                 "stays off")
+        self._server = server
         self._interface = interface
         self._handlers: dict = handlers
         self._inputs: dict = inputs
@@ -160,11 +168,21 @@ class ServerInternals:
     def input_view(self, uuid: str) -> InputView | None:
         """The GUI input `uuid` of the server's shared GUI (None: no such input, or it
         was removed)."""
-        handle = self._inputs.get(uuid)
-        if handle is None or handle._impl.removed:
-            return None
-        state = handle._impl
-        options = getattr(state.props, "options", None)
-        return InputView(state.value, getattr(state.props, "label", uuid),
-                         tuple(options) if options is not None else None, state.is_button)
+        return _view(self._inputs.get(uuid))
+
+    def client_input_view(self, client_id: int, uuid: str) -> InputView | None:
+        """The GUI input `uuid` of client `client_id`'s own GUI (None: no such input)."""
+        client = self._server.get_clients().get(client_id)
+        inputs = getattr(getattr(client, "gui", None), "_gui_input_handle_from_uuid", None)
+        return _view(inputs.get(uuid)) if isinstance(inputs, dict) else None
+
+
+def _view(handle: Any) -> InputView | None:
+    """What the gate reads of a GUI input's handle (None: none, or removed)."""
+    if handle is None or handle._impl.removed:
+        return None
+    state = handle._impl
+    options = getattr(state.props, "options", None)
+    return InputView(state.value, getattr(state.props, "label", state.uuid),
+                     tuple(options) if options is not None else None, state.is_button)
 
