@@ -1,6 +1,7 @@
 """End to end in a real browser: Debian's chromium, headless with software WebGL, driven by
 Playwright. Loads the page, clicks through every tab, drags a slider, starts the walk,
-checks that the live charts draw and change, and saves screenshots to test-output/.
+checks that the live charts draw and change, checks an exercise in the Exercises tab
+while the walk goes on, and saves screenshots to test-output/.
 
 Skipped (with the reason) only when no chromium binary is installed.
 """
@@ -53,7 +54,7 @@ def page(app):
             browser.close()
 
 
-TABS = ("Walk", "Gait", "Controller", "QP", "Plots", "Plan", "Explain")
+TABS = ("Walk", "Gait", "Controller", "QP", "Plots", "Plan", "Exercises", "Explain")
 MIN_CHARTS_DRAWN = 4
 LONG_WALK_M = 2.0
 CHART_CHANGE_WAIT_S = 1.5  # sim keeps walking this long between two looks at the charts
@@ -166,5 +167,38 @@ def test_every_tab_a_slider_and_live_charts(app, page):
     canvas = shot.crop((0, 0, int(SCENE_FRACTION * shot.width), shot.height))
     colours = canvas.getcolors(maxcolors=1 << 20)
     assert colours is not None and len(colours) > MIN_CANVAS_COLOURS, "the canvas is blank"
+    app.runner.submit(SetParam("distance", PRESETS["classroom"].distance))
+    app.runner.submit(Reset())
+
+
+@pytest.mark.timeout(BROWSER_TEST_TIMEOUT_S)
+def test_exercises_tab_checks_the_sliders_gait_while_the_page_goes_on(app, page):
+    """Choose an exercise in the Exercises tab and press Check: the check of the sliders'
+    gait (classroom: T_DSP 0.7 s, above dsp-timing's 0.5 s) runs off the page and comes
+    back as FAIL with its numbers, while the walk goes on and the page keeps showing it."""
+    OUTPUT.mkdir(exist_ok=True)
+    stages = Stages()
+    app.runner.submit(SetParam("distance", LONG_WALK_M))
+    page.get_by_role("tab", name="Walk").click()
+    page.get_by_role("button", name="Walk", exact=True).click()
+    wait_sim(app, lambda s: s.running and s.snapshot.t > WALK_S, "the walk to start")
+    page.get_by_role("tab", name="Exercises").click()
+    page.locator("input[value^='1. Balance']").first.click()
+    page.get_by_role("option", name="2. A quick double support", exact=False).click()
+    page.get_by_text("T_DSP at most 0.5 s", exact=False).first.wait_for()
+    stages.done("an exercise chosen")
+    checks_before = app.checks.checks_run
+    t0 = app.runner.state().snapshot.t
+    page.get_by_role("button", name="Check", exact=True).click()
+    page.get_by_text("FAIL", exact=True).first.wait_for()
+    stages.done("the check's verdict shown")
+    assert app.checks.checks_run == checks_before + 1
+    text = page.inner_text("body")
+    assert "T_DSP" in text and "0.7 s" in text and "<= 0.5 s" in text, text[-2000:]
+    assert "python -m walking.exercises check dsp-timing" in text
+    # The walk went on while the check ran, and the page showed it.
+    wait_sim(app, lambda s: s.snapshot.t > t0 + CHART_CHANGE_WAIT_S, "more walking")
+    page.screenshot(path=str(OUTPUT / "tab-exercises-checked.png"))
+    assert not app.runner.state().snapshot.fell
     app.runner.submit(SetParam("distance", PRESETS["classroom"].distance))
     app.runner.submit(Reset())

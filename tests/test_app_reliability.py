@@ -486,6 +486,32 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
     teacher.set_value(label, 3.0)
     wait_sim(app, lambda s: s.params.w_chest == 3.0, "the teacher's change")
 
+    # Each page checks its own answers, a watcher too: its Exercises tab's controls are
+    # its own (not refused, not the walk's), and the check judges the sliders' gait.
+    panel = app.controls.exercises_panel
+    wait_event(lambda: len(panel.pages) == 2, "both pages' exercise controls")
+    page = panel.pages[max(panel.pages)]  # the student connected second
+
+    def own(kind: str, name: str):
+        return lambda ms: any(m["type"] == kind and m.get("props", {}).get("label") == name
+                              for m in student.replay + ms)
+
+    seen = messages + read_until(student, own("GuiButtonMessage", "Check"), "its own Check")
+    uuids = {m["props"]["label"]: m["uuid"] for m in student.replay + seen
+             if m["type"] in ("GuiDropdownMessage", "GuiButtonMessage")}
+    refused, checks = app.gate.counters.refused_watcher, app.checks.checks_run
+    dsp_timing = next(lbl for lbl in panel.exercises if "(dsp-timing)" in lbl)
+    student.send({"type": "GuiUpdateMessage", "uuid": uuids["exercise"],
+                  "updates": {"value": dsp_timing}})
+    wait_event(lambda: "T_DSP at most 0.5 s" in page.statement.content, "the choice")
+    student.send({"type": "GuiUpdateMessage", "uuid": uuids["Check"],
+                  "updates": {"value": True}})
+    wait_event(lambda: "FAIL" in page.result.content, "the student's verdict")
+    assert app.checks.checks_run == checks + 1
+    assert "| ✗ | T_DSP | 0.7 s | <= 0.5 s |" in page.result.content, page.result.content
+    assert app.gate.counters.refused_watcher == refused
+    assert app.runner.state().params.w_chest == 3.0  # the shared walk is the teacher's
+
     # A client presenting the token controls too; a wrong token does not.
     with_token = RawClient(app.port, path="/?token=s3cret-token")
     wrong = RawClient(app.port, path="/?token=guess")

@@ -55,6 +55,10 @@ NOTES: tuple[tuple[str, str], ...] = (
      "motion instead of the tasks."),
     ("Plan", "Before you press Walk: the inverse dynamics of the plan on the sliders, "
      "assuming perfect tracking. Each ✗ says what the controller will have to give up."),
+    ("Exercises", "One per concept, in the order of these notes. Check judges your answer "
+     "against the physics: a walk in DART and the feasibility check, run beside the walk "
+     "on screen. Each page has its own answers; python -m walking.exercises does the "
+     "same headless."),
 )
 
 
