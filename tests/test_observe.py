@@ -25,12 +25,15 @@ def walking_now():
 
 
 def _dart_contacts(w):
-    """DART's contact points and the forces on the robot, read straight from DART."""
+    """DART's contact points and the forces on the robot, read straight from DART: the
+    force acts on collision object 1, so it is negated where that is the ground."""
     points, forces = [], []
     for c in w.sim.world.getLastCollisionResult().getContacts():
         f = np.array(c.force)
+        body = c.collisionObject1.getShapeFrame().asShapeNode().getBodyNodePtr()
+        robot_first = body.getSkeleton().getName() == w.sim.skel.getName()
         points.append(np.array(c.point))
-        forces.append(f if f[2] >= 0 else -f)
+        forces.append(f if robot_first else -f)
     return np.array(points), np.array(forces)
 
 

@@ -1,7 +1,8 @@
 """What a class sees of the walk besides the robot: the centre of pressure DART measures,
-the ZMP the plan asks for, how close each contact is to slipping, and the QP's inner
-state. Computed from the walker's own numbers (DART's contacts, the references, the last
-QP solution), in the process that runs the walk, so a renderer only draws them.
+the ZMP the plan asks for, how close each contact is to slipping (and where DART's
+friction goes beyond Coulomb), and the QP's inner state. Computed from the walker's own
+numbers (DART's contacts, the references, the last QP solution), in the process that runs
+the walk, so a renderer only draws them.
 """
 
 from __future__ import annotations
@@ -12,6 +13,23 @@ import numpy as np
 
 # Below this total vertical force [N] there is no centre of pressure to speak of.
 COP_MIN_FORCE_N = 1.0
+
+# A contact whose normal force is at most this [N] carries none (DART's lambda_n is then 0
+# up to rounding); friction above FRICTION_READ_N there is friction without normal force.
+NO_NORMAL_FORCE_N = 1e-6
+FRICTION_READ_N = 1e-6
+# The layout of walking.sim.DartSim.contact_reading's row, one float each, per physics
+# step (the walker logs it as it is: walking.recorder, walking.report).
+CONTACT_READING_FIELDS = (
+    "normal_left", "normal_right",  # sum of the normal forces on each foot [N]
+    "friction_left_x", "friction_left_y", "friction_left_z",  # sum of the friction forces
+    "friction_right_x", "friction_right_y", "friction_right_z",  # on each foot [N]
+    # contacts with friction but no normal force: how many, the largest friction and the
+    # sum of their friction magnitudes [N]
+    "unloaded_friction_contacts", "unloaded_friction_max", "unloaded_friction_sum",
+    # the largest |f_t| / f_n of a single contact that carries normal force
+    "contact_ratio_max",
+)
 
 
 def centre_of_pressure(points_world_m: np.ndarray, forces_world_n: np.ndarray

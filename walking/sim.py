@@ -31,6 +31,7 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -41,6 +42,7 @@ import numpy as np
 from walking import kernels, urdf
 from walking import model as M
 from walking.errors import ModelError
+from walking.observe import CONTACT_READING_FIELDS, FRICTION_READ_N, NO_NORMAL_FORCE_N
 from walking.params import GRAVITY_M_S2, TIME_STEP_S
 
 # Centred on the origin; wider than twice the longest walk (WalkParams.distance <= 20 m),
@@ -77,6 +79,21 @@ class FootContact:
     @property
     def in_contact(self) -> bool:
         return self.force_world_n[2] > 1.0
+
+
+def forces_on_robot(forces_world_n: np.ndarray, normals_world: np.ndarray) -> np.ndarray:
+    """DART's contact forces turned to act on the robot, (k, 3) from (k, 3) each.
+
+    DART reports each contact's force on its collisionObject1, as normal lambda_n / dt plus
+    friction (ContactConstraint::applyImpulse, lambda_n >= 0), with the normal pointing
+    into object 1. The robot stands on the ground, above it: it is object 1 exactly when
+    the normal points up, and the force is negated when it points down (the robot is
+    object 2). Read from the normal, not from the force's own vertical component: at a
+    contact that carries friction but no normal force that component is zero up to
+    rounding, its sign says nothing, and the friction would come out reversed about half
+    the time (tests/test_sim.py)."""
+    sign = np.where(normals_world[:, 2] >= 0.0, 1.0, -1.0)
+    return forces_world_n * sign[:, None]
 
 
 class DartSim:
@@ -128,6 +145,7 @@ class DartSim:
         # Pushes act at the pelvis origin: where it is in its body (body axes).
         self._pelvis_offset_m = np.array(pelvis.getTransform(self._pelvis).translation())
         self._forces = np.zeros(skel.getNumDofs())  # generalized forces: base (none), joints
+        self._reading = np.zeros(len(CONTACT_READING_FIELDS))  # contact_reading's row
         self._pending_force: np.ndarray | None = None
         self._push_steps_left = 0
 
@@ -226,16 +244,16 @@ class DartSim:
         """Contacts of the last step, per foot (world frame, force acting on the foot).
 
         Only the foot boxes collide, and only with the ground, so each contact is a foot
-        touching the ground: it belongs to the nearer foot centre, and the force on the
-        foot is the one that pushes it up (DART reports it on collision object 1, which can
-        be either body). Pass the foot centres if they are known already.
+        touching the ground: it belongs to the nearer foot centre, and its force is turned
+        to act on the foot by its normal (forces_on_robot). Pass the foot centres if they
+        are known already.
         """
         if foot_centres_world_m is None:
             foot_centres_world_m = {s: self.foot_centre_world_m(s) for s in M.SIDES}
         contacts = self.world.getLastCollisionResult().getContacts()
         points = np.array([c.point for c in contacts]).reshape(-1, 3)
-        forces = np.array([c.force for c in contacts]).reshape(-1, 3)
-        forces[forces[:, 2] < 0] *= -1.0
+        forces = forces_on_robot(np.array([c.force for c in contacts]).reshape(-1, 3),
+                                 np.array([c.normal for c in contacts]).reshape(-1, 3))
         d_left = np.sum((points[:, :2] - foot_centres_world_m["left"][:2]) ** 2, axis=1)
         d_right = np.sum((points[:, :2] - foot_centres_world_m["right"][:2]) ** 2, axis=1)
         left = d_left <= d_right
@@ -245,22 +263,55 @@ class DartSim:
             out[s] = FootContact(f.sum(axis=0), points[mask], f)
         return out
 
-    def vertical_forces_n(self, left_x_m: float, left_y_m: float, right_x_m: float,
-                          right_y_m: float) -> tuple[float, float]:
-        """The vertical contact force on each foot in the last step, (left, right) [N],
-        given the foot centres' x, y: the per-tick reading of `foot_contacts` (same
-        assignment of contacts to feet), without the per-point arrays."""
+    def contact_reading(self, left_x_m: float, left_y_m: float, right_x_m: float,
+                        right_y_m: float) -> np.ndarray:
+        """The last step's contacts summed per foot, given the foot centres' x, y (the
+        assignment of `foot_contacts`): a row in CONTACT_READING_FIELDS' order, refilled
+        at every call. Each force f is split along its normal n: f_n = f . n is the normal
+        force (lambda_n / dt, the same whichever body DART made object 1), the rest,
+        turned to act on the robot (forces_on_robot), is friction."""
         # Python floats throughout (numpy scalars' arithmetic costs several times more).
         lx, ly, rx, ry = float(left_x_m), float(left_y_m), float(right_x_m), float(right_y_m)
-        left = right = 0.0
+        nl = nr = tlx = tly = tlz = trx = tr_y = trz = 0.0
+        unloaded = 0
+        unloaded_max = unloaded_sum = ratio_max = 0.0
         for c in self.world.getLastCollisionResult().getContacts():
             px, py, _ = c.point.tolist()
-            fz = abs(c.force.tolist()[2])
-            if (px - lx) ** 2 + (py - ly) ** 2 <= (px - rx) ** 2 + (py - ry) ** 2:
-                left += fz
+            fx, fy, fz = c.force.tolist()
+            nx, ny, nz = c.normal.tolist()
+            fn = fx * nx + fy * ny + fz * nz
+            sign = 1.0 if nz >= 0.0 else -1.0
+            tx, ty, tz = sign * (fx - fn * nx), sign * (fy - fn * ny), sign * (fz - fn * nz)
+            ft = math.sqrt(tx * tx + ty * ty + tz * tz)
+            if fn <= NO_NORMAL_FORCE_N:
+                if ft > FRICTION_READ_N:
+                    unloaded += 1
+                    unloaded_sum += ft
+                    unloaded_max = max(unloaded_max, ft)
             else:
-                right += fz
-        return left, right
+                ratio_max = max(ratio_max, ft / fn)
+            if (px - lx) ** 2 + (py - ly) ** 2 <= (px - rx) ** 2 + (py - ry) ** 2:
+                nl += fn
+                tlx += tx
+                tly += ty
+                tlz += tz
+            else:
+                nr += fn
+                trx += tx
+                tr_y += ty
+                trz += tz
+        row = self._reading
+        row[:] = (nl, nr, tlx, tly, tlz, trx, tr_y, trz, unloaded, unloaded_max,
+                  unloaded_sum, ratio_max)
+        return row
+
+    def vertical_forces_n(self, left_x_m: float, left_y_m: float, right_x_m: float,
+                          right_y_m: float) -> tuple[float, float]:
+        """The normal (on flat ground: vertical) contact force on each foot in the last
+        step, (left, right) [N], given the foot centres' x, y (contact_reading's first
+        two fields)."""
+        row = self.contact_reading(left_x_m, left_y_m, right_x_m, right_y_m)
+        return float(row[0]), float(row[1])
 
     def com_world_m(self) -> np.ndarray:
         """Whole-body CoM from DART."""
