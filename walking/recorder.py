@@ -6,6 +6,7 @@ import numpy as np
 
 from walking import kernels
 from walking.fsm import Phase
+from walking.observe import CONTACT_READING_FIELDS
 
 PHASES = tuple(Phase)
 PHASE_CODE = {p: i for i, p in enumerate(PHASES)}
@@ -19,6 +20,9 @@ COLUMNS = {
     "right": 3, "f_left_z": 1, "f_right_z": 1, "qp_solve_us": 1, "qp_status": 1,
     "qp_iterations": 1, "left_yaw_des": 1, "left_yaw": 1, "right_yaw_des": 1,
     "right_yaw": 1,
+    # DART's contacts of the step that led to this tick's state, as walking.sim's
+    # contact_reading gives them (CONTACT_READING_FIELDS); written beside the kernel's row
+    "contacts": len(CONTACT_READING_FIELDS),
 }
 BASE_WIDTH = 7  # the floating base's part of Pinocchio's q: position, quaternion (x y z w)
 _SLICES = {}
@@ -27,6 +31,7 @@ for _name, _width in COLUMNS.items():
     _SLICES[_name] = slice(_start, _start + _width)
     _start += _width
 ROW_WIDTH = _start
+CONTACTS = _SLICES["contacts"]
 INITIAL_ROWS = 4096
 
 
@@ -50,30 +55,37 @@ class Recorder:
                foot_des: dict[str, np.ndarray], foot: dict[str, np.ndarray],
                force_z: dict[str, float], qp_solve_us: float, qp_status: str,
                qp_iterations: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-               frame_placements: np.ndarray, rotations_desired: np.ndarray) -> None:
+               frame_placements: np.ndarray, rotations_desired: np.ndarray,
+               contacts: np.ndarray | None = None) -> None:
         """One tick: q, v the whole Pinocchio state, tau the actuated torques applied;
         frame_placements (>= 2, 4, 4) and rotations_desired (>= 2, 3, 3) of the left and
-        right foot (their headings are logged)."""
+        right foot (their headings are logged); contacts the contact reading
+        (CONTACT_READING_FIELDS; zeros if not given)."""
         self.append_row(t, PHASE_CODE[phase], com_des, com, foot_des["left"], foot["left"],
                         foot_des["right"], foot["right"], force_z["left"], force_z["right"],
                         qp_solve_us, STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"]),
-                        qp_iterations, q, v, tau, frame_placements, rotations_desired)
+                        qp_iterations, q, v, tau, frame_placements, rotations_desired,
+                        contacts)
 
     def append_row(self, t: float, phase_code: int, com_des: np.ndarray, com: np.ndarray,
                    left_des: np.ndarray, left: np.ndarray, right_des: np.ndarray,
                    right: np.ndarray, force_left_z_n: float, force_right_z_n: float,
                    qp_solve_us: float, qp_status_code: int, qp_iterations: int,
                    q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                   frame_placements: np.ndarray, rotations_desired: np.ndarray) -> None:
+                   frame_placements: np.ndarray, rotations_desired: np.ndarray,
+                   contacts: np.ndarray | None = None) -> None:
         """`append` with the phase and status as codes (PHASE_CODE, STATUS_CODE) and the
         feet as arrays: the walker's per-tick form."""
         if self.n == len(self._rows):
             self._rows = np.concatenate([self._rows, np.zeros_like(self._rows)])
             self._joints = np.concatenate([self._joints, np.zeros_like(self._joints)])
-        kernels.fill_log_row(self._rows[self.n], t, phase_code, com_des, com, left_des, left,
+        row = self._rows[self.n]
+        kernels.fill_log_row(row, t, phase_code, com_des, com, left_des, left,
                              right_des, right, force_left_z_n, force_right_z_n, qp_solve_us,
                              qp_status_code, qp_iterations, frame_placements,
                              rotations_desired, self._joints[self.n], q, v, tau)
+        if contacts is not None:
+            row[CONTACTS] = contacts
         self.n += 1
 
     def raw(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:

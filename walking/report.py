@@ -15,7 +15,8 @@ import numpy as np
 from walking import model as M
 from walking.feasibility import FeasibilityReport
 from walking.joints import JOINT_LIMIT_TOLERANCE_RAD, violation_rad
-from walking.params import WalkParams
+from walking.observe import CONTACT_READING_FIELDS, NO_NORMAL_FORCE_N
+from walking.params import TIME_STEP_S, WalkParams
 from walking.walker import Walker
 
 CSV_COLUMNS = (
@@ -69,6 +70,71 @@ def walking_speed_m_s(t_s: np.ndarray, phases: np.ndarray, com_m: np.ndarray) ->
     if elapsed <= 0:
         return float("nan")
     return float(np.linalg.norm(com_m[last, :2] - com_m[first, :2]) / elapsed)
+
+
+# A foot's friction ratio |F_t| / F_n is taken where its normal force is above this [N]
+# (FootContact.in_contact's threshold; below it the ratio of two roundings says nothing).
+FOOT_RATIO_MIN_NORMAL_N = 1.0
+# Friction counts as beyond the cone of coefficient mu above mu (1 + this): the cone's
+# edge itself, where a sliding contact sits, is within rounding of mu.
+COULOMB_TOLERANCE = 1e-9
+_C = {name: i for i, name in enumerate(CONTACT_READING_FIELDS)}
+
+
+def contact_metrics(contacts: np.ndarray, phases: np.ndarray, ground_friction: float
+                    ) -> dict[str, Any]:
+    """What DART's contacts did over a walk, from the log's contact readings (n,
+    CONTACT_READING_FIELDS; row k: the contacts of the step before tick k) and phases:
+
+    - flight_ticks: ticks with no normal force on either foot (after the first tick,
+      which no step precedes);
+    - lift_offs: a foot's normal force going from above NO_NORMAL_FORCE_N to none, over
+      both feet; per swing started, and extra_lift_offs beyond the one each swing plans
+      (touchdown bounces, a stance foot leaving the ground for a tick);
+    - friction_beyond_coulomb_ticks: ticks where a foot's |F_t| / F_n (its summed
+      friction over its summed normal force, F_n > FOOT_RATIO_MIN_NORMAL_N) exceeds the
+      ground friction, and the worst such ratio; contact_worst_friction_ratio the same for
+      single contacts carrying normal force;
+    - friction_without_normal_*: contact-ticks with friction at a contact that carries no
+      normal force, the largest such friction [N] and its impulse [N s].
+    """
+    c = np.asarray(contacts, float)
+    if len(c) <= 1:
+        return {"flight_ticks": 0, "lift_offs": 0, "swings": 0, "lift_offs_per_swing": None,
+                "extra_lift_offs": 0, "friction_beyond_coulomb_ticks": 0,
+                "friction_beyond_coulomb_worst_ratio": 0.0,
+                "contact_worst_friction_ratio": 0.0,
+                "friction_without_normal_contact_ticks": 0,
+                "friction_without_normal_worst_n": 0.0,
+                "friction_without_normal_impulse_ns": 0.0, "ground_friction": ground_friction}
+    c = c[1:]
+    normal = c[:, [_C["normal_left"], _C["normal_right"]]]
+    loaded = normal > NO_NORMAL_FORCE_N
+    lift_offs = int(np.count_nonzero(loaded[:-1] & ~loaded[1:]))
+    swinging = np.char.startswith(np.asarray(phases).astype(str), "ssp")
+    swings = int(np.count_nonzero(swinging[1:] & ~swinging[:-1]) + (1 if swinging[0] else 0))
+    ratios = np.zeros_like(normal)
+    for k, side in enumerate(("left", "right")):
+        friction = np.hypot(c[:, _C[f"friction_{side}_x"]], c[:, _C[f"friction_{side}_y"]])
+        enough = normal[:, k] > FOOT_RATIO_MIN_NORMAL_N
+        ratios[enough, k] = friction[enough] / normal[enough, k]
+    beyond = (ratios > ground_friction * (1.0 + COULOMB_TOLERANCE)).any(axis=1)
+    return {
+        "flight_ticks": int(np.count_nonzero(~loaded.any(axis=1))),
+        "lift_offs": lift_offs,
+        "swings": swings,
+        "lift_offs_per_swing": lift_offs / swings if swings else None,
+        "extra_lift_offs": lift_offs - swings,
+        "friction_beyond_coulomb_ticks": int(np.count_nonzero(beyond)),
+        "friction_beyond_coulomb_worst_ratio": float(ratios.max()),
+        "contact_worst_friction_ratio": float(c[:, _C["contact_ratio_max"]].max()),
+        "friction_without_normal_contact_ticks": int(c[:, _C["unloaded_friction_contacts"]]
+                                                     .sum()),
+        "friction_without_normal_worst_n": float(c[:, _C["unloaded_friction_max"]].max()),
+        "friction_without_normal_impulse_ns": float(c[:, _C["unloaded_friction_sum"]].sum()
+                                                    * TIME_STEP_S),
+        "ground_friction": ground_friction,
+    }
 
 
 def compute_metrics(walker: Walker, wall_time_s: float,
@@ -134,6 +200,9 @@ def compute_metrics(walker: Walker, wall_time_s: float,
             (beyond > JOINT_LIMIT_TOLERANCE_RAD).any(axis=1))),
         "joint_limit_tolerance_rad": JOINT_LIMIT_TOLERANCE_RAD,
         "joints": joints,
+        # DART's contacts over the walk (contact_metrics)
+        "contacts": contact_metrics(arr["contacts"], arr["phase"],
+                                    walker.params.ground_friction),
         "feasibility": feasibility.to_dict() if feasibility is not None else None,
         "parameters": walker.params.to_dict(),
     }

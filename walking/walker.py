@@ -533,10 +533,11 @@ class Walker:
         kin.update(q, v)
         t1 = clock()
         placements = kin.frame_placements  # left foot, right foot, chest, pelvis
-        # The vertical contact force on each foot in the last physics step.
-        force_left, force_right = sim.vertical_forces_n(
-            placements[0, 0, 3], placements[0, 1, 3], placements[1, 0, 3],
-            placements[1, 1, 3])
+        # DART's contacts in the last physics step (walking.sim.DartSim.contact_reading):
+        # first the normal (vertical) force on each foot.
+        contacts = sim.contact_reading(placements[0, 0, 3], placements[0, 1, 3],
+                                       placements[1, 0, 3], placements[1, 1, 3])
+        force_left, force_right = contacts[0], contacts[1]
         if self._check_fall(q, v):
             return
         spec = self.spec
@@ -587,7 +588,7 @@ class Walker:
             self.log.append_row(
                 sim.time_s, self._phase_code, refs[0], kin.com, refs[3], placements[0, :3, 3],
                 refs[6], placements[1, :3, 3], force_left, force_right, solve_us, status,
-                iters, q, v, tau, placements, self._rotations_desired)
+                iters, q, v, tau, placements, self._rotations_desired, contacts)
         t4 = clock()
         sim.step(tau)
         t5 = clock()
