@@ -2,7 +2,7 @@
 
 Catches silent behaviour changes (a refactor, an "optimization", a dependency update).
 After an intended change of behaviour, regenerate with
-`python -m tests.test_golden --update` and say why in the commit.
+`python -m tests.test_golden --update [CASE ...]` and say why in the commit.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from walking.walker import Walker
 
 GOLDEN_DIR = Path(__file__).parent / "golden"
 # Each golden run is a preset's whole walk, compared sample by sample, with a tolerance
-# [m] per time window: preset -> ((window end [s], tolerance [m]), ...). DART's results
+# [m] per time window ((window end [s], tolerance [m]), ...). DART's results
 # depend at the last bit on heap layout (contact order: the same run launched with stdout
 # to a file or to a pipe differs by 1 ulp), and a reordered sum in the loop changes bits
 # too. The calm classroom walk shrugs that off: a 1-ulp change of its regularization
@@ -33,14 +33,27 @@ GOLDEN_DIR = Path(__file__).parent / "golden"
 # CoM stiffness moves the classroom CoM by 2e-5 m within 2 s and 2.8e-4 m by the end,
 # 280 times its tolerance (test_golden_detects_a_small_change), and seed-feasible by
 # 3.7e-3 m within 2 s.
-CASES = {"classroom": ((float("inf"), 1e-6),),
-         "seed-feasible": ((2.0, 1e-6), (4.0, 3e-3), (float("inf"), 2e-2))}
+#
+# DART's contact solver: the two cases above were recorded, and are run, with its dantzig
+# solver (the default until the coulomb one), whose pivoting is exact, so only the contact
+# order moves bits. The coulomb solver (the default now) sweeps contact by contact to a
+# tolerance of 1e-5 m/s, so the contact order moves its result by about that: classroom
+# still reproduces bit for bit (three fresh processes, measured), and is recorded with it
+# too ("classroom-coulomb"); seed-feasible amplifies it past these windows (two fresh
+# processes 4e-4 m apart by 4 s, another pair one phase sample apart), so its case stays
+# on dantzig. name -> (preset, contact solver, windows).
+CASES = {"classroom": ("classroom", "dantzig", ((float("inf"), 1e-6),)),
+         "seed-feasible": ("seed-feasible", "dantzig",
+                           ((2.0, 1e-6), (4.0, 3e-3), (float("inf"), 2e-2))),
+         "classroom-coulomb": ("classroom", "coulomb", ((float("inf"), 1e-6),))}
 SAMPLE_EVERY_TICKS = 50
 
 
-def record(preset: str) -> dict:
-    """The preset's whole walk (Walker.run), sampled every SAMPLE_EVERY_TICKS ticks."""
-    w = Walker(PRESETS[preset])
+def record(name: str) -> dict:
+    """The case's whole walk (Walker.run: its preset on its contact solver), sampled every
+    SAMPLE_EVERY_TICKS ticks."""
+    preset, solver, _ = CASES[name]
+    w = Walker(PRESETS[preset].replace(contact_solver=solver))
     w.run()
     a = w.log.arrays()
     idx = np.arange(0, len(w.log), SAMPLE_EVERY_TICKS)
@@ -56,11 +69,11 @@ def record(preset: str) -> dict:
     }
 
 
-def record_in_fresh_process(preset: str) -> dict:
+def record_in_fresh_process(name: str) -> dict:
     """`record` in a new interpreter: a second identical walk in the same process differs
     from the first by 1 ulp after about 600 ticks (DART keeps process-wide state), then
     diverges, so a reproducible run is the first of its process."""
-    out = subprocess.run([sys.executable, "-m", "tests.test_golden", "--print", preset],
+    out = subprocess.run([sys.executable, "-m", "tests.test_golden", "--print", name],
                          capture_output=True, text=True, timeout=120, check=True,
                          cwd=Path(__file__).parent.parent)
     return json.loads(out.stdout)
@@ -68,16 +81,16 @@ def record_in_fresh_process(preset: str) -> dict:
 
 @pytest.mark.slow
 @pytest.mark.timeout(180)
-@pytest.mark.parametrize("preset", sorted(CASES))
-def test_golden_trajectory(preset):
-    golden = json.loads((GOLDEN_DIR / f"{preset}.json").read_text())
-    now = record_in_fresh_process(preset)
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_golden_trajectory(name):
+    golden = json.loads((GOLDEN_DIR / f"{name}.json").read_text())
+    now = record_in_fresh_process(name)
     assert golden["outcome"] == "walked" and now["outcome"] == golden["outcome"]
     assert now["t"] == golden["t"]  # the whole walk, to its last sample
     assert now["phase"] == golden["phase"]
     t = np.array(golden["t"])
     start = -np.inf
-    for end, tolerance in CASES[preset]:
+    for end, tolerance in CASES[name][2]:
         window = (t > start) & (t <= end)
         for key in ("com", "left", "right"):
             err = np.abs(np.array(now[key])[window] - np.array(golden[key])[window]).max()
@@ -92,22 +105,22 @@ def test_golden_detects_a_small_change():
     """A 1% change of one gain moves the classroom walk well beyond the tolerance: the
     comparison can fail."""
     golden = json.loads((GOLDEN_DIR / "classroom.json").read_text())
-    p = PRESETS["classroom"]
+    p = PRESETS["classroom"].replace(contact_solver=CASES["classroom"][1])
     w = Walker(p.replace(kp_com=p.kp_com * 1.01))
     w.run()
     com = w.log.arrays()["com"][::SAMPLE_EVERY_TICKS]
     n = min(len(com), len(golden["com"]))
-    assert np.abs(com[:n] - np.array(golden["com"])[:n]).max() > 10 * CASES["classroom"][0][1]
+    assert np.abs(com[:n] - np.array(golden["com"])[:n]).max() > 10 * CASES["classroom"][2][0][1]
 
 
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--print":
         print(json.dumps(record(sys.argv[2])))
-    elif sys.argv[1:] == ["--update"]:
+    elif sys.argv[1:2] == ["--update"]:
         GOLDEN_DIR.mkdir(exist_ok=True)
-        for name in CASES:
+        for name in sys.argv[2:] or CASES:
             (GOLDEN_DIR / f"{name}.json").write_text(
                 json.dumps(record_in_fresh_process(name)) + "\n")
             print(f"wrote {GOLDEN_DIR / name}.json")
     else:
-        sys.exit("usage: python -m tests.test_golden --update | --print PRESET")
+        sys.exit("usage: python -m tests.test_golden --update [CASE ...] | --print CASE")

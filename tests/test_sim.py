@@ -1,13 +1,18 @@
 """walking.sim's reading of DART's contacts: the force on the robot, split into its
-normal force and its friction, whichever body DART made collision object 1."""
+normal force and its friction, whichever body DART made collision object 1; and the
+contact solvers it offers."""
 
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from walking import model as M
+from walking.errors import ModelError
 from walking.observe import CONTACT_READING_FIELDS
-from walking.sim import DartSim, forces_on_robot
+from walking.params import TIME_STEP_S, WalkParams
+from walking.presets import PRESETS
+from walking.sim import DartSim, forces_on_robot, sim_key
 
 FIELD = {name: i for i, name in enumerate(CONTACT_READING_FIELDS)}
 
@@ -70,3 +75,81 @@ def test_forces_on_robot_follow_the_normal_not_the_force(rng):
     normals[:, 2] = np.where(rng.random(50) < 0.5, -1.0, 1.0)
     out = forces_on_robot(forces, normals)
     assert np.array_equal(out, forces * normals[:, 2:3])
+
+
+def _dart_forces_on_robot(sim):
+    """The contact forces on the robot read the long way: DART's force on collision
+    object 1, negated when that body is not the robot's (by name)."""
+    out = []
+    for c in sim.world.getLastCollisionResult().getContacts():
+        body = c.collisionObject1.getShapeFrame().asShapeNode().getBodyNodePtr()
+        robot_first = body.getSkeleton().getName() == sim.skel.getName()
+        out.append(np.array(c.force) * (1.0 if robot_first else -1.0))
+    return np.array(out).reshape(-1, 3)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+def test_contact_forces_close_newton_on_darts_state_at_unloaded_friction():
+    """On `fast` with DART's dantzig solver (which applies friction at contacts carrying
+    no normal force): at every tick, the contact forces on the robot as walking.sim reads
+    them, plus gravity, equal the rate of change of DART's linear momentum (within 1 N:
+    the whole walk's residual is 0.09 N RMS), and they are the forces read the long way
+    (by collision object). At ticks with friction at a contact without normal force,
+    the vertical-component rule of the old reading misses Newton by several newtons."""
+    from walking.walker import Walker
+
+    w = Walker(PRESETS["fast"].replace(contact_solver="dantzig"))
+    sim = w.sim
+    mass = sim.skel.getMass()
+    gravity = np.array([0.0, 0.0, -9.81])
+    momentum = mass * np.array(sim.skel.getCOMLinearVelocity())
+    unloaded_ticks, old_misses = 0, []
+    while sim.time_s < 1.05:
+        w.tick()
+        new_momentum = mass * np.array(sim.skel.getCOMLinearVelocity())
+        rate = (new_momentum - momentum) / TIME_STEP_S - mass * gravity
+        momentum = new_momentum
+        feet = sim.foot_contacts()
+        forces = np.vstack([feet[s].point_forces_world_n for s in M.SIDES])
+        assert np.abs(rate - forces.sum(axis=0)).max() < 1.0
+        long_way = _dart_forces_on_robot(sim)
+        assert np.allclose(np.sort(forces, axis=0), np.sort(long_way, axis=0), atol=1e-12)
+        if sim.contact_reading(0, 0.06, 0, -0.06)[FIELD["unloaded_friction_max"]] > 5.0:
+            unloaded_ticks += 1
+            raw = np.array([c.force for c in sim.world.getLastCollisionResult().getContacts()])
+            raw[raw[:, 2] < 0] *= -1.0  # the old reading
+            old_misses.append(np.abs(rate - raw.sum(axis=0)).max())
+    assert unloaded_ticks >= 3  # the case was met
+    assert min(old_misses) > 5.0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+def test_the_coulomb_solver_keeps_every_contact_inside_the_cone():
+    """With the default solver (coulomb), no contact carries friction without a normal
+    force and none goes beyond |f_t| <= mu f_n of the ground (to 1e-9), over the same
+    stretch of `fast` where dantzig does both (the test above)."""
+    from walking.walker import Walker
+
+    p = PRESETS["fast"]
+    assert p.contact_solver == "coulomb"
+    w = Walker(p)
+    worst = 0.0
+    while w.sim.time_s < 1.05:
+        w.tick()
+        row = w.sim.contact_reading(0, 0.06, 0, -0.06)
+        assert row[FIELD["unloaded_friction_contacts"]] == 0
+        worst = max(worst, row[FIELD["contact_ratio_max"]])
+    assert worst <= p.ground_friction * (1 + 1e-9)
+    assert worst > 0.5 * p.ground_friction  # friction was used
+    stats = w.sim.contact_solver_stats()
+    assert stats["solves"] > 1000 and stats["failed"] == 0
+
+
+def test_the_contact_solver_is_part_of_the_world():
+    p = WalkParams()
+    assert sim_key(p.replace(contact_solver="dantzig")) != sim_key(p)
+    assert DartSim(contact_solver="dantzig").contact_solver_stats() is None
+    with pytest.raises(ModelError):
+        DartSim(contact_solver="nope")

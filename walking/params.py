@@ -23,6 +23,8 @@ PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long [s]
 SWING_RULES = ("finite-difference", "continuous-acceleration")
 COM_PLANNERS = ("hermite", "zmp-preview")  # walking.com_planners
 CONE_CHOICES = ("inner", "outer")
+# How DART solves its contacts (walking.sim.CONTACT_SOLVERS says what each is).
+CONTACT_SOLVERS = ("coulomb", "dantzig")
 
 
 # When a change applies: at the next control tick, from the next step (the footsteps ahead
@@ -43,8 +45,9 @@ def _num(default: float, lo: float, hi: float, unit: str, help: str, group: str,
                                                  unit=unit))
 
 
-def _choice(default: str, choices: tuple[str, ...], help: str, group: str) -> Any:
-    return field(default=default, metadata=_meta("choice", help, group, "step",
+def _choice(default: str, choices: tuple[str, ...], help: str, group: str,
+            applies: str = "step") -> Any:
+    return field(default=default, metadata=_meta("choice", help, group, applies,
                                                  choices=choices, unit=""))
 
 
@@ -97,6 +100,12 @@ class WalkParams:
                         "linearized cone: inner (mu/sqrt2) or outer (mu) pyramid", "contact")
     ground_friction: float = _num(1.0, 0.1, 2.0, "", "DART ground/foot Coulomb friction",
                                   "contact", applies="reset")
+    contact_solver: str = _choice("coulomb", CONTACT_SOLVERS,
+                                  "how DART solves the contacts: coulomb (each contact's force "
+                                  "inside the Coulomb cone of ground_friction, DART's NSGS "
+                                  "solver) or dantzig (DART's default boxed LCP: friction "
+                                  "bounded per axis, from normal forces that can vanish "
+                                  "afterwards)", "contact", applies="reset")
 
     # --- task weights (apply at the next tick) ---
     # Reading of the method's "2, 5, 1, 1 for the CoM, 3, 5, 3, 1 for the right leg and

@@ -200,9 +200,11 @@ def compute_metrics(walker: Walker, wall_time_s: float,
             (beyond > JOINT_LIMIT_TOLERANCE_RAD).any(axis=1))),
         "joint_limit_tolerance_rad": JOINT_LIMIT_TOLERANCE_RAD,
         "joints": joints,
-        # DART's contacts over the walk (contact_metrics)
-        "contacts": contact_metrics(arr["contacts"], arr["phase"],
-                                    walker.params.ground_friction),
+        # DART's contacts over the walk (contact_metrics) and its contact solver
+        "contacts": {**contact_metrics(arr["contacts"], arr["phase"],
+                                       walker.params.ground_friction),
+                     "contact_solver": walker.sim.contact_solver,
+                     "contact_solver_stats": walker.sim.contact_solver_stats()},
         "feasibility": feasibility.to_dict() if feasibility is not None else None,
         "parameters": walker.params.to_dict(),
     }

@@ -22,6 +22,19 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
 - Joint damping: every actuated joint gets `joint_damping` (the URDF gives each 1 N m s/rad;
   WalkParams' default is that value). DART integrates it implicitly; the QP models it in
   that form (walking.joints).
+- Contacts: DART's boxed-LCP constraint solver with one of two LCP solvers
+  (`contact_solver`, CONTACT_SOLVERS). "coulomb" (the default): DART's NsgsFrictionSolver
+  with the Coulomb law, each contact's impulse inside the cone |f_t| <= mu f_n of the
+  ground friction mu, solved contact by contact in Gauss-Seidel sweeps (at most 100; 96%
+  of a walk's solves converge to 1e-5, the rest stop at the cap). "dantzig": DART's
+  default, the Dantzig pivoting solver, whose friction is a box |f_t,i| <= mu f_n per
+  tangent axis (up to sqrt(2) mu) with f_n taken from the frictionless solve before the
+  friction rows are added (dart/lcpsolver/dantzig/lcp.cpp, dSolveLCP: "all non-special
+  constraints are solved for, then the lo and hi values for the special constraints are
+  set"); the normal forces can still change, to zero too, afterwards, so it applies
+  friction at contacts that carry no normal force (measured on `fast` over 3 m: 764
+  contact-ticks, up to 76.8 N) and whole feet beyond the Coulomb cone (RESEARCH.md). Both
+  keep DART's PGS solver as the fallback it uses when the first one fails.
 - Joint position limits are end stops: DART enforces the URDF ranges (its joint-limit
   constraint, `setLimitEnforcement`), as a real iCub's mechanical stops and its firmware
   limits do. The QP keeps joints inside them too (walking.joints), so the stops act only
@@ -43,7 +56,7 @@ from walking import kernels, urdf
 from walking import model as M
 from walking.errors import ModelError
 from walking.observe import CONTACT_READING_FIELDS, FRICTION_READ_N, NO_NORMAL_FORCE_N
-from walking.params import GRAVITY_M_S2, TIME_STEP_S
+from walking.params import CONTACT_SOLVERS, GRAVITY_M_S2, TIME_STEP_S, WalkParams
 
 # Centred on the origin; wider than twice the longest walk (WalkParams.distance <= 20 m),
 # so no walk, straight or turning, forward or back, reaches an edge.
@@ -96,17 +109,32 @@ def forces_on_robot(forces_world_n: np.ndarray, normals_world: np.ndarray) -> np
     return forces_world_n * sign[:, None]
 
 
+def sim_key(p: WalkParams) -> tuple[float, float, str]:
+    """The parameters that make the simulated world (a new DartSim when they change)."""
+    return p.ground_friction, p.joint_damping, p.contact_solver
+
+
 class DartSim:
     """dartpy world with iCub and a ground box. The only object that touches dartpy."""
 
+    @classmethod
+    def for_params(cls, p: WalkParams) -> DartSim:
+        """The world `p` asks for (sim_key)."""
+        friction, damping, solver = sim_key(p)
+        return cls(friction, damping, contact_solver=solver)
+
     def __init__(self, ground_friction: float = 1.0, joint_damping: float = 1.0,
-                 merge_fixed_links: bool = True) -> None:
+                 merge_fixed_links: bool = True, contact_solver: str = "coulomb") -> None:
         """Args:
             ground_friction: Coulomb friction of the feet on the ground.
             joint_damping: viscous damping of every actuated joint [N m s/rad].
             merge_fixed_links: one body per rigid group of links (see the module
                 docstring); False keeps one body per URDF link (tests compare the two).
+            contact_solver: "coulomb" or "dantzig" (the module docstring).
         """
+        if contact_solver not in CONTACT_SOLVERS:
+            raise ModelError(f"contact_solver {contact_solver!r}: expected one of "
+                             f"{list(CONTACT_SOLVERS)}")
         self.world = dart.simulation.World()
         self.world.setTimeStep(TIME_STEP_S)
         self.world.setGravity([0.0, 0.0, -GRAVITY_M_S2])
@@ -130,6 +158,11 @@ class DartSim:
         if skel.getNumDofs() != 35:
             raise ModelError(f"expected 35 DOFs in DART, got {skel.getNumDofs()}")
         self._setup_collision(ground_friction)
+        self.contact_solver = contact_solver
+        solver = self.world.getConstraintSolver()
+        if contact_solver == "coulomb":
+            # DART's own PGS stays the secondary solver (used if this one fails).
+            solver.setBoxedLcpSolver(dart.constraint.NsgsFrictionSolver())
         for i in range(skel.getNumJoints()):
             joint = skel.getJoint(i)
             for k in range(joint.getNumDofs()):
@@ -312,6 +345,18 @@ class DartSim:
         two fields)."""
         row = self.contact_reading(left_x_m, left_y_m, right_x_m, right_y_m)
         return float(row[0]), float(row[1])
+
+    def contact_solver_stats(self) -> dict[str, float] | None:
+        """The coulomb solver's counts since this world was made (solves, converged,
+        stopped at the sweep cap, failed (DART then used PGS), sweeps, the largest residual
+        accepted); None for dantzig, which keeps none."""
+        lcp = self.world.getConstraintSolver().getBoxedLcpSolver()
+        if not hasattr(lcp, "getStats"):
+            return None
+        st = lcp.getStats()
+        return {"solves": int(st.numSolves), "converged": int(st.numConverged),
+                "stopped_at_sweep_cap": int(st.numAcceptedAtCap), "failed": int(st.numFailed),
+                "sweeps": int(st.numIterations), "largest_residual": float(st.maxViolation)}
 
     def com_world_m(self) -> np.ndarray:
         """Whole-body CoM from DART."""

@@ -44,7 +44,7 @@ from walking.recorder import (
     Series,
     SeriesTable,
 )
-from walking.sim import GRAVITY_M_S2, GROUND_SIZE_M, NON_FOOT_BODIES, DartSim
+from walking.sim import GRAVITY_M_S2, GROUND_SIZE_M, NON_FOOT_BODIES, DartSim, sim_key
 from walking.snapshot import Snapshot
 from walking.splines import CubicHermite
 from walking.tasks import Task, TaskStack, WalkingTasks, checked_rows, stack_with_tasks
@@ -152,8 +152,8 @@ class Walker:
             sides: WholeBodyQP(self.robot, sides, eliminate_torques)
             for sides in (("left", "right"), ("left",), ("right",))
         }
-        self._sim_key = (self.params.ground_friction, self.params.joint_damping)
-        self.sim = DartSim(*self._sim_key)
+        self._sim_key = sim_key(self.params)
+        self.sim = DartSim.for_params(self.params)
         self._non_foot_frames = [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES]
         self._qp_now = self.controllers[("left", "right")]  # set by each phase
         self.reset()
@@ -164,9 +164,9 @@ class Walker:
         if params is not None:
             self.params = params
         p = self.params
-        if self._sim_key != (p.ground_friction, p.joint_damping):
-            self._sim_key = (p.ground_friction, p.joint_damping)
-            self.sim = DartSim(*self._sim_key)
+        if self._sim_key != sim_key(p):
+            self._sim_key = sim_key(p)
+            self.sim = DartSim.for_params(p)
         self.q0 = M.standing_configuration(self.robot, p.spread, p.com_height)
         self.sim.set_state(self.q0)
         for qp in self.controllers.values():
