@@ -176,3 +176,38 @@ def test_a_loaded_point_wrongly_left_out_is_put_back(robot, standing):
     assert np.abs(sol.dv - exact.dv).max() < 1e-5
     assert np.abs(sol.tau_nm - exact.tau_nm).max() < 0.2
     assert np.abs(sol.forces_n - exact.forces_n).max() < 2.0
+
+
+@pytest.mark.parametrize("damping", [1.0, 2.0])
+def test_the_damped_qp_predicts_darts_step(robot, damping):
+    """The QP's dynamics are DART's: at a state in the air (no contact force to differ),
+    the joint accelerations dv the QP solves for are the ones DART integrates when it
+    applies the QP's torques for one step, with DART damping every joint by `damping`
+    (walking.joints.damped_dynamics; its end stops off, as they are no part of the QP's
+    dynamics). The same QP told the joints are undamped misses DART's step by far more:
+    the comparison can fail."""
+    from walking.params import TIME_STEP_S
+    from walking.sim import DartSim
+
+    q = M.standing_configuration(robot, 0.06, 0.47)
+    q[2] += 0.5
+    rng = np.random.default_rng(5)
+    v = np.zeros(robot.nv)
+    v[6:] = rng.normal(0.0, 1.0, robot.na)
+    kin = Kinematics(robot)
+    kin.update(q, v)
+    sim = DartSim(joint_damping=damping)
+    sim.enforce_joint_limits(False)
+    predicted, scale = {}, {}
+    for model_damping in (damping, 0.0):
+        qp = WholeBodyQP(robot, ())
+        sol = qp.solve(kin, tasks_for(robot, kin, q), MU, 1e-6, True, True, model_damping)
+        sim.set_state(q, v)
+        sim.step(sol.tau_nm)
+        _, v_next = sim.state()
+        # Joints only: DART's base velocity is in other axes (walking.joints' test).
+        predicted[model_damping] = np.abs((v_next[6:] - v[6:]) / TIME_STEP_S - sol.dv[6:]).max()
+        scale[model_damping] = np.abs(sol.dv[6:]).max()
+        assert scale[model_damping] > 10.0  # the joints do accelerate [rad/s^2]
+    assert predicted[damping] < 1e-6 * scale[damping]
+    assert predicted[0.0] > 1e3 * 1e-6 * scale[damping]
