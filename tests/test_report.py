@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from walking.observe import CONTACT_READING_FIELDS
-from walking.report import contact_metrics
+from walking.report import contact_metrics, lift_offs
 
 FIELD = {name: i for i, name in enumerate(CONTACT_READING_FIELDS)}
 
@@ -45,6 +45,18 @@ def test_flights_lift_offs_and_bounces_are_counted():
     assert m["swings"] == 1
     assert m["lift_offs"] == 3 and m["extra_lift_offs"] == 2
     assert m["lift_offs_per_swing"] == 3.0
+
+
+def test_lift_offs_and_short_losses_of_one_foot():
+    """A swing's lift-off, a touchdown that bounces (back within 20 ms: short), a loaded
+    foot dropping out for one tick (short), then a foot whose force flickers between 0 and
+    a hundredth of a newton (never on the ground again: nothing)."""
+    normal = np.concatenate([
+        np.full(10, 100.0), np.zeros(100),  # stance, then the swing: a lift-off
+        [20.0], np.zeros(5), np.full(50, 300.0),  # touchdown, bounce (short), stance
+        [0.0], np.full(30, 300.0),  # a one-tick dropout (short)
+        np.linspace(300.0, 0.5, 20), np.tile([0.0, 0.01], 10)])  # unloading, flicker
+    assert lift_offs(normal) == (4, 2)  # the unloading to zero is the fourth
 
 
 def test_friction_beyond_coulomb_and_without_normal_force():

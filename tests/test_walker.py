@@ -189,3 +189,54 @@ def test_walking_again_off_the_ground_is_refused(monkeypatch):
     assert w.walk_again(-1.0) is False  # 0.5 m back is outside too
     monkeypatch.setattr(walking.walker, "WALK_AREA_HALF_M", 1.0)
     assert w.walk_again(1.0)
+
+
+def _swings(arr):
+    """(side, first row, last row) of each single support in a log's arrays."""
+    phases = arr["phase"]
+    out, start = [], None
+    for k in range(len(phases) + 1):
+        now = phases[k] if k < len(phases) else ""
+        before = phases[k - 1] if k > 0 else ""
+        if now != before:
+            if start is not None and before.startswith("ssp"):
+                out.append((before[4:], start, k - 1))
+            start = k
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("early", [True, False])
+def test_a_swing_ends_at_its_touchdown(monkeypatch, early):
+    """On fast the swing foot lands a few milliseconds before its planned swing end: the
+    swing ends there, and the foot does not leave the ground again before the next swing.
+    With no early window (TOUCHDOWN_EARLY_S = 0, as before) every such swing bounced: the
+    foot, landed, was lifted back to its reference and landed a second time."""
+    from walking.params import TIME_STEP_S
+    from walking.report import log_arrays
+
+    if not early:
+        monkeypatch.setattr(walking.walker, "TOUCHDOWN_EARLY_S", 0.0)
+    p = PRESETS["fast"].replace(distance=0.5)
+    w = Walker(p)
+    w.run()
+    assert w.outcome == "walked"
+    arr = log_arrays(w)
+    swings = _swings(arr)
+    assert len(swings) >= 4
+    early_ends = bounces = 0
+    for side, first, last in swings:
+        force = arr[f"f_{side}_z"]
+        planned_ticks = round(p.t_ssp / TIME_STEP_S)
+        early_ends += last - first + 1 < planned_ticks
+        lifted = first + int(np.argmax(force[first:last + 1] <= 0.0))  # the lift-off
+        landed = lifted + np.flatnonzero(force[lifted:last + 1]
+                                         > walking.walker.TOUCHDOWN_FORCE_N)
+        if len(landed):  # from the first touchdown to the end of the next double support
+            after = force[landed[0]:last + round(p.t_dsp / TIME_STEP_S)]
+            bounces += bool((after <= 0.0).any())
+    if early:
+        assert early_ends >= len(swings) - 1 and bounces == 0
+    else:
+        assert early_ends == 0 and bounces >= len(swings) - 1

@@ -79,6 +79,12 @@ TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing
 # contact, the one-foot phase drags on for the whole wait and the stance ankle saturates
 # (measured: the method's geometry fell at every T <= 0.4 s without it).
 TOUCHDOWN_DESCENT_M_S = 0.2
+# A touchdown this long before the planned swing end ends the swing there. The swing foot
+# tracks its reference about 0.1 mm low, so it lands a few milliseconds early (3-7 ms on
+# fast); if the swing went on, its task would lift the landed foot back to the reference,
+# still above the ground, and it would land a second time (each swing of fast bounced so,
+# 25 of 25).
+TOUCHDOWN_EARLY_S = 0.02
 _NO_SPLINE = np.zeros((4, 3))  # stands in for the swing splines when no foot swings
 _NO_SPLINE.flags.writeable = False
 # A pelvis z-axis component above this is surely within FALL_TILT_RAD (the margin keeps
@@ -541,13 +547,16 @@ class Walker:
         if self._check_fall(q, v):
             return
         spec = self.spec
-        # Phase transitions (time-based; a swing waits for touchdown up to a bound).
-        if self.phase_time >= spec.duration_s - 1e-9:
-            side = spec.phase.swing_side
+        # Phase transitions (time-based; a swing ends at touchdown from TOUCHDOWN_EARLY_S
+        # before its planned end, and waits for it up to a bound after).
+        side = spec.phase.swing_side
+        early = TOUCHDOWN_EARLY_S if side is not None else 0.0
+        if self.phase_time >= spec.duration_s - early - 1e-9:
             overdue = self.phase_time - spec.duration_s
             landed = side is not None and (force_left if side == "left" else force_right
                                            ) > TOUCHDOWN_FORCE_N
-            if side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
+            if landed or (overdue >= -1e-9 and (side is None
+                                                or overdue >= TOUCHDOWN_WAIT_MAX_S)):
                 self._advance_phase(landed)
         refs = self._fill_reference_rows()
         if self._swing_yaw is not None:
