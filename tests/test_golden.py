@@ -34,14 +34,13 @@ GOLDEN_DIR = Path(__file__).parent / "golden"
 # 280 times its tolerance (test_golden_detects_a_small_change), and seed-feasible by
 # 3.7e-3 m within 2 s.
 #
-# DART's contact solver: the two cases above were recorded, and are run, with its dantzig
-# solver (the default until the coulomb one), whose pivoting is exact, so only the contact
-# order moves bits. The coulomb solver (the default now) sweeps contact by contact to a
-# tolerance of 1e-5 m/s, so the contact order moves its result by about that: classroom
-# still reproduces bit for bit (three fresh processes, measured), and is recorded with it
-# too ("classroom-coulomb"); seed-feasible amplifies it past these windows (two fresh
-# processes 4e-4 m apart by 4 s, another pair one phase sample apart), so its case stays
-# on dantzig. name -> (preset, contact solver, windows).
+# DART's contact solver: the two cases above run on its dantzig solver (the default),
+# whose pivoting is exact, so only the contact order moves bits. The coulomb solver sweeps
+# contact by contact to a tolerance of 1e-5 m/s, so the contact order moves its result by
+# about that: classroom still reproduces bit for bit (three fresh processes, measured), and
+# is recorded with it too ("classroom-coulomb"); seed-feasible amplifies it past these
+# windows (two fresh processes 4e-4 m apart by 4 s, another pair one phase sample apart),
+# so it has no coulomb case. name -> (preset, contact solver, windows).
 CASES = {"classroom": ("classroom", "dantzig", ((float("inf"), 1e-6),)),
          "seed-feasible": ("seed-feasible", "dantzig",
                            ((2.0, 1e-6), (4.0, 3e-3), (float("inf"), 2e-2))),

@@ -127,13 +127,13 @@ def test_contact_forces_close_newton_on_darts_state_at_unloaded_friction():
 @pytest.mark.slow
 @pytest.mark.timeout(120)
 def test_the_coulomb_solver_keeps_every_contact_inside_the_cone():
-    """With the default solver (coulomb), no contact carries friction without a normal
-    force and none goes beyond |f_t| <= mu f_n of the ground (to 1e-9), over the same
-    stretch of `fast` where dantzig does both (the test above)."""
+    """With the coulomb solver, no contact carries friction without a normal force and
+    none goes beyond |f_t| <= mu f_n of the ground (to 1e-9), over the same stretch of
+    `fast` where dantzig (the default) does both (the test above)."""
     from walking.walker import Walker
 
-    p = PRESETS["fast"]
-    assert p.contact_solver == "coulomb"
+    assert PRESETS["fast"].contact_solver == "dantzig"
+    p = PRESETS["fast"].replace(contact_solver="coulomb")
     w = Walker(p)
     worst = 0.0
     while w.sim.time_s < 1.05:
@@ -149,7 +149,7 @@ def test_the_coulomb_solver_keeps_every_contact_inside_the_cone():
 
 def test_the_contact_solver_is_part_of_the_world():
     p = WalkParams()
-    assert sim_key(p.replace(contact_solver="dantzig")) != sim_key(p)
-    assert DartSim(contact_solver="dantzig").contact_solver_stats() is None
+    assert sim_key(p.replace(contact_solver="coulomb")) != sim_key(p)
+    assert DartSim().contact_solver_stats() is None  # dantzig keeps none
     with pytest.raises(ModelError):
         DartSim(contact_solver="nope")

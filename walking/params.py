@@ -100,12 +100,13 @@ class WalkParams:
                         "linearized cone: inner (mu/sqrt2) or outer (mu) pyramid", "contact")
     ground_friction: float = _num(1.0, 0.1, 2.0, "", "DART ground/foot Coulomb friction",
                                   "contact", applies="reset")
-    contact_solver: str = _choice("coulomb", CONTACT_SOLVERS,
-                                  "how DART solves the contacts: coulomb (each contact's force "
-                                  "inside the Coulomb cone of ground_friction, DART's NSGS "
-                                  "solver) or dantzig (DART's default boxed LCP: friction "
-                                  "bounded per axis, from normal forces that can vanish "
-                                  "afterwards)", "contact", applies="reset")
+    contact_solver: str = _choice("dantzig", CONTACT_SOLVERS,
+                                  "how DART solves the contacts: dantzig (DART's default "
+                                  "boxed LCP: friction bounded per axis by normal forces that "
+                                  "can vanish afterwards, so beyond Coulomb at times) or "
+                                  "coulomb (each contact's force inside the Coulomb cone of "
+                                  "ground_friction, DART's NSGS solver)", "contact",
+                                  applies="reset")
 
     # --- task weights (apply at the next tick) ---
     # Reading of the method's "2, 5, 1, 1 for the CoM, 3, 5, 3, 1 for the right leg and

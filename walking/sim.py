@@ -23,18 +23,22 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
   WalkParams' default is that value). DART integrates it implicitly; the QP models it in
   that form (walking.joints).
 - Contacts: DART's boxed-LCP constraint solver with one of two LCP solvers
-  (`contact_solver`, CONTACT_SOLVERS). "coulomb" (the default): DART's NsgsFrictionSolver
-  with the Coulomb law, each contact's impulse inside the cone |f_t| <= mu f_n of the
-  ground friction mu, solved contact by contact in Gauss-Seidel sweeps (at most 100; 96%
-  of a walk's solves converge to 1e-5, the rest stop at the cap). "dantzig": DART's
-  default, the Dantzig pivoting solver, whose friction is a box |f_t,i| <= mu f_n per
-  tangent axis (up to sqrt(2) mu) with f_n taken from the frictionless solve before the
-  friction rows are added (dart/lcpsolver/dantzig/lcp.cpp, dSolveLCP: "all non-special
-  constraints are solved for, then the lo and hi values for the special constraints are
-  set"); the normal forces can still change, to zero too, afterwards, so it applies
-  friction at contacts that carry no normal force (measured on `fast` over 3 m: 764
-  contact-ticks, up to 76.8 N) and whole feet beyond the Coulomb cone (RESEARCH.md). Both
-  keep DART's PGS solver as the fallback it uses when the first one fails.
+  (`contact_solver`, CONTACT_SOLVERS). "dantzig" (the default, DART's own): the Dantzig
+  pivoting solver, whose friction is a box |f_t,i| <= mu f_n per tangent axis (up to
+  sqrt(2) mu) with f_n taken from the frictionless solve before the friction rows are
+  added (dart/lcpsolver/dantzig/lcp.cpp, dSolveLCP: "all non-special constraints are
+  solved for, then the lo and hi values for the special constraints are set"); the normal
+  forces can still change, to zero too, afterwards, so it applies friction at contacts
+  that carry no normal force (measured on `fast` over 3 m: 764 contact-ticks, up to
+  76.8 N) and whole feet beyond the Coulomb cone (25 ticks, up to 1.34 mu). metrics.json
+  and the app show both (walking.report, RESEARCH.md). "coulomb": DART's
+  NsgsFrictionSolver with the Coulomb law, each contact's impulse inside the cone
+  |f_t| <= mu f_n of the ground friction mu, solved contact by contact in Gauss-Seidel
+  sweeps (at most 100; 96% of a walk's solves converge to 1e-5 m/s, the rest stop at the
+  cap): none of either. It is not the default because seed-feasible walks worse on it
+  (its CoM rises 24-26 mm above the plan in mid-swing, beyond the 25 mm the walk tests
+  hold; 16.6 mm on dantzig, which lets its feet use up to 2.8 mu). Both keep DART's PGS
+  solver as the fallback it uses when the first one fails.
 - Joint position limits are end stops: DART enforces the URDF ranges (its joint-limit
   constraint, `setLimitEnforcement`), as a real iCub's mechanical stops and its firmware
   limits do. The QP keeps joints inside them too (walking.joints), so the stops act only
@@ -124,7 +128,7 @@ class DartSim:
         return cls(friction, damping, contact_solver=solver)
 
     def __init__(self, ground_friction: float = 1.0, joint_damping: float = 1.0,
-                 merge_fixed_links: bool = True, contact_solver: str = "coulomb") -> None:
+                 merge_fixed_links: bool = True, contact_solver: str = "dantzig") -> None:
         """Args:
             ground_friction: Coulomb friction of the feet on the ground.
             joint_damping: viscous damping of every actuated joint [N m s/rad].
