@@ -208,11 +208,13 @@ def _swings(arr):
 @pytest.mark.slow
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("early", [True, False])
-def test_a_swing_ends_at_its_touchdown(monkeypatch, early):
-    """On fast the swing foot lands a few milliseconds before its planned swing end: the
-    swing ends there, and the foot does not leave the ground again before the next swing.
-    With no early window (TOUCHDOWN_EARLY_S = 0, as before) every such swing bounced: the
-    foot, landed, was lifted back to its reference and landed a second time."""
+def test_a_foot_landed_early_stays_down(monkeypatch, early):
+    """On fast the swing foot lands a few milliseconds before its planned swing end; held
+    where it landed, it stays on the ground to the end of the swing, and each swing still
+    lasts as planned (a single tick without force is a loaded foot's dropout, which
+    walking.report counts apart; a bounce is the foot in the air for several). With no early window (TOUCHDOWN_EARLY_S = 0, as before)
+    every such swing bounced: the foot, landed, was lifted back to its reference (still
+    above the ground) and landed a second time."""
     from walking.params import TIME_STEP_S
     from walking.report import log_arrays
 
@@ -225,18 +227,17 @@ def test_a_swing_ends_at_its_touchdown(monkeypatch, early):
     arr = log_arrays(w)
     swings = _swings(arr)
     assert len(swings) >= 4
-    early_ends = bounces = 0
+    landed_early = bounces = 0
+    planned_ticks = round(p.t_ssp / TIME_STEP_S)
     for side, first, last in swings:
         force = arr[f"f_{side}_z"]
-        planned_ticks = round(p.t_ssp / TIME_STEP_S)
-        early_ends += last - first + 1 < planned_ticks
+        assert last - first + 1 >= planned_ticks  # no swing ends before its plan
         lifted = first + int(np.argmax(force[first:last + 1] <= 0.0))  # the lift-off
         landed = lifted + np.flatnonzero(force[lifted:last + 1]
                                          > walking.walker.TOUCHDOWN_FORCE_N)
-        if len(landed):  # from the first touchdown to the end of the next double support
-            after = force[landed[0]:last + round(p.t_dsp / TIME_STEP_S)]
-            bounces += bool((after <= 0.0).any())
-    if early:
-        assert early_ends >= len(swings) - 1 and bounces == 0
-    else:
-        assert early_ends == 0 and bounces >= len(swings) - 1
+        if len(landed):  # off the ground for 2 ticks or more after the first touchdown
+            landed_early += landed[0] < first + planned_ticks
+            off = force[landed[0]:last + 1] <= 0.0
+            bounces += bool((off[1:] & off[:-1]).any())
+    assert landed_early >= len(swings) - 1
+    assert bounces == 0 if early else bounces >= len(swings) - 1

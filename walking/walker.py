@@ -79,11 +79,11 @@ TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing
 # contact, the one-foot phase drags on for the whole wait and the stance ankle saturates
 # (measured: the method's geometry fell at every T <= 0.4 s without it).
 TOUCHDOWN_DESCENT_M_S = 0.2
-# A touchdown this long before the planned swing end ends the swing there. The swing foot
-# tracks its reference about 0.1 mm low, so it lands a few milliseconds early (3-7 ms on
-# fast); if the swing went on, its task would lift the landed foot back to the reference,
-# still above the ground, and it would land a second time (each swing of fast bounced so,
-# 25 of 25).
+# A touchdown this long before the planned swing end holds the swing foot where it landed
+# until the planned end (the phase ends then, as planned). The swing foot tracks its
+# reference about 0.1 mm low, so it lands a few milliseconds early (1-8 ms on fast and
+# seed-feasible); following its reference on, still above the ground, its task lifted the
+# landed foot back up and it landed a second time (every swing of both bounced so).
 TOUCHDOWN_EARLY_S = 0.02
 _NO_SPLINE = np.zeros((4, 3))  # stands in for the swing splines when no foot swings
 _NO_SPLINE.flags.writeable = False
@@ -386,6 +386,7 @@ class Walker:
         self._com_samples = np.ascontiguousarray(self._com_plan.samples(TIME_STEP_S))
         side = spec.phase.swing_side
         self._swing = self._swing_yaw = None
+        self._landed_hold = _NO_SPLINE  # the held swing reference (_hold_landed_foot)
         if side is not None:
             if spec.footstep is None:
                 raise WalkingError("a single support needs its footstep")
@@ -410,6 +411,16 @@ class Walker:
         else:
             self._swing_splines = (_NO_SPLINE, _NO_SPLINE, 1.0, -1)
         self._phase_code = PHASE_CODE[spec.phase]
+
+    def _hold_landed_foot(self, side: str) -> None:
+        """The swing foot's reference, for the rest of the swing: where the foot is now,
+        at rest (it has landed before the planned end)."""
+        first, _, half_s, row = self._swing_splines
+        if first is self._landed_hold:
+            return
+        p = self.kin.position(self.robot.foot_frame_id[side])
+        hold = self._landed_hold = np.vstack([p, np.zeros(3), p, np.zeros(3)])
+        self._swing_splines = (hold, hold, half_s, row)
 
     def _advance_phase(self, touched_down: bool) -> None:
         """To the next phase; `touched_down`: DART reports the swing foot on the ground (a
@@ -547,16 +558,18 @@ class Walker:
         if self._check_fall(q, v):
             return
         spec = self.spec
-        # Phase transitions (time-based; a swing ends at touchdown from TOUCHDOWN_EARLY_S
-        # before its planned end, and waits for it up to a bound after).
+        # Phase transitions (time-based; a swing waits for touchdown up to a bound, and a
+        # foot landed up to TOUCHDOWN_EARLY_S early is held where it is until then).
         side = spec.phase.swing_side
         early = TOUCHDOWN_EARLY_S if side is not None else 0.0
         if self.phase_time >= spec.duration_s - early - 1e-9:
             overdue = self.phase_time - spec.duration_s
             landed = side is not None and (force_left if side == "left" else force_right
                                            ) > TOUCHDOWN_FORCE_N
-            if landed or (overdue >= -1e-9 and (side is None
-                                                or overdue >= TOUCHDOWN_WAIT_MAX_S)):
+            if overdue < -1e-9:
+                if landed and side is not None:
+                    self._hold_landed_foot(side)
+            elif side is None or landed or overdue >= TOUCHDOWN_WAIT_MAX_S:
                 self._advance_phase(landed)
         refs = self._fill_reference_rows()
         if self._swing_yaw is not None:
