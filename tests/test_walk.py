@@ -128,7 +128,9 @@ GRID = {
     "method geometry, T 0.3 s": dict(preset="seed-feasible", t_dsp=0.3, t_ssp=0.3),
     "method geometry, T 0.2 s": dict(preset="seed-feasible", t_dsp=0.2, t_ssp=0.2),
     "method geometry, step 0.07 m": dict(preset="seed-feasible", step_length=0.07),
-    "method geometry, wide, low friction": dict(preset="seed-feasible", spread=0.07, mu=0.5),
+    # Low friction is the ground's and the QP's: DART's ground_friction and the cone's mu.
+    "method geometry, wide, low friction": dict(preset="seed-feasible", spread=0.07, mu=0.5,
+                                                ground_friction=0.5),
 }
 
 
@@ -172,7 +174,7 @@ def test_fast_walks_at_its_speed_and_tracks_its_plan():
 FAST_GRID = {
     "step 0.14 m": dict(step_length=0.14),
     "T_SSP 0.3 s": dict(t_ssp=0.3),
-    "wide, low friction": dict(spread=0.07, mu=0.5),
+    "wide, low friction": dict(spread=0.07, mu=0.5, ground_friction=0.5),  # both, as above
     "CoM at 0.47 m, apex 0.03 m": dict(com_height=0.47, swing_height=0.03),
 }
 

@@ -94,12 +94,14 @@ class WalkParams:
                                    "the plan itself had got to)", "planner")
 
     # --- contact model ---
-    mu: float = _num(0.7, 0.1, 1.5, "", "friction coefficient used by the QP cones", "contact",
-                     live=True)
+    mu: float = _num(0.7, 0.1, 1.5, "", "friction coefficient the QP's cones assume: the "
+                     "controller's model only, the ground's own is ground_friction (a "
+                     "low-friction walk lowers both)", "contact", live=True)
     cone: str = _choice("inner", CONE_CHOICES,
                         "linearized cone: inner (mu/sqrt2) or outer (mu) pyramid", "contact")
-    ground_friction: float = _num(1.0, 0.1, 2.0, "", "DART ground/foot Coulomb friction",
-                                  "contact", applies="reset")
+    ground_friction: float = _num(1.0, 0.1, 2.0, "", "DART's ground/foot Coulomb friction: "
+                                  "the simulated world's (the QP assumes mu)", "contact",
+                                  applies="reset")
     contact_solver: str = _choice("dantzig", CONTACT_SOLVERS,
                                   "how DART solves the contacts: dantzig (DART's default "
                                   "boxed LCP: friction bounded per axis by normal forces that "
