@@ -72,7 +72,10 @@ FORCE_SCALE_M_PER_N = 0.0012  # arrow length per newton (about 0.08 m per 70 N)
 FORCE_SHAFT_M = 0.004
 FORCE_HEAD_RADIUS_M = 0.01
 FORCE_HEAD_LENGTH_M = 0.02
-ACTIVE_CONTACT_FORCE_N = 1.0  # a contact point with less normal force is not drawn
+# A contact point whose force (normal and friction together) is smaller is not drawn; one
+# with friction and no normal force is (a red pyramid and a flat arrow: DART's dantzig
+# solver applies such forces, walking.sim).
+ACTIVE_CONTACT_FORCE_N = 1.0
 SUPPORT_FILL_OPACITY = 0.35
 COP_RADIUS_M = 0.02
 ZMP_RADIUS_M = 0.02
@@ -178,6 +181,13 @@ def slip_color(ratio: float) -> tuple[int, int, int]:
             return tuple(round(x0 + a * (x1 - x0))  # type: ignore[return-value]
                          for x0, x1 in zip(c0, c1, strict=True))
     return stops[-1][1]
+
+
+def drawn_contacts(forces_world_n: np.ndarray) -> np.ndarray:
+    """Which contact points are drawn (a bool per point): those whose force, normal and
+    friction together, exceeds ACTIVE_CONTACT_FORCE_N."""
+    forces = np.asarray(forces_world_n, float).reshape(-1, 3)
+    return np.linalg.norm(forces, axis=1) > ACTIVE_CONTACT_FORCE_N
 
 
 def _dim(rgb: tuple[int, int, int]) -> tuple[int, int, int]:
@@ -410,7 +420,7 @@ class SceneRenderer:
             # No physics step since the (re)start: whatever DART reports is from the
             # previous run (after Walker.reset the last collision result is kept).
             forces, points = forces[:0], points[:0]
-        active = forces[:, 2] > ACTIVE_CONTACT_FORCE_N
+        active = drawn_contacts(forces)
         if not active.any():
             self._cones.visible = False
             self._forces.visible = False

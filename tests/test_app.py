@@ -24,7 +24,9 @@ from app.robot_meshes import RobotMeshes
 from app.runner import LoadPreset, NextPhase, Pause, Reset, SetSpeed, Speed, Walk
 from app.scene import (
     AT_TORQUE_LIMIT_RGB,
+    SLIP_COLORMAP,
     convex_hull_xy,
+    drawn_contacts,
     friction_cone_segments,
     polyline_segments,
     slip_color,
@@ -104,6 +106,19 @@ def test_convex_hull_of_two_feet():
     area = 0.5 * abs(np.dot(hull[:, 0], np.roll(hull[:, 1], 1))
                      - np.dot(hull[:, 1], np.roll(hull[:, 0], 1)))
     assert area == pytest.approx(0.15 * 0.18)
+
+
+def test_friction_without_normal_force_is_drawn_red():
+    """A contact that carries friction but no normal force (DART's dantzig solver makes
+    them) is drawn, and its slip ratio paints it the colour of the cone's edge and beyond;
+    a contact with almost no force is not drawn."""
+    from walking.observe import slip_ratios
+
+    forces = np.array([[8.0, -3.0, 0.0], [2.0, 0.0, 100.0], [0.1, 0.0, 0.2]])
+    assert drawn_contacts(forces).tolist() == [True, True, False]
+    ratio = slip_ratios(forces, 0.7)
+    assert slip_color(ratio[0]) == SLIP_COLORMAP[-1][1]
+    assert slip_color(ratio[1]) != SLIP_COLORMAP[-1][1]
 
 
 def test_friction_pyramid_follows_mu():
@@ -463,7 +478,7 @@ def test_centre_of_pressure_zmp_and_cones_drawn_as_published(fresh):
     assert np.allclose(app.scene._cop.position[:2], snap.cop[:2])
     assert app.scene._cop.visible
     assert np.allclose(app.scene._zmp_plan.position[:2], snap.zmp_plan[:2])
-    loaded = np.asarray(snap.contact_forces)[:, 2] > 1.0
+    loaded = np.linalg.norm(np.asarray(snap.contact_forces), axis=1) > 1.0
     expected = np.array([slip_color(r) for r in np.asarray(snap.slip_ratio)[loaded]])
     assert len(expected) > 0 and np.array_equal(app.scene.cone_colors, expected)
     colors = np.asarray(app.scene._cones.colors).reshape(-1, 8 * 2, 3)
@@ -546,3 +561,29 @@ def test_camera_follow_and_plots_refuse_bad_values(fresh, client):
     wait_for(lambda: app._camera_follow is False, what="follow off")
     client.set_value("camera follows the robot", True)
     wait_for(lambda: app._camera_follow is True, what="follow on")
+
+
+def test_the_qp_panel_shows_darts_friction_beyond_the_model():
+    """The QP panel's contact lines: the QP's mu against the ground's, a warning when the
+    controller assumes more friction than the ground has, and friction at contacts that
+    carry no normal force (as DART's dantzig solver applies it)."""
+    import dataclasses
+
+    from app.panels.qp import contact_lines
+    from walking.presets import PRESETS
+    from walking.walker import Walker
+
+    w = Walker(PRESETS["classroom"].replace(distance=0.0), log=False)
+    for _ in range(20):
+        w.tick()
+    snap = w.snapshot()
+    text = "\n".join(contact_lines(snap))
+    assert "mu = 0.70" in text and "ground has 1.00 (dantzig solver)" in text
+    assert "more friction than the ground" not in text
+    assert "8 loaded" in text and "without normal force: none" in text
+    forces = np.vstack([snap.contact_forces, [[8.0, -3.0, 0.0]]])
+    odd = dataclasses.replace(snap, contact_forces=forces,
+                              params=snap.params.replace(ground_friction=0.5))
+    text = "\n".join(contact_lines(odd))
+    assert "more friction than the ground has" in text
+    assert "without normal force: 1 contacts, 8.5 N" in text
