@@ -170,7 +170,8 @@ def configure_solver(w: Walker, solver: str) -> None:
     """DART's LCP solver, for experiments, on top of the walker's world (its
     `contact_solver`): "default" leaves it; "dantzig-only" drops the PGS fallback; "pgs"
     makes DART's PGS (30 sweeps) the only solver; "nsgs" / "nsgs-box" DART's
-    NsgsFrictionSolver with the Coulomb / box law; "fbf" its FbfFrictionSolver."""
+    NsgsFrictionSolver with the Coulomb / box law; "fbf" its FbfFrictionSolver; "split"
+    turns DART's split impulse on (penetration corrected apart from the velocities)."""
     import dartpy as dart
 
     cs = w.sim.world.getConstraintSolver()
@@ -189,6 +190,8 @@ def configure_solver(w: Walker, solver: str) -> None:
             o.law = dart.constraint.NsgsFrictionSolver.Law.Box
             nsgs.setOptions(o)
         cs.setBoxedLcpSolver(nsgs)
+    elif solver == "split":
+        cs.setSplitImpulseEnabled(True)
     elif solver == "fbf":
         cs.setBoxedLcpSolver(dart.constraint.FbfFrictionSolver())
     else:
