@@ -212,9 +212,10 @@ def test_a_foot_landed_early_stays_down(monkeypatch, early):
     """On fast the swing foot lands a few milliseconds before its planned swing end; held
     where it landed, it stays on the ground to the end of the swing, and each swing still
     lasts as planned (a single tick without force is a loaded foot's dropout, which
-    walking.report counts apart; a bounce is the foot in the air for several). With no early window (TOUCHDOWN_EARLY_S = 0, as before)
-    every such swing bounced: the foot, landed, was lifted back to its reference (still
-    above the ground) and landed a second time."""
+    walking.report counts apart; a bounce is the foot in the air for several). With no
+    early window (TOUCHDOWN_EARLY_S = 0, as before) every such swing bounced: the foot,
+    landed, was lifted back to its reference (still above the ground) and landed a second
+    time."""
     from walking.params import TIME_STEP_S
     from walking.report import log_arrays
 
