@@ -312,6 +312,7 @@ class RunRecord:
     fall_reason: str
     fault: str
     final: Snapshot  # the walker now
+    contact_solver_stats: dict[str, float] | None  # Walker.contact_solver_stats now
 
     @classmethod
     def of(cls, walker: Walker) -> RunRecord:
@@ -322,7 +323,8 @@ class RunRecord:
                    outcome_reason=walker.outcome_reason,
                    outcome_time_s=walker.outcome_time_s, fell=walker.fell,
                    fall_time_s=walker.fall_time_s, fall_reason=walker.fall_reason,
-                   fault=walker.fault, final=walker.snapshot())
+                   fault=walker.fault, final=walker.snapshot(),
+                   contact_solver_stats=walker.contact_solver_stats)
 
 
 @dataclass(frozen=True)

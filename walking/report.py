@@ -231,8 +231,8 @@ def compute_metrics(walker: Walker, wall_time_s: float,
         # DART's contacts over the walk (contact_metrics) and its contact solver
         "contacts": {**contact_metrics(arr["contacts"], arr["phase"],
                                        walker.params.ground_friction),
-                     "contact_solver": walker.sim.contact_solver,
-                     "contact_solver_stats": walker.sim.contact_solver_stats()},
+                     "contact_solver": walker.params.contact_solver,
+                     "contact_solver_stats": walker.contact_solver_stats},
         "feasibility": feasibility.to_dict() if feasibility is not None else None,
         "parameters": walker.params.to_dict(),
     }

@@ -239,6 +239,11 @@ class Walker:
         return self.sim.time_s
 
     @property
+    def contact_solver_stats(self) -> dict[str, float] | None:
+        """DART's contact solver's counts so far (walking.sim.DartSim.contact_solver_stats)."""
+        return self.sim.contact_solver_stats()
+
+    @property
     def standing_at_end(self) -> bool:
         """In the final stand for FINAL_SETTLE_S, not fallen, no fault."""
         return (not self.fell and not self.fault and self.phase_index == len(self.schedule) - 1
