@@ -34,8 +34,8 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
   and the app show both (walking.report, RESEARCH.md). "coulomb": DART's
   NsgsFrictionSolver with the Coulomb law, each contact's impulse inside the cone
   |f_t| <= mu f_n of the ground friction mu, solved contact by contact in Gauss-Seidel
-  sweeps (at most 100; 96% of a walk's solves converge to 1e-5 m/s, the rest stop at the
-  cap): none of either. It is not the default because seed-feasible walks worse on it
+  sweeps (at most 100; 96-99% of a walk's solves converge to 1e-5 m/s, the rest stop at
+  the cap): none of either. It is not the default because seed-feasible walks worse on it
   (its CoM rises 24-26 mm above the plan in mid-swing, beyond the 25 mm the walk tests
   hold; 16.6 mm on dantzig, which lets its feet use up to 2.8 mu). Both keep DART's PGS
   solver as the fallback it uses when the first one fails.
