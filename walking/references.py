@@ -106,6 +106,7 @@ class TickReferences:
         self._swing_duration_s = 0.0
         self._swing_row = -1
         self._swing_side: str | None = None
+        self._swing_held = False
         self._feet_yaw = {s: 0.0 for s in SIDES}
         self._swing_yaw: CubicHermite | None = None
 
@@ -122,6 +123,7 @@ class TickReferences:
         landed headings (`feet_yaw_rad`)."""
         self._com_samples = samples_of(com, self._dt)
         self._swing_side = swing_side
+        self._swing_held = False
         self._feet_yaw = dict(feet_yaw_rad)
         self._swing_yaw = swing_yaw
         for s in SIDES:
@@ -135,6 +137,19 @@ class TickReferences:
         else:
             self._swing_row = -1
         self.fill_rotations(0.0)
+
+    def hold_swing(self, position_world_m: np.ndarray, t_s: float) -> None:
+        """From phase time `t_s` on, the swing foot's reference is `position_world_m` at
+        rest (it has landed before the planned end: walking.outcome.TOUCHDOWN_EARLY_S).
+        Once held, it stays held for the rest of the phase."""
+        if self._swing_held:
+            return
+        samples = self._swing_samples.copy()
+        k = min(int(t_s / self._dt + 0.5), samples.shape[0] - 1)
+        samples[k:, 0] = position_world_m
+        samples[k:, 1:] = 0.0
+        self._swing_samples = samples
+        self._swing_held = True
 
     def fill(self, t_s: float) -> np.ndarray:
         """The rows at phase time `t_s` (walking_references), refilled in place."""

@@ -22,6 +22,23 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
 - Joint damping: every actuated joint gets `joint_damping` (the URDF gives each 1 N m s/rad;
   WalkParams' default is that value). DART integrates it implicitly; the QP models it in
   that form (walking.joints).
+- Contacts: DART's boxed-LCP constraint solver with one of two LCP solvers
+  (`contact_solver`, CONTACT_SOLVERS). "dantzig" (the default, DART's own): the Dantzig
+  pivoting solver, whose friction is a box |f_t,i| <= mu f_n per tangent axis (up to
+  sqrt(2) mu) with f_n taken from the frictionless solve before the friction rows are
+  added (dart/lcpsolver/dantzig/lcp.cpp, dSolveLCP: "all non-special constraints are
+  solved for, then the lo and hi values for the special constraints are set"); the normal
+  forces can still change, to zero too, afterwards, so it applies friction at contacts
+  that carry no normal force (measured on `fast` over 3 m: 764 contact-ticks, up to
+  76.8 N) and whole feet beyond the Coulomb cone (25 ticks, up to 1.34 mu). metrics.json
+  and the app show both (walking.report, RESEARCH.md). "coulomb": DART's
+  NsgsFrictionSolver with the Coulomb law, each contact's impulse inside the cone
+  |f_t| <= mu f_n of the ground friction mu, solved contact by contact in Gauss-Seidel
+  sweeps (at most 100; 96-99% of a walk's solves converge to 1e-5 m/s, the rest stop at
+  the cap): none of either. It is not the default because seed-feasible walks worse on it
+  (its CoM rises 24-26 mm above the plan in mid-swing, beyond the 25 mm the walk tests
+  hold; 16.6 mm on dantzig, which lets its feet use up to 2.8 mu). Both keep DART's PGS
+  solver as the fallback it uses when the first one fails.
 - Joint position limits are end stops: DART enforces the URDF ranges (its joint-limit
   constraint, `setLimitEnforcement`), as a real iCub's mechanical stops and its firmware
   limits do. The QP keeps joints inside them too (walking.joints), so the stops act only
@@ -31,6 +48,7 @@ Modelling choices (each measured or needed for a faithful, fast simulation):
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -42,7 +60,8 @@ from walking import model as M
 from walking import urdf
 from walking.errors import ModelError
 from walking.jit import compiled
-from walking.params import GRAVITY_M_S2, TIME_STEP_S
+from walking.observe import CONTACT_READING_FIELDS, FRICTION_READ_N, NO_NORMAL_FORCE_N
+from walking.params import CONTACT_SOLVERS, GRAVITY_M_S2, TIME_STEP_S, WalkParams
 
 # Centred on the origin; wider than twice the longest walk (WalkParams.distance <= 20 m),
 # so no walk, straight or turning, forward or back, reaches an edge.
@@ -80,17 +99,47 @@ class FootContact:
         return self.force_world_n[2] > 1.0
 
 
+def forces_on_robot(forces_world_n: np.ndarray, normals_world: np.ndarray) -> np.ndarray:
+    """DART's contact forces turned to act on the robot, (k, 3) from (k, 3) each.
+
+    DART reports each contact's force on its collisionObject1, as normal lambda_n / dt plus
+    friction (ContactConstraint::applyImpulse, lambda_n >= 0), with the normal pointing
+    into object 1. The robot stands on the ground, above it: it is object 1 exactly when
+    the normal points up, and the force is negated when it points down (the robot is
+    object 2). Read from the normal, not from the force's own vertical component: at a
+    contact that carries friction but no normal force that component is zero up to
+    rounding, its sign says nothing, and the friction would come out reversed about half
+    the time (tests/test_sim.py)."""
+    sign = np.where(normals_world[:, 2] >= 0.0, 1.0, -1.0)
+    return forces_world_n * sign[:, None]
+
+
+def sim_key(p: WalkParams) -> tuple[float, float, str]:
+    """The parameters that make the simulated world (a new DartSim when they change)."""
+    return p.ground_friction, p.joint_damping, p.contact_solver
+
+
 class DartSim:
     """dartpy world with iCub and a ground box. The only object that touches dartpy."""
 
+    @classmethod
+    def for_params(cls, p: WalkParams) -> DartSim:
+        """The world `p` asks for (sim_key)."""
+        friction, damping, solver = sim_key(p)
+        return cls(friction, damping, contact_solver=solver)
+
     def __init__(self, ground_friction: float = 1.0, joint_damping: float = 1.0,
-                 merge_fixed_links: bool = True) -> None:
+                 merge_fixed_links: bool = True, contact_solver: str = "dantzig") -> None:
         """Args:
             ground_friction: Coulomb friction of the feet on the ground.
             joint_damping: viscous damping of every actuated joint [N m s/rad].
             merge_fixed_links: one body per rigid group of links (see the module
                 docstring); False keeps one body per URDF link (tests compare the two).
+            contact_solver: "coulomb" or "dantzig" (the module docstring).
         """
+        if contact_solver not in CONTACT_SOLVERS:
+            raise ModelError(f"contact_solver {contact_solver!r}: expected one of "
+                             f"{list(CONTACT_SOLVERS)}")
         self.world = dart.simulation.World()
         self.world.setTimeStep(TIME_STEP_S)
         self.world.setGravity([0.0, 0.0, -GRAVITY_M_S2])
@@ -114,6 +163,11 @@ class DartSim:
         if skel.getNumDofs() != 35:
             raise ModelError(f"expected 35 DOFs in DART, got {skel.getNumDofs()}")
         self._setup_collision(ground_friction)
+        self.contact_solver = contact_solver
+        solver = self.world.getConstraintSolver()
+        if contact_solver == "coulomb":
+            # DART's own PGS stays the secondary solver (used if this one fails).
+            solver.setBoxedLcpSolver(dart.constraint.NsgsFrictionSolver())
         for i in range(skel.getNumJoints()):
             joint = skel.getJoint(i)
             for k in range(joint.getNumDofs()):
@@ -129,6 +183,7 @@ class DartSim:
         # Pushes act at the pelvis origin: where it is in its body (body axes).
         self._pelvis_offset_m = np.array(pelvis.getTransform(self._pelvis).translation())
         self._forces = np.zeros(skel.getNumDofs())  # generalized forces: base (none), joints
+        self._reading = np.zeros(len(CONTACT_READING_FIELDS))  # contact_reading's row
         self._pending_force: np.ndarray | None = None
         self._push_steps_left = 0
 
@@ -227,16 +282,16 @@ class DartSim:
         """Contacts of the last step, per foot (world frame, force acting on the foot).
 
         Only the foot boxes collide, and only with the ground, so each contact is a foot
-        touching the ground: it belongs to the nearer foot centre, and the force on the
-        foot is the one that pushes it up (DART reports it on collision object 1, which can
-        be either body). Pass the foot centres if they are known already.
+        touching the ground: it belongs to the nearer foot centre, and its force is turned
+        to act on the foot by its normal (forces_on_robot). Pass the foot centres if they
+        are known already.
         """
         if foot_centres_world_m is None:
             foot_centres_world_m = {s: self.foot_centre_world_m(s) for s in M.SIDES}
         contacts = self.world.getLastCollisionResult().getContacts()
         points = np.array([c.point for c in contacts]).reshape(-1, 3)
-        forces = np.array([c.force for c in contacts]).reshape(-1, 3)
-        forces[forces[:, 2] < 0] *= -1.0
+        forces = forces_on_robot(np.array([c.force for c in contacts]).reshape(-1, 3),
+                                 np.array([c.normal for c in contacts]).reshape(-1, 3))
         d_left = np.sum((points[:, :2] - foot_centres_world_m["left"][:2]) ** 2, axis=1)
         d_right = np.sum((points[:, :2] - foot_centres_world_m["right"][:2]) ** 2, axis=1)
         left = d_left <= d_right
@@ -246,22 +301,67 @@ class DartSim:
             out[s] = FootContact(f.sum(axis=0), points[mask], f)
         return out
 
-    def vertical_forces_n(self, left_x_m: float, left_y_m: float, right_x_m: float,
-                          right_y_m: float) -> tuple[float, float]:
-        """The vertical contact force on each foot in the last step, (left, right) [N],
-        given the foot centres' x, y: the per-tick reading of `foot_contacts` (same
-        assignment of contacts to feet), without the per-point arrays."""
+    def contact_reading(self, left_x_m: float, left_y_m: float, right_x_m: float,
+                        right_y_m: float) -> np.ndarray:
+        """The last step's contacts summed per foot, given the foot centres' x, y (the
+        assignment of `foot_contacts`): a row in CONTACT_READING_FIELDS' order, refilled
+        at every call. Each force f is split along its normal n: f_n = f . n is the normal
+        force (lambda_n / dt, the same whichever body DART made object 1), the rest,
+        turned to act on the robot (forces_on_robot), is friction."""
         # Python floats throughout (numpy scalars' arithmetic costs several times more).
         lx, ly, rx, ry = float(left_x_m), float(left_y_m), float(right_x_m), float(right_y_m)
-        left = right = 0.0
+        nl = nr = tlx = tly = tlz = trx = tr_y = trz = 0.0
+        unloaded = 0
+        unloaded_max = unloaded_sum = ratio_max = 0.0
         for c in self.world.getLastCollisionResult().getContacts():
             px, py, _ = c.point.tolist()
-            fz = abs(c.force.tolist()[2])
-            if (px - lx) ** 2 + (py - ly) ** 2 <= (px - rx) ** 2 + (py - ry) ** 2:
-                left += fz
+            fx, fy, fz = c.force.tolist()
+            nx, ny, nz = c.normal.tolist()
+            fn = fx * nx + fy * ny + fz * nz
+            sign = 1.0 if nz >= 0.0 else -1.0
+            tx, ty, tz = sign * (fx - fn * nx), sign * (fy - fn * ny), sign * (fz - fn * nz)
+            ft = math.sqrt(tx * tx + ty * ty + tz * tz)
+            if fn <= NO_NORMAL_FORCE_N:
+                if ft > FRICTION_READ_N:
+                    unloaded += 1
+                    unloaded_sum += ft
+                    unloaded_max = max(unloaded_max, ft)
             else:
-                right += fz
-        return left, right
+                ratio_max = max(ratio_max, ft / fn)
+            if (px - lx) ** 2 + (py - ly) ** 2 <= (px - rx) ** 2 + (py - ry) ** 2:
+                nl += fn
+                tlx += tx
+                tly += ty
+                tlz += tz
+            else:
+                nr += fn
+                trx += tx
+                tr_y += ty
+                trz += tz
+        row = self._reading
+        row[:] = (nl, nr, tlx, tly, tlz, trx, tr_y, trz, unloaded, unloaded_max,
+                  unloaded_sum, ratio_max)
+        return row
+
+    def vertical_forces_n(self, left_x_m: float, left_y_m: float, right_x_m: float,
+                          right_y_m: float) -> tuple[float, float]:
+        """The normal (on flat ground: vertical) contact force on each foot in the last
+        step, (left, right) [N], given the foot centres' x, y (contact_reading's first
+        two fields)."""
+        row = self.contact_reading(left_x_m, left_y_m, right_x_m, right_y_m)
+        return float(row[0]), float(row[1])
+
+    def contact_solver_stats(self) -> dict[str, float] | None:
+        """The coulomb solver's counts since this world was made (solves, converged,
+        stopped at the sweep cap, failed (DART then used PGS), sweeps, the largest residual
+        accepted); None for dantzig, which keeps none."""
+        lcp = self.world.getConstraintSolver().getBoxedLcpSolver()
+        if not hasattr(lcp, "getStats"):
+            return None
+        st = lcp.getStats()
+        return {"solves": int(st.numSolves), "converged": int(st.numConverged),
+                "stopped_at_sweep_cap": int(st.numAcceptedAtCap), "failed": int(st.numFailed),
+                "sweeps": int(st.numIterations), "largest_residual": float(st.maxViolation)}
 
     def com_world_m(self) -> np.ndarray:
         """Whole-body CoM from DART."""
