@@ -23,6 +23,8 @@ PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long [s]
 SWING_RULES = ("finite-difference", "continuous-acceleration")
 COM_PLANNERS = ("hermite", "zmp-preview")  # walking.com_planners
 CONE_CHOICES = ("inner", "outer")
+# How DART solves its contacts (walking.sim.CONTACT_SOLVERS says what each is).
+CONTACT_SOLVERS = ("coulomb", "dantzig")
 
 
 # When a change applies: at the next control tick, from the next step (the footsteps ahead
@@ -43,8 +45,9 @@ def _num(default: float, lo: float, hi: float, unit: str, help: str, group: str,
                                                  unit=unit))
 
 
-def _choice(default: str, choices: tuple[str, ...], help: str, group: str) -> Any:
-    return field(default=default, metadata=_meta("choice", help, group, "step",
+def _choice(default: str, choices: tuple[str, ...], help: str, group: str,
+            applies: str = "step") -> Any:
+    return field(default=default, metadata=_meta("choice", help, group, applies,
                                                  choices=choices, unit=""))
 
 
@@ -91,12 +94,21 @@ class WalkParams:
                                    "the plan itself had got to)", "planner")
 
     # --- contact model ---
-    mu: float = _num(0.7, 0.1, 1.5, "", "friction coefficient used by the QP cones", "contact",
-                     live=True)
+    mu: float = _num(0.7, 0.1, 1.5, "", "friction coefficient the QP's cones assume: the "
+                     "controller's model only, the ground's own is ground_friction (a "
+                     "low-friction walk lowers both)", "contact", live=True)
     cone: str = _choice("inner", CONE_CHOICES,
                         "linearized cone: inner (mu/sqrt2) or outer (mu) pyramid", "contact")
-    ground_friction: float = _num(1.0, 0.1, 2.0, "", "DART ground/foot Coulomb friction",
-                                  "contact", applies="reset")
+    ground_friction: float = _num(1.0, 0.1, 2.0, "", "DART's ground/foot Coulomb friction: "
+                                  "the simulated world's (the QP assumes mu)", "contact",
+                                  applies="reset")
+    contact_solver: str = _choice("dantzig", CONTACT_SOLVERS,
+                                  "how DART solves the contacts: dantzig (DART's default "
+                                  "boxed LCP: friction bounded per axis by normal forces that "
+                                  "can vanish afterwards, so beyond Coulomb at times) or "
+                                  "coulomb (each contact's force inside the Coulomb cone of "
+                                  "ground_friction, DART's NSGS solver)", "contact",
+                                  applies="reset")
 
     # --- task weights (apply at the next tick) ---
     # Reading of the method's "2, 5, 1, 1 for the CoM, 3, 5, 3, 1 for the right leg and

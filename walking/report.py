@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from walking import model as M
+from walking.contact_metrics import contact_metrics
 from walking.feasibility import FeasibilityReport
 from walking.joints import JOINT_LIMIT_TOLERANCE_RAD, violation_rad
 from walking.recorder import Recorder
@@ -124,6 +125,11 @@ def compute_metrics(record: RunRecord, wall_time_s: float,
             (beyond > JOINT_LIMIT_TOLERANCE_RAD).any(axis=1))),
         "joint_limit_tolerance_rad": JOINT_LIMIT_TOLERANCE_RAD,
         "joints": joints,
+        # DART's contacts over the walk (contact_metrics) and its contact solver
+        "contacts": {**contact_metrics(arr["contacts"], arr["phase"],
+                                       record.params.ground_friction),
+                     "contact_solver": record.params.contact_solver,
+                     "contact_solver_stats": record.contact_solver_stats},
         "feasibility": feasibility.to_dict() if feasibility is not None else None,
         "parameters": record.params.to_dict(),
     }
