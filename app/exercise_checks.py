@@ -49,6 +49,7 @@ class ExerciseChecks:
         self._lock = threading.Lock()
         self._pending: set[int] = set()  # pages with a check queued or running
         self._process: subprocess.Popen[str] | None = None
+        self._running = False  # a check is running now
         self._stopped = threading.Event()
         self._thread = threading.Thread(target=self._run, name="exercise-checks", daemon=True)
         self._thread.start()
@@ -61,7 +62,7 @@ class ExerciseChecks:
             if request.client_id in self._pending or self._stopped.is_set():
                 return None
             self._pending.add(request.client_id)
-            ahead = self._queue.qsize()
+            ahead = self._queue.qsize() + int(self._running)
         self._queue.put(request)
         return ahead
 
@@ -84,15 +85,18 @@ class ExerciseChecks:
             request = self._queue.get()
             if request is None:
                 return
+            with self._lock:
+                self._running = True
             try:
                 result = self._check(request)
             except Exception as err:  # noqa: BLE001 -- a page must hear of it
                 result = {"exercise": request.exercise_id, "error": f"{err!r}"}
             with self._lock:
                 self._pending.discard(request.client_id)
+                self._running = False
                 self.checks_run += 1
             if not self._stopped.is_set():
-                request.on_done(result)
+                _tell(request.on_done, result)
 
     def _check(self, request: CheckRequest) -> dict[str, Any]:
         process = subprocess.Popen(check_command(request.exercise_id, request.words),
@@ -117,7 +121,7 @@ class ExerciseChecks:
                 last_text = line.strip() or last_text
                 continue
             if "progress" in message and len(message) == 1:
-                request.on_progress(str(message["progress"]))
+                _tell(request.on_progress, str(message["progress"]))
             else:
                 result = message
         process.wait()
@@ -127,3 +131,12 @@ class ExerciseChecks:
             result = {"exercise": request.exercise_id,
                       "error": last_text or f"exit code {process.returncode}"}
         return result
+
+
+def _tell(callback: Callable[[Any], None], value: Any) -> None:
+    """Call a page's callback; a page gone meanwhile (its controls removed) is no reason
+    to stop the checks of the others."""
+    try:
+        callback(value)
+    except Exception:  # noqa: BLE001 -- the page is gone; the next check goes on
+        pass

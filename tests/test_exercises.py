@@ -197,3 +197,29 @@ def test_a_teacher_s_exercise_is_one_file(tmp_path):
     found = exercises_in(tmp_path)
     assert [e.id for e in found][-2:] == ["zmp-planner", "high-steps"]
     assert len(found) == len(all_exercises()) + 1
+
+
+def test_the_app_runs_checks_off_its_thread_one_per_page():
+    """app.exercise_checks: a check runs in a child process and answers through the
+    page's callback; a page's second request waits for its first to end."""
+    import threading
+
+    from app.exercise_checks import CheckRequest, ExerciseChecks
+    from app.panels.exercises import result_markdown
+    from tests.conftest import RUNAWAY_S
+
+    checks = ExerciseChecks()
+    done = threading.Event()
+    results = []
+    request = CheckRequest(1, "com-offset", ("offset=9",), lambda _text: None,
+                           lambda result: (results.append(result), done.set()))
+    try:
+        assert checks.submit(request) == 0
+        assert checks.submit(request) is None  # one at a time per page
+        assert done.wait(RUNAWAY_S)
+    finally:
+        checks.stop()
+    assert "outside its range" in results[0]["bad_answer"]
+    shown = result_markdown(results[0], request.words)
+    assert shown.startswith("**Not an answer:**")
+    assert "`python -m walking.exercises check com-offset offset=9`" in shown
