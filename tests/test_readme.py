@@ -17,6 +17,7 @@ REPO = Path(__file__).resolve().parent.parent
 SNIPPET = re.compile(r"```python\n(.*?)```", re.DOTALL)
 # What each snippet prints first, when its walk ends standing.
 WALKED = "walked"
+EXERCISE_FILE = "EXERCISE = Exercise("  # but an exercise's file, which walks nothing
 
 
 def snippets() -> list[str]:
@@ -39,4 +40,6 @@ def test_snippet_runs_as_it_stands(index, tmp_path):
     run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                          cwd=REPO, timeout=RUNAWAY_S, env=env)
     assert run.returncode == 0, run.stderr
+    if EXERCISE_FILE in snippets()[index]:
+        return  # a teacher's exercise file defines it (tests/test_exercises.py finds it)
     assert run.stdout.startswith(WALKED), run.stdout
