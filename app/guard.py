@@ -157,13 +157,17 @@ class ClientGate:
         and within the client's budget. A watcher may use its own page's controls."""
 
         async def gated(sender: int, message: GuiUpdateMessage) -> None:
-            control = self._internals.client_input_view(client_id, message.uuid)
+            uuid, updates = getattr(message, "uuid", None), getattr(message, "updates", None)
+            control = None  # a malformed message is the wrapped handlers' to drop
+            if isinstance(uuid, str) and len(uuid) <= MAX_UUID_CHARS \
+                    and isinstance(updates, dict):
+                control = self._internals.client_input_view(client_id, uuid)
             if control is not None:
                 if not self._within_budget(client_id):
                     self.counters.rate_limited += 1
                     return
-                if value_problem(control.value, message.updates.get("value"),
-                                 control.options):
+                if set(updates) != {"value"} or value_problem(
+                        control.value, updates["value"], control.options):
                     self.counters.bad_value += 1
                     return
             for handler in handlers:
