@@ -36,7 +36,10 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
 DEFAULT_PRESET = "classroom"
 TEACHER_TOKEN_BYTES = 16
-START_TIMEOUT_S = 60.0  # longest wait for the sim process's first state
+# Longest wait for the sim process's first state [s]: a runaway guard (building the walker
+# takes seconds on a quiet machine, minutes on a very busy one); a sim process that ends
+# before it is ready fails the start at once.
+START_TIMEOUT_S = 600.0
 
 
 class PortInUseError(OSError):

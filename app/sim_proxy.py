@@ -14,6 +14,7 @@ import multiprocessing
 import os
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -27,6 +28,7 @@ if TYPE_CHECKING:  # the walker (DART, compiled kernels) is loaded by the sim pr
     from walking.walker import Walker
 
 STOP_TIMEOUT_S = 5.0
+READY_POLL_S = 0.1  # wait_ready looks at the sim process this often [s]
 EXPORT_TIMEOUT_S = 60.0  # longest wait for the sim process to send a run's files
 
 
@@ -106,10 +108,18 @@ class SimRunner:
         self._receiver.start()
         self._export_receiver.start()
 
-    def wait_ready(self, timeout_s: float = 30.0) -> RunnerState:
-        """Block until the walker is built and a first state is published."""
-        if not self._ready.wait(timeout_s):
-            raise SimProcessError(f"the simulation did not start within {timeout_s} s")
+    def wait_ready(self, timeout_s: float) -> RunnerState:
+        """Block until the walker is built and a first state is published. Fails as soon
+        as the sim process has ended without that, or after `timeout_s` (a runaway guard:
+        on a busy machine building the walker takes a minute or more)."""
+        end = time.monotonic() + timeout_s
+        while not self._ready.wait(READY_POLL_S):
+            # An ended process may still have its error on the way to the receiver thread.
+            if not self._process.is_alive() and not self._ready.wait(STOP_TIMEOUT_S):
+                raise SimProcessError("the simulation process ended before it started "
+                                      f"(exit code {self._process.exitcode})")
+            if not self._ready.is_set() and time.monotonic() > end:
+                raise SimProcessError(f"the simulation did not start within {timeout_s} s")
         if self._startup_error is not None:
             raise SimProcessError(f"the walker could not be built: {self._startup_error}")
         assert self._state is not None  # set before _ready

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import socket
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import msgpack
@@ -98,32 +99,27 @@ class RawClient:
                 return messages
         raise TimeoutError("no ReplayDoneMessage from the server")
 
-    def frames(self, duration_s: float) -> list[Frame]:
-        """Every frame that arrives within `duration_s`."""
-        frames: list[Frame] = []
+    def _arrivals(self, duration_s: float) -> Iterator[tuple[float, bytes]]:
+        """(arrival time, raw bytes) of every frame that arrives within `duration_s`."""
         end = time.monotonic() + duration_s
         while (left := end - time.monotonic()) > 0:
             try:
                 raw = self.ws.recv(timeout=left)
             except TimeoutError:
-                break
-            frames.append(Frame(time.perf_counter(), decode_frame(raw), len(raw)))
-        return frames
+                return
+            if isinstance(raw, bytes):  # viser sends binary frames only
+                yield time.perf_counter(), raw
+
+    def frames(self, duration_s: float) -> list[Frame]:
+        """Every frame that arrives within `duration_s`."""
+        return [Frame(t, decode_frame(raw), len(raw)) for t, raw in self._arrivals(duration_s)]
 
     def payloads(self, duration_s: float) -> list[tuple[float, bytes]]:
         """(arrival time, `frame_payload`) of every frame that arrives within
         `duration_s`, undecoded: a client that looks for a few messages in the scene's
         stream can skip the frames that do not name them (msgpack keeps strings as
         they are), and so keep up with the stream on a busy machine."""
-        payloads: list[tuple[float, bytes]] = []
-        end = time.monotonic() + duration_s
-        while (left := end - time.monotonic()) > 0:
-            try:
-                raw = self.ws.recv(timeout=left)
-            except TimeoutError:
-                break
-            payloads.append((time.perf_counter(), frame_payload(raw)))
-        return payloads
+        return [(t, frame_payload(raw)) for t, raw in self._arrivals(duration_s)]
 
     def read(self, duration_s: float) -> list[dict]:
         """Every message that arrives within `duration_s`."""
