@@ -9,14 +9,17 @@ from walking import model as M
 from walking.com_planners import (
     FINAL_STAND_PLAN_S,
     PREVIEW_DT_S,
+    PlanContext,
     PreviewCoM,
     com_target,
     make_planner,
     preview_gains,
+    zmp_reference,
 )
 from walking.errors import ParameterError
 from walking.feasibility import convex_hull, nominal_plan
 from walking.footsteps import yaw_rotation
+from walking.gait_plan import GaitPlan
 from walking.params import GRAVITY_M_S2
 from walking.presets import preset
 
@@ -84,6 +87,38 @@ def test_preview_plan_ends_at_rest_between_the_feet(name):
                                                   math.sin(last.feet_yaw["left"])])
     assert np.allclose(end.position[:2], mid[:2] + ahead, atol=1e-3)
     assert np.linalg.norm(end.velocity) < 1e-3 and end.position[2] == params.com_height
+
+
+@pytest.mark.parametrize("name", ["brisk", "fast"])
+def test_the_zmp_reference_rolls_heel_to_toe_in_single_support(name):
+    """In every single support but the walk's last the reference goes along the stance
+    sole from zmp_forward_offset - zmp_travel / 2 to + zmp_travel / 2, linearly in time
+    (fast: zmp_travel 0, a still point); each double support starts where the single
+    support before it ended (the toe) and ends where the next starts (the heel)."""
+    params = preset(name).replace(distance=1.2)
+    gait = GaitPlan(params)
+    ctx = PlanContext(params, tuple(gait.schedule), 0, np.array([0.0, 0.0, params.com_height]),
+                      np.zeros(3), {s: gait.feet_landed[s].copy() for s in M.SIDES},
+                      dict(gait.feet_yaw), None, 0.0)
+    ref = zmp_reference(ctx, PREVIEW_DT_S, gait.planned_duration_s())
+    feet = {s: gait.feet_landed[s][:2].copy() for s in M.SIDES}
+    swings = [j for j, spec in enumerate(gait.schedule) if spec.phase.swing_side is not None]
+    k, toe = 0, None
+    for j, spec in enumerate(gait.schedule[:-1]):
+        n = round(spec.duration_s / PREVIEW_DT_S)
+        if spec.phase.swing_side is not None:
+            travel = params.zmp_travel if j != swings[-1] else 0.0
+            along = params.zmp_forward_offset + travel * (np.arange(n) / n - 0.5)
+            stance = feet[spec.support_side]
+            expected = stance + along[:, None] * np.array([1.0, 0.0])  # a straight walk
+            np.testing.assert_allclose(ref[k:k + n], expected, atol=1e-12)
+            if toe is not None:  # the double support before came from the last toe
+                np.testing.assert_allclose(ref[k - round(params.t_dsp / PREVIEW_DT_S)], toe,
+                                           atol=1e-12)
+            toe = stance + (params.zmp_forward_offset + travel / 2) * np.array([1.0, 0.0])
+            feet[spec.phase.swing_side] = spec.footstep.position_world_m[:2]
+        k += n
+    assert len(swings) >= 8 and (params.zmp_travel > 0) == (name == "brisk")
 
 
 def test_preview_gains_hold_a_constant_reference():

@@ -23,7 +23,16 @@ a third (subclass `CoMPlanner`, pass it as `Walker(params, com_planner=...)`):
       f_j = (R + B^T P B)^-1 B^T (Ac^T)^(j-1) C^T Qe  (f_N also takes all j > N).
   The ZMP reference sits on the stance foot in single support (`zmp_forward_offset` ahead
   of its centre) and moves linearly from foot to foot in double support; at the start and
-  the end of the walk it is between the feet. Because the planned CoM satisfies the
+  the end of the walk it is between the feet. With `zmp_travel` = d > 0 it rolls from
+  heel to toe in single support instead: from offset - d / 2 to offset + d / 2 along the
+  stance sole, linearly in time, and double support carries it from the toe of one foot
+  to the heel of the next (not in the walk's last single support, where the CoM comes to
+  a stop over the stance foot and the pendulum, braking, would take the ZMP past the
+  heel). The swing leg's own inertia is what calls for it: swung
+  forward, the leg pushes the whole-body ZMP toward the toe at lift-off and, braked before
+  touchdown, toward the heel (walking.feasibility computes that ZMP with the legs'
+  inertia; the pendulum does not see it); a reference rolling the other way keeps that ZMP
+  on the sole and the stance ankle within its torque. Because the planned CoM satisfies the
   pendulum, its ZMP c - h c'' / g follows that reference: inside the feet.
   Within a PREVIEW_DT_S interval the jerk is constant, so the plan is exact at every 1 ms
   control tick, not interpolated.
@@ -248,27 +257,39 @@ def zmp_reference(ctx: PlanContext, dt_s: float, length_s: float) -> np.ndarray:
     feet = {s: np.asarray(v, float)[:2].copy() for s, v in ctx.feet_world_m.items()}
     yaw = dict(ctx.feet_yaw_rad)
 
-    def on_foot(side: str) -> np.ndarray:
-        ahead = np.array([math.cos(yaw[side]), math.sin(yaw[side])])
-        return feet[side] + p.zmp_forward_offset * ahead
+    schedule = ctx.schedule
+    swings = [j for j, spec in enumerate(schedule) if spec.phase.swing_side is not None]
+    last_swing = swings[-1] if swings else -1
+
+    def travel(j: int) -> float:
+        """How far the reference rolls in the single support at schedule index j: not in
+        the walk's last one, where the CoM comes to a stop over the stance foot."""
+        return p.zmp_travel if j != last_swing else 0.0
+
+    def ahead_of(side: str) -> np.ndarray:
+        return np.array([math.cos(yaw[side]), math.sin(yaw[side])])
+
+    def on_foot(side: str, along_m: float = 0.0) -> np.ndarray:
+        """The reference on a foot, along_m ahead of zmp_forward_offset."""
+        return feet[side] + (p.zmp_forward_offset + along_m) * ahead_of(side)
 
     def between() -> np.ndarray:
         return (on_foot("left") + on_foot("right")) / 2
 
-    def end_of(spec: PhaseSpec) -> np.ndarray:
+    def end_of(j: int) -> np.ndarray:
+        spec = schedule[j]
         if spec.phase is Phase.STAND:
             return between()
-        if spec.support_side is not None:
-            return on_foot(spec.support_side)
+        if spec.support_side is not None:  # the heel of the next single support's foot
+            return on_foot(spec.support_side, -travel(j + 1) / 2)
         return between()
 
-    schedule = ctx.schedule
     i = ctx.index
     # Where the reference is as this phase starts: where the last phase left it.
     if i > 0 and schedule[i - 1].phase.swing_side is None:
-        start = end_of(schedule[i - 1])
-    elif i > 0:
-        start = on_foot(schedule[i - 1].support_side or "left")
+        start = end_of(i - 1)
+    elif i > 0:  # the toe of the last single support's foot
+        start = on_foot(schedule[i - 1].support_side or "left", travel(i - 1) / 2)
     else:
         start = between()
     n_total = int(math.ceil(length_s / dt_s)) + 1
@@ -282,16 +303,18 @@ def zmp_reference(ctx: PlanContext, dt_s: float, length_s: float) -> np.ndarray:
         n = max(1, int(round(spec.duration_s / dt_s)))
         m = min(n, n_total - k)
         if spec.phase is Phase.DSP:
-            end = end_of(spec)
+            end = end_of(i)
             s = np.arange(m) / n  # the end is the next phase's first sample
             out[k:k + m] = start + s[:, None] * (end - start)
             start = end
         elif spec.phase.swing_side is not None:
-            out[k:k + m] = on_foot(spec.support_side or "left")
+            stance, roll = spec.support_side or "left", travel(i)
+            s = np.arange(m) / n  # heel to toe (a still point when it does not roll)
+            out[k:k + m] = on_foot(stance, -roll / 2) + (s * roll)[:, None] * ahead_of(stance)
             if spec.footstep is not None:  # the swing foot lands on its footstep
                 feet[spec.phase.swing_side] = spec.footstep.position_world_m[:2].copy()
                 yaw[spec.phase.swing_side] = spec.footstep.yaw_rad
-            start = on_foot(spec.support_side or "left")
+            start = on_foot(stance, roll / 2)
         else:  # the initial stand
             out[k:k + m] = start
         k += m

@@ -86,6 +86,10 @@ class WalkParams:
                                      "zmp-preview: where the ZMP reference sits on the stance "
                                      "sole, ahead of its centre (the ankle is 0.031 m behind "
                                      "it)", "planner")
+    zmp_travel: float = _num(0.0, 0.0, 0.12, "m",
+                             "zmp-preview: how far the ZMP reference moves forward along the "
+                             "stance sole over a single support, heel to toe, centred on "
+                             "zmp_forward_offset (0: it stays put)", "planner")
     preview_feedback: bool = _flag(False, "zmp-preview: re-plan at every phase start from "
                                    "DART's CoM position and velocity (otherwise from where "
                                    "the plan itself had got to)", "planner")
