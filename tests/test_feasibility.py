@@ -52,3 +52,15 @@ def test_a_plan_out_of_the_legs_reach_says_so_and_stays_finite():
     assert reach and reach[0].worst_value > 0.01
     assert math.isfinite(r.max_torque_ratio) and r.max_torque_ratio < 100
     assert math.isfinite(r.min_vertical_force_n) and math.isfinite(r.max_vertical_force_n)
+
+
+@pytest.mark.slow
+def test_brisk_plan_passes_and_needs_its_heel_to_toe_roll():
+    """brisk's plan meets every requirement; the same gait with its ZMP reference held
+    still on the ankle does not (the stance ankle and knee past their torque limits)."""
+    brisk = PRESETS["brisk"]
+    report = check_feasibility(brisk)
+    assert report.feasible, report.summary()
+    still = check_feasibility(brisk.replace(zmp_travel=0.0))
+    assert not still.feasible
+    assert any(v.requirement == "joint torque" for v in still.violations)

@@ -208,3 +208,47 @@ def test_a_turning_walk_ends_heading_the_turn(turn_deg):
         planned = [s for s in w.footsteps if s.side == side][-1]
         assert np.linalg.norm(arr[side][-1][:2] - planned.position_world_m[:2]) < 0.015
     assert m["com_rms_error_m"] <= FAST_COM_RMS_M
+
+
+# --- brisk: the fast gait with the ZMP reference rolling heel to toe ---
+BRISK_SPEED_M_S = 0.4  # issue 22's bar (over 10 m; here the steady steps of a short walk)
+
+
+def csv_columns(path):
+    """A CSV written by walking.report as {column: array} (the phase column as text)."""
+    header = path.read_text().split("\n", 1)[0].split(",")
+    text = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=str)
+    return {name: (text[:, j] if name == "phase" else text[:, j].astype(float))
+            for j, name in enumerate(header)}
+
+
+def test_brisk_walks_fast_on_its_plan_within_every_limit(tmp_path):
+    """A short brisk walk through the CLI, judged from its trajectory.csv and joints.csv
+    (DART's state): the steady steps' speed, the CoM and swing-foot RMS errors against the
+    plan, and every joint's range, velocity and torque limit."""
+    from cli.walk import main as cli_main
+    from walking import model as M
+
+    out = tmp_path / "brisk"
+    assert cli_main(["--preset", "brisk", "--distance", "2.4", "--no-feasibility",
+                     "--no-plots", "--no-replay", "--out", str(out)]) == 0
+    tr = csv_columns(out / "trajectory.csv")
+    jt = csv_columns(out / "joints.csv")
+    xyz = ("x", "y", "z")
+    arr = {"phase": tr["phase"], "t": tr["t"],
+           "com": np.column_stack([tr[f"com_{a}"] for a in xyz])}
+    assert steady_speed_m_s(arr) >= BRISK_SPEED_M_S
+    com_des = np.column_stack([tr[f"com_des_{a}"] for a in xyz])
+    com_rms = np.sqrt(np.mean(np.sum((arr["com"] - com_des) ** 2, axis=1)))
+    assert com_rms <= FAST_COM_RMS_M
+    for foot, side in (("lfoot", "left"), ("rfoot", "right")):
+        swinging = tr["phase"] == f"ssp_{side}"
+        error = np.column_stack([tr[f"{foot}_{a}"] - tr[f"{foot}_des_{a}"] for a in xyz])
+        assert np.sqrt(np.mean(np.sum(error[swinging] ** 2, axis=1))) <= FAST_SWING_RMS_M
+    robot = M.load_robot_model()
+    for j, name in enumerate(robot.joint_names):
+        q = jt[f"q_{name}"]
+        assert q.min() >= robot.lower_position_rad[j] - JOINT_LIMIT_TOLERANCE_RAD, name
+        assert q.max() <= robot.upper_position_rad[j] + JOINT_LIMIT_TOLERANCE_RAD, name
+        assert np.abs(jt[f"dq_{name}"]).max() <= robot.velocity_limit_rad_s[j], name
+        assert np.abs(jt[f"tau_{name}"]).max() <= robot.effort_limit_nm[j] + 1e-3, name

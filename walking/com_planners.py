@@ -23,17 +23,20 @@ a third (subclass `CoMPlanner`, pass it as `Walker(params, com_planner=...)`):
       f_j = (R + B^T P B)^-1 B^T (Ac^T)^(j-1) C^T Qe  (f_N also takes all j > N).
   The ZMP reference sits on the stance foot in single support (`zmp_forward_offset` ahead
   of its centre) and moves linearly from foot to foot in double support; at the start and
-  the end of the walk it is between the feet. With `zmp_travel` = d > 0 it rolls from
-  heel to toe in single support instead: from offset - d / 2 to offset + d / 2 along the
-  stance sole, linearly in time, and double support carries it from the toe of one foot
-  to the heel of the next (not in the walk's last single support, where the CoM comes to
-  a stop over the stance foot and the pendulum, braking, would take the ZMP past the
-  heel). The swing leg's own inertia is what calls for it: swung
-  forward, the leg pushes the whole-body ZMP toward the toe at lift-off and, braked before
-  touchdown, toward the heel (walking.feasibility computes that ZMP with the legs'
-  inertia; the pendulum does not see it); a reference rolling the other way keeps that ZMP
-  on the sole and the stance ankle within its torque. Because the planned CoM satisfies the
+  the end of the walk it is between the feet. Because the planned CoM satisfies the
   pendulum, its ZMP c - h c'' / g follows that reference: inside the feet.
+  With `zmp_travel` = d > 0 the reference rolls from heel to toe in single support
+  instead: from offset - d / 2 to offset + d / 2 along the stance sole, linearly in
+  time, and double support carries it from the toe of one foot to the heel of the next.
+  The swing leg's own inertia, which the pendulum does not see, calls for it: swung
+  forward, the leg pushes the whole-body ZMP toward the toe at lift-off and, braked
+  before touchdown, toward the heel (walking.feasibility computes that ZMP with the
+  legs' inertia); a reference rolling against that push keeps it on the sole and the
+  stance ankle within its torque. The pendulum's own ZMP then starts each single support
+  a few millimetres past the heel (8 mm on `brisk`), where the leg's push brings the
+  whole-body one back onto the sole. The walk's last single support, the short step that
+  brings the feet together, does not roll (rolling, its pendulum ZMP would also start 8
+  mm past the heel; still, it stays 8 mm inside).
   Within a PREVIEW_DT_S interval the jerk is constant, so the plan is exact at every 1 ms
   control tick, not interpolated.
 
@@ -263,7 +266,7 @@ def zmp_reference(ctx: PlanContext, dt_s: float, length_s: float) -> np.ndarray:
 
     def travel(j: int) -> float:
         """How far the reference rolls in the single support at schedule index j: not in
-        the walk's last one, where the CoM comes to a stop over the stance foot."""
+        the walk's last one (module docstring)."""
         return p.zmp_travel if j != last_swing else 0.0
 
     def ahead_of(side: str) -> np.ndarray:

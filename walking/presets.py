@@ -10,6 +10,13 @@
 - `fast`: the zmp-preview CoM planner (walking.com_planners) at 0.13 m steps every 0.4 s
   (T_DSP 0.05 s, T_SSP 0.35 s), the fastest walk here whose plan passes the feasibility
   check (0.314 m/s over 10 m).
+- `brisk`: `fast` at 0.15 m steps every 0.35 s (T_SSP 0.3 s), a 0.015 m apex, and the ZMP
+  reference rolling 0.1 m heel to toe along each stance sole (`zmp_travel`): the fastest
+  walk here that meets every bar. Over 10 m (`python -m walking --preset brisk --distance
+  10`): 0.409 m/s, 68/68 steps, CoM RMS 1.1 mm and swing-foot RMS 0.5 mm against the
+  plan, every joint inside its range (DART's state), at most 0.05 of its velocity limit
+  and 0.99 of its torque limit; its plan passes the feasibility check, the stance knee
+  at 1.00 of its limit (benchmarks/brisk.py).
 """
 
 from __future__ import annotations
@@ -51,6 +58,18 @@ PRESETS: dict[str, WalkParams] = {
     "classroom": _TRACKING.replace(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
                                    offset=0.02),
 }
+
+# fast's weights, gains and CoM height at 0.15 m steps (the longest the parameters allow)
+# every T_DSP + T_SSP = 0.05 + 0.3 s. With the ZMP reference held on the ankle the swing
+# leg's inertia pushes the whole-body ZMP past the toe at each lift-off (in the plan the
+# stance ankle pitch needs 1.3 x its 24 N m at T_SSP 0.31 s) and its braking before
+# touchdown loads the stance knee; rolling the reference 0.1 m from heel to toe over each
+# single support, centred on the ankle, brings both within their limits. The last
+# millimetres: T_SSP 0.3 s needs the 0.015 m apex (0.02 m: the ankle at 1.03). A smoother
+# swing profile (a quintic, no jump in acceleration at lift-off) made it worse:
+# docs/planners.md.
+PRESETS["brisk"] = PRESETS["fast"].replace(step_length=0.15, t_ssp=0.3, swing_height=0.015,
+                                           zmp_travel=0.1)
 
 
 def preset(name: str) -> WalkParams:
