@@ -40,3 +40,4 @@ class RunRecord:
     fall_reason: str
     fault: str
     final: Snapshot  # the walker when the record was taken
+    contact_solver_stats: dict[str, float] | None  # Walker.contact_solver_stats then

@@ -31,7 +31,7 @@ from walking.qp import QPSolution, WholeBodyQP
 from walking.recorder import PHASE_CODE, STATUS_CODE, Recorder, WalkStats
 from walking.references import Reference, TickReferences
 from walking.run_record import RunRecord
-from walking.sim import GROUND_SIZE_M, NON_FOOT_BODIES, DartSim
+from walking.sim import GROUND_SIZE_M, NON_FOOT_BODIES, DartSim, sim_key
 from walking.snapshot import Snapshot
 from walking.swing import SwingPlanner, make_swing_planner
 from walking.tasks import (
@@ -100,8 +100,8 @@ class Walker:
             sides: WholeBodyQP(self.robot, sides, eliminate_torques)
             for sides in (("left", "right"), ("left",), ("right",))
         }
-        self._sim_key = (self.params.ground_friction, self.params.joint_damping)
-        self.sim = DartSim(*self._sim_key)
+        self._sim_key = sim_key(self.params)
+        self.sim = DartSim.for_params(self.params)
         self.falls = FallDetector(self.robot.pelvis_frame_id,
                                    [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES])
         self.qp_now = self.controllers[("left", "right")]  # the phase's controller
@@ -113,9 +113,9 @@ class Walker:
         if params is not None:
             self.params = params
         p = self.params
-        if self._sim_key != (p.ground_friction, p.joint_damping):
-            self._sim_key = (p.ground_friction, p.joint_damping)
-            self.sim = DartSim(*self._sim_key)
+        if self._sim_key != sim_key(p):
+            self._sim_key = sim_key(p)
+            self.sim = DartSim.for_params(p)
         self.q0 = M.standing_configuration(self.robot, p.spread, p.com_height)
         self.sim.set_state(self.q0)
         for qp in self.controllers.values():
@@ -207,6 +207,11 @@ class Walker:
     @property
     def message(self) -> str:
         return self.verdict.message
+
+    @property
+    def contact_solver_stats(self) -> dict[str, float] | None:
+        """DART's contact solver's counts so far (walking.sim.DartSim.contact_solver_stats)."""
+        return self.sim.contact_solver_stats()
 
     @property
     def standing_at_end(self) -> bool:
@@ -361,21 +366,27 @@ class Walker:
         kin.update(q, v)
         t1 = clock()
         placements = kin.frame_placements  # left foot, right foot, chest, pelvis
-        # The vertical contact force on each foot in the last physics step.
-        force_left, force_right = sim.vertical_forces_n(
-            placements[0, 0, 3], placements[0, 1, 3], placements[1, 0, 3],
-            placements[1, 1, 3])
+        # DART's contacts in the last physics step (walking.sim.DartSim.contact_reading):
+        # first the normal (vertical) force on each foot.
+        contacts = sim.contact_reading(placements[0, 0, 3], placements[0, 1, 3],
+                                       placements[1, 0, 3], placements[1, 1, 3])
+        force_left, force_right = contacts[0], contacts[1]
         fall = self.falls.check(kin, q, v)
         if fall:
             self.verdict.declare_fall(fall, sim.time_s)
             return
         spec = self.spec
-        # Phase transitions (time-based; a swing waits for touchdown up to a bound).
-        over, landed = swing_over(self.phase_time, spec.duration_s, spec.phase.swing_side,
-                                  force_left, force_right)
+        # Phase transitions (time-based; a swing waits for touchdown up to a bound, and a
+        # foot landed up to TOUCHDOWN_EARLY_S early is held where it is until then).
+        side = spec.phase.swing_side
+        over, landed, hold = swing_over(self.phase_time, spec.duration_s, side,
+                                        force_left, force_right)
+        references = self.references
         if over:
             self._advance_phase(landed)
-        references = self.references
+        elif hold and side is not None:
+            references.hold_swing(kin.position(self.robot.foot_frame_id[side]),
+                                  self.phase_time)
         refs = references.fill(self.phase_time)
         if references.turning:
             references.fill_rotations(self.phase_time)
@@ -415,7 +426,7 @@ class Walker:
             self.log.append_row(
                 sim.time_s, self._phase_code, refs[0], kin.com, refs[3], placements[0, :3, 3],
                 refs[6], placements[1, :3, 3], force_left, force_right, solve_us, status,
-                iters, q, v, tau, placements, references.rotations)
+                iters, q, v, tau, placements, references.rotations, contacts)
         t4 = clock()
         sim.step(tau)
         t5 = clock()
@@ -469,7 +480,8 @@ class Walker:
             params=self.params, schedule=tuple(self.schedule), footsteps=tuple(self.footsteps),
             time_s=self.time_s, outcome=self.outcome, outcome_reason=self.outcome_reason,
             outcome_time_s=self.outcome_time_s, fell=self.fell, fall_time_s=self.fall_time_s,
-            fall_reason=self.fall_reason, fault=self.fault, final=self.snapshot())
+            fall_reason=self.fall_reason, fault=self.fault, final=self.snapshot(),
+            contact_solver_stats=self.contact_solver_stats)
 
     def push(self, impulse_world_ns: np.ndarray, duration_s: float = PUSH_DURATION_S) -> None:
         """A push on the pelvis: `impulse_world_ns` [N s] spread over `duration_s` (a shove;
