@@ -217,11 +217,17 @@ BRISK_SPEED_M_S = 0.4  # issue 22's bar (over 10 m; here the steady steps of a s
 
 
 def csv_columns(path):
-    """A CSV written by walking.report as {column: array} (the phase column as text)."""
+    """A CSV written by walking.report as {column: array}: numbers as floats, the text
+    columns (the phase, the QP's status) as text."""
     header = path.read_text().split("\n", 1)[0].split(",")
     text = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=str)
-    return {name: (text[:, j] if name == "phase" else text[:, j].astype(float))
-            for j, name in enumerate(header)}
+    columns = {}
+    for j, name in enumerate(header):
+        try:
+            columns[name] = text[:, j].astype(float)
+        except ValueError:
+            columns[name] = text[:, j]
+    return columns
 
 
 def test_brisk_walks_fast_on_its_plan_within_every_limit(tmp_path):
