@@ -13,10 +13,10 @@
 - `brisk`: `fast` at 0.15 m steps every 0.35 s (T_SSP 0.3 s), a 0.015 m apex, and the ZMP
   reference rolling 0.1 m heel to toe along each stance sole (`zmp_travel`): the fastest
   walk here that meets every bar. Over 10 m (`python -m walking --preset brisk --distance
-  10`): 0.409 m/s, 68/68 steps, CoM RMS 1.1 mm and swing-foot RMS 0.5 mm against the
+  10`): 0.418 m/s, 68/68 steps, CoM RMS 1.0 mm and swing-foot RMS 0.4 mm against the
   plan, every joint inside its range (DART's state), at most 0.05 of its velocity limit
-  and 0.99 of its torque limit; its plan passes the feasibility check, the stance knee
-  at 1.00 of its limit (benchmarks/brisk.py).
+  and at its torque limit at times (never beyond); its plan passes the feasibility
+  check, the stance knee at 1.00 of its limit (benchmarks/brisk.py).
 """
 
 from __future__ import annotations
