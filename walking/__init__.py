@@ -8,6 +8,10 @@ recorder logs it, report writes it. It imports nothing above it (view, cli, swee
 front ends.
 """
 
-from walking.params import WalkParams
+from walking._proxsuite import choose_build
+
+choose_build()  # before anything imports proxsuite (walking._proxsuite)
+
+from walking.params import WalkParams  # noqa: E402
 
 __all__ = ["WalkParams"]

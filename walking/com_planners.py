@@ -34,8 +34,10 @@ the phase, and held at its end beyond it (a swing that waits for touchdown).
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -104,6 +106,17 @@ class CoMPlanner:
         reference (n, 3)) from the last phase start on; empty when it predicts nothing
         beyond the phase."""
         return np.zeros((0, 3)), np.zeros((0, 3))
+
+    def checkpoint_state(self) -> Any:
+        """The planner's own state, for a checkpoint (walking.checkpoint): by default a
+        deep copy of its attributes. A planner whose attributes are only ever replaced,
+        never modified in place, can return them uncopied."""
+        return copy.deepcopy(vars(self))
+
+    def restore_state(self, state: Any) -> None:
+        """Back to a `checkpoint_state` (the state may be restored again: copy it)."""
+        vars(self).clear()
+        vars(self).update(copy.deepcopy(state))
 
 
 def _hold_state(previous: CoMTrajectory | None, elapsed_s: float, com_now: np.ndarray
@@ -384,6 +397,14 @@ class ZMPPreviewPlanner(CoMPlanner):
 
     def ghost(self) -> tuple[np.ndarray, np.ndarray]:
         return self._ghost
+
+    def checkpoint_state(self) -> Any:
+        # Both are replaced at each phase start, never modified: shared, not copied.
+        return {"_ghost": self._ghost, "last_plan": self.last_plan}
+
+    def restore_state(self, state: Any) -> None:
+        self._ghost = state["_ghost"]
+        self.last_plan = state["last_plan"]
 
 
 def make_planner(name: str) -> CoMPlanner:

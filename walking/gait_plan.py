@@ -60,6 +60,7 @@ class GaitPlan:
         self.feet_landed = {s: feet[s].position_world_m.copy() for s in SIDES}
         self.feet_yaw = {s: 0.0 for s in SIDES}
         self.phase_index = 0
+        self.path: WalkPath
         self._start_path(1.0, params)
         self.schedule: list[PhaseSpec] = build_schedule(self.footsteps, params.t_dsp,
                                                         params.t_ssp)
@@ -121,6 +122,24 @@ class GaitPlan:
         self.phase_index += 1
         return landed
 
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        """The plan now (walking.checkpoint): its footsteps, schedule and path are frozen
+        values that re-planning replaces, never modifies, so they are shared."""
+        return {"feet_landed": {s: p.copy() for s, p in self.feet_landed.items()},
+                "feet_yaw": dict(self.feet_yaw), "phase_index": self.phase_index,
+                "path": self.path, "direction": self._direction, "goal_s": self._goal_s,
+                "footsteps": tuple(self.footsteps), "schedule": tuple(self.schedule)}
+
+    def restore_state(self, state: dict) -> None:
+        self.feet_landed = {s: p.copy() for s, p in state["feet_landed"].items()}
+        self.feet_yaw = dict(state["feet_yaw"])
+        self.phase_index = state["phase_index"]
+        self.path, self._direction = state["path"], state["direction"]
+        self._goal_s = state["goal_s"]
+        self.footsteps = list(state["footsteps"])
+        self.schedule = list(state["schedule"])
+
     # ------------------------------------------------------------------ re-planning
     def adopt(self, params: WalkParams, old: WalkParams) -> None:
         """New gait parameters (`old` those of the plan so far), at a double-support start
@@ -167,7 +186,7 @@ class GaitPlan:
         """A path from the landed feet (_path_from_landed_feet); the goal `remaining_m`
         (default: the whole distance) along it, forward (direction +1) or back (-1)."""
         distance = p.distance if remaining_m is None else remaining_m
-        self.path: WalkPath = self._path_from_landed_feet(p)
+        self.path = self._path_from_landed_feet(p)
         self._direction = 1.0 if direction >= 0 else -1.0
         self._goal_s = self._direction * distance
         self.footsteps = plan_footsteps(self.feet_landed, self._goal_s, p.step_length,

@@ -62,6 +62,12 @@ class FallDetector:
     def reset(self) -> None:
         self._ticks_since_body_check = NON_FOOT_CHECK_EVERY_TICKS
 
+    def checkpoint_state(self) -> int:
+        return self._ticks_since_body_check
+
+    def restore_state(self, state: int) -> None:
+        self._ticks_since_body_check = state
+
     def check(self, kin: Kinematics, q: np.ndarray, v: np.ndarray) -> str:
         """Why the robot has fallen, or "" (kin updated at q, v this tick)."""
         if not math.isfinite(q.sum() + v.sum()):  # NaN and inf propagate through sums
@@ -98,6 +104,12 @@ class Verdict:
         self.stopped_time_s: float | None = None
         self.finish_time_s: float | None = None  # when the walk ended standing
         self.message = ""
+
+    def checkpoint_state(self) -> dict:
+        return dict(vars(self))  # strings, floats, None
+
+    def restore_state(self, state: dict) -> None:
+        vars(self).update(state)
 
     def declare_fall(self, reason: str, t_s: float) -> None:
         self.fell = True

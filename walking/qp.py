@@ -47,6 +47,7 @@ import numpy as np
 import proxsuite
 
 from walking import qp_kernels
+from walking.checkpoint import CheckpointError, QPWarmStart
 from walking.contacts import (
     ROWS_PER_POINT,
     cone_edges_world,
@@ -58,6 +59,9 @@ from walking.joints import JOINT_BRAKE_RAD_S2, acceleration_bounds, damped_dynam
 from walking.kinematics import Kinematics, contact_jacobian
 from walking.model import NQ_BASE, NV_BASE, RobotModel
 from walking.params import TIME_STEP_S
+from walking.qp_solvers import Solver as _Solver
+from walking.qp_solvers import genesis as _genesis
+from walking.qp_solvers import make_fresh, restore_solvers, solver_states
 from walking.tasks import TaskStack
 
 # Bounded solver effort: one tick must never stall the loop.
@@ -149,7 +153,12 @@ class WholeBodyQP:
         self._rays = np.zeros((4, 3))  # the pyramid's edges, for the unloaded-point check
         self._subproblems: dict[bytes, _Subproblem] = {}
         # By unknowns, one per number of points; the whole QP's is this QP's own solver.
-        self._solvers: dict[int, _Solver] = {self.n: _Solver(self._qp)}
+        self._solvers: dict[int, _Solver] = {self.n: _Solver(self._qp, self.n_in)}
+        # Solvers a restore took out of use, reset to a new solver's state, by size: the
+        # next solver of that size is one of them (walking.checkpoint: with proxsuite's
+        # AVX builds a solver's results depend on where its buffers are).
+        self._spare: dict[int, list[_Solver]] = {}
+        self._fresh_results: dict[int, str] = {}  # a new solver's Results, by size
         self._loaded = np.ones(self.n_points, dtype=bool)  # predicted for the next solve
         # Solves each point stays in after the check put it back (points_to_keep).
         self._held_in = np.zeros(self.n_points, dtype=np.int64)
@@ -254,13 +263,16 @@ class WholeBodyQP:
         if self.drop_unloaded_points:
             return self._solve_loaded_points(M, h, Jc)
         start = time.perf_counter()
+        whole = self._solvers[self.n]
         if not self._initialized:
             self._qp.init(H, g, A, b, self._C, self._l, self._u, **box)
-            self._initialized = True
+            self._initialized = whole.initialized = True
+            whole.genesis = _genesis((H, g, A, b, self._C, self._l, self._u), box)
         else:
             self._qp.update(H, g, A, b, self._C, self._l, self._u, **box)
         updated = time.perf_counter()
         self._qp.solve()
+        whole.solves += 1
         solve_us = (time.perf_counter() - start) * 1e6
         res = self._qp.results
         info = res.info
@@ -339,29 +351,33 @@ class WholeBodyQP:
         if sub is None:
             if len(self._subproblems) >= MAX_SUBPROBLEMS:
                 self._subproblems.clear()  # rare patterns; rebuilt on demand
-            loaded = np.frombuffer(key, dtype=bool)
-            points = np.flatnonzero(loaded)
-            variables = np.concatenate([np.arange(self._f0),
-                                        (self._f0 + 3 * points[:, None]
-                                         + np.arange(3)).ravel()]).astype(np.int64)
-            rows = np.concatenate([(ROWS_PER_POINT * points[:, None]
-                                    + np.arange(ROWS_PER_POINT)).ravel(),
-                                   np.arange(self.n_friction, self.n_in)]).astype(np.int64)
-            n, n_in = len(variables), len(rows)
-            unloaded = np.flatnonzero(~loaded).astype(np.int64)
-            # One solver per size, shared by the patterns with as many points.
-            solver = self._solvers.get(n)
-            if solver is None:
-                solver = self._solvers[n] = _Solver(self._new_solver(n, n_in))
-            if len(unloaded) == 0:  # the whole QP: its own buffers, no copy
-                sub = _Subproblem(key, variables, rows, unloaded, solver, self._H, self._g,
-                                  self._A, self._C, self._l, self._u)
-            else:
-                sub = _Subproblem(key, variables, rows, unloaded, solver, np.zeros((n, n)),
-                                  np.zeros(n), np.zeros((self.n_eq, n)),
-                                  np.zeros((n_in, n)), np.zeros(n_in), np.zeros(n_in))
-            self._subproblems[key] = sub
+            sub = self._subproblems[key] = self._make_subproblem(key)
         return sub
+
+    def _make_subproblem(self, key: bytes) -> _Subproblem:
+        """A new subproblem for pattern `key` (and its size's solver if there is none)."""
+        loaded = np.frombuffer(key, dtype=bool)
+        points = np.flatnonzero(loaded)
+        variables = np.concatenate([np.arange(self._f0),
+                                    (self._f0 + 3 * points[:, None]
+                                     + np.arange(3)).ravel()]).astype(np.int64)
+        rows = np.concatenate([(ROWS_PER_POINT * points[:, None]
+                                + np.arange(ROWS_PER_POINT)).ravel(),
+                               np.arange(self.n_friction, self.n_in)]).astype(np.int64)
+        n, n_in = len(variables), len(rows)
+        unloaded = np.flatnonzero(~loaded).astype(np.int64)
+        # One solver per size, shared by the patterns with as many points.
+        solver = self._solvers.get(n)
+        if solver is None:
+            spare = self._spare.get(n)
+            solver = self._solvers[n] = (spare.pop() if spare else
+                                         _Solver(self._new_solver(n, n_in), n_in))
+        if len(unloaded) == 0:  # the whole QP: its own buffers, no copy
+            return _Subproblem(key, variables, rows, unloaded, solver, self._H, self._g,
+                               self._A, self._C, self._l, self._u)
+        return _Subproblem(key, variables, rows, unloaded, solver, np.zeros((n, n)),
+                           np.zeros(n), np.zeros((self.n_eq, n)),
+                           np.zeros((n_in, n)), np.zeros(n_in), np.zeros(n_in))
 
     def _solve_subproblem(self, sub: _Subproblem) -> float:
         """Update (or init) and solve one subproblem; returns the time after the update.
@@ -385,6 +401,8 @@ class WholeBodyQP:
         if not solver.initialized:
             qp.init(sub.H, sub.g, sub.A, self._b, sub.C, sub.lower, sub.upper)
             solver.initialized = True
+            solver.genesis = _genesis((sub.H, sub.g, sub.A, self._b, sub.C, sub.lower,
+                                       sub.upper), {})
         else:
             qp.update(sub.H, sub.g, sub.A, self._b, sub.C, sub.lower, sub.upper)
         updated = time.perf_counter()
@@ -394,6 +412,7 @@ class WholeBodyQP:
             qp.settings.initial_guess = _WARM_START_PREVIOUS
         else:
             qp.solve()
+        solver.solves += 1
         return updated
 
     def active_constraints(self) -> dict[str, int]:
@@ -437,7 +456,7 @@ class WholeBodyQP:
 
     def _reset_loaded(self) -> None:
         self._subproblems.clear()
-        self._solvers = {self.n: _Solver(self._qp)}
+        self._solvers = {self.n: _Solver(self._qp, self.n_in)}
         self.expect_all_points_loaded()
         self._last = None
 
@@ -446,6 +465,67 @@ class WholeBodyQP:
         self._initialized = False
         self._qp = self._new_solver()
         self._reset_loaded()
+
+    # --- checkpoints (walking.checkpoint) ---
+    def checkpoint_state(self) -> QPWarmStart:
+        """What the next solves depend on (module docstring, "warm start"): each solver's
+        proxsuite Results and init data, the loaded-point prediction and hold counters,
+        the last solution, the subproblems kept and the last one solved.
+
+        A solver's Results are taken again only when it solved since the last time (the
+        loop solves one or two of them per tick; `results_state`); the init data are
+        shared, never copied again."""
+        last = self._last
+        return QPWarmStart(
+            self.contact_sides, self.n, self.n_in, solver_states(self._solvers),
+            self._initialized,
+            self._loaded.copy(), self._held_in.copy(), self._x.copy(),
+            tuple(self._subproblems), None if last is None else last.key,
+            last is not None and self._subproblems.get(last.key) is last,
+            self._joint_limits_on)
+
+    def restore_state(self, state: QPWarmStart) -> None:
+        """Back to `state` (from a QP of the same contact set and form).
+
+        A solver untouched since the checkpoint (same token, same solves) is kept as it
+        is; any other is re-initialized with its init data (so proxsuite recomputes the
+        same Ruiz scaling) and given the saved Results. The same proxsuite object is
+        reused where there is one: its buffers stay where they were, which is what makes
+        the AVX builds repeat themselves (walking.checkpoint)."""
+        if (state.contact_sides, state.n, state.n_in) != (self.contact_sides, self.n,
+                                                           self.n_in):
+            raise CheckpointError(
+                f"QP warm start of {state.contact_sides} with {state.n} unknowns and "
+                f"{state.n_in} rows does not fit this QP ({self.contact_sides}, {self.n}, "
+                f"{self.n_in}): another model or QP form")
+        solvers = restore_solvers(self._solvers, self._spare, state.solvers,
+                                  self._new_solver, self._make_fresh)
+        if self.n not in solvers:
+            raise CheckpointError(f"QP warm start without the whole QP's solver ({self.n})")
+        self._solvers = solvers
+        self._qp = solvers[self.n].qp
+        self._initialized = state.whole_initialized
+        self._loaded[:] = state.loaded
+        self._held_in[:] = state.held_in
+        self._x[:] = state.x
+        self._joint_limits_on = state.joint_limits_on
+        kept = {}
+        for key in state.subproblem_keys:
+            sub = self._subproblems.get(key)
+            if sub is None or sub.solver is not solvers.get(len(sub.variables)):
+                sub = self._make_subproblem(key)
+            kept[key] = sub
+        self._subproblems = kept
+        if state.last_key is None:
+            self._last = None
+        elif state.last_kept:
+            self._last = kept[state.last_key]
+        else:  # solved last, then dropped by a clear: a subproblem of its own
+            self._last = self._make_subproblem(state.last_key)
+
+    def _make_fresh(self, solver: _Solver) -> None:
+        """A used solver as a new one (walking.qp_solvers.make_fresh)."""
+        make_fresh(solver, self._fresh_results, self._new_solver)
 
     def _new_solver(self, n: int | None = None, n_in: int | None = None
                     ) -> proxsuite.proxqp.dense.QP:
@@ -463,14 +543,6 @@ class WholeBodyQP:
         s.initial_guess = _WARM_START_PREVIOUS
         s.verbose = False
         return qp
-
-
-class _Solver:
-    """A proxsuite solver shared by the subproblems of one size."""
-
-    def __init__(self, qp: proxsuite.proxqp.dense.QP) -> None:
-        self.qp = qp
-        self.initialized = False
 
 
 class _Subproblem:

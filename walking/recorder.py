@@ -129,6 +129,18 @@ class Recorder:
         out.n = kept
         return out
 
+    def truncate(self, n: int) -> None:
+        """Keep the first `n` rows only (a restored checkpoint drops the rows after it),
+        in new buffers: frozen() views of the old rows stay as they were (a branch while
+        an export reads them corrupts nothing)."""
+        kept = max(0, min(self.n, n))
+        rows, joints = self._rows, self._joints
+        self._rows = np.zeros_like(rows)
+        self._joints = np.zeros_like(joints)
+        self._rows[:kept] = rows[:kept]
+        self._joints[:kept] = joints[:kept]
+        self.n = kept
+
     def arrays(self) -> dict[str, np.ndarray]:
         rows = self._rows[: self.n]
         out = {name: rows[:, sl] if sl.stop - sl.start > 1 else rows[:, sl.start]
@@ -165,6 +177,21 @@ class _Ring:
 
     def __len__(self) -> int:
         return self._n if self._capacity is None else min(self._n, self._capacity)
+
+    @property
+    def appended(self) -> int:
+        """Samples appended in all (a ring keeps the last `capacity` of them)."""
+        return self._n
+
+    def rewind(self, appended: int) -> None:
+        """Back to when `appended` samples had been appended (a restored checkpoint). A
+        ring has lost the kept samples that later ones overwrote: they read NaN."""
+        n_now, n = self._n, max(0, min(self._n, appended))
+        cap = self._capacity
+        if cap is not None:
+            for i in range(max(0, n - cap), min(n, n_now - cap)):
+                self._data[i % cap] = np.nan
+        self._n = n
 
     def _oldest_first(self, data: np.ndarray) -> np.ndarray:
         """The kept samples of `data` (this ring's array or a column of it), a copy."""
@@ -247,6 +274,28 @@ class WalkStats:
         self.missed_touchdowns = 0
         # Peak |tau| of the QP's solutions, before any clipping [N m].
         self.peak_tau_nm = np.zeros(n_joints)
+
+    def checkpoint_state(self) -> dict:
+        """The counters and how long each series was (walking.checkpoint): a restore
+        rewinds the series (_Ring.rewind)."""
+        return {"qp_failures": self.qp_failures, "qp_cold_restarts": self.qp_cold_restarts,
+                "steps_completed": self.steps_completed,
+                "missed_touchdowns": self.missed_touchdowns,
+                "peak_tau_nm": self.peak_tau_nm.copy(),
+                "appended": {name: getattr(self, name).appended for name in _STATS_SERIES}}
+
+    def restore_state(self, state: dict) -> None:
+        self.qp_failures = state["qp_failures"]
+        self.qp_cold_restarts = state["qp_cold_restarts"]
+        self.steps_completed = state["steps_completed"]
+        self.missed_touchdowns = state["missed_touchdowns"]
+        self.peak_tau_nm[:] = state["peak_tau_nm"]
+        for name, n in state["appended"].items():
+            getattr(self, name).rewind(n)
+
+
+# WalkStats' per-tick series, rewound by a restore.
+_STATS_SERIES = ("qp_solve_us", "qp_update_us", "qp_iterations", "times_us")
 
 
 # ---------------------------------------------------------------------------- compiled

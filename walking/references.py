@@ -108,6 +108,7 @@ class TickReferences:
         self._swing_side: str | None = None
         self._feet_yaw = {s: 0.0 for s in SIDES}
         self._swing_yaw: CubicHermite | None = None
+        self._trajectories: tuple[Trajectory, Trajectory | None] | None = None
 
     @property
     def turning(self) -> bool:
@@ -120,6 +121,7 @@ class TickReferences:
         """Sample a phase's plans once (the CoM's, and the swing foot's and its heading in
         a single support) and anchor the feet where they are (`feet_world_m`) at their
         landed headings (`feet_yaw_rad`)."""
+        self._trajectories = (com, swing)
         self._com_samples = samples_of(com, self._dt)
         self._swing_side = swing_side
         self._feet_yaw = dict(feet_yaw_rad)
@@ -135,6 +137,32 @@ class TickReferences:
         else:
             self._swing_row = -1
         self.fill_rotations(0.0)
+
+    def checkpoint_state(self) -> dict:
+        """The rows and the phase's trajectories (walking.checkpoint); not their per-tick
+        samples (up to 160 KB a phase), made again from them at a restore."""
+        return {"rows": self.rows.copy(), "rotations": self.rotations.copy(),
+                "angular": self.angular.copy(), "trajectories": self._trajectories,
+                "swing_side": self._swing_side, "feet_yaw": dict(self._feet_yaw),
+                "swing_yaw": self._swing_yaw}
+
+    def restore_state(self, state: dict) -> None:
+        self.rows[:] = state["rows"]
+        self.rotations[:] = state["rotations"]
+        self.angular[:] = state["angular"]
+        self._trajectories = state["trajectories"]
+        self._swing_side = state["swing_side"]
+        self._feet_yaw = dict(state["feet_yaw"])
+        self._swing_yaw = state["swing_yaw"]
+        self._swing_row = -1
+        if self._trajectories is None:
+            return
+        com, swing = self._trajectories
+        self._com_samples = samples_of(com, self._dt)  # as start_phase made them
+        if swing is not None and self._swing_side is not None:
+            self._swing_samples = samples_of(swing, self._dt)
+            self._swing_duration_s = float(swing.duration_s)
+            self._swing_row = FOOT_ROW[self._swing_side]
 
     def fill(self, t_s: float) -> np.ndarray:
         """The rows at phase time `t_s` (walking_references), refilled in place."""

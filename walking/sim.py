@@ -40,6 +40,7 @@ import numpy as np
 
 from walking import model as M
 from walking import urdf
+from walking.checkpoint import PhysicsState
 from walking.errors import ModelError
 from walking.jit import compiled
 from walking.params import GRAVITY_M_S2, TIME_STEP_S
@@ -131,6 +132,11 @@ class DartSim:
         self._forces = np.zeros(skel.getNumDofs())  # generalized forces: base (none), joints
         self._pending_force: np.ndarray | None = None
         self._push_steps_left = 0
+        self._key = (ground_friction, joint_damping)
+        # The last step's contacts as (points, forces, normals) when a restore set them:
+        # DART's own last collision result cannot be written from Python (dartpy returns
+        # a copy), so the measurements read these until the next step.
+        self._restored_contacts: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # --- construction ---
     def _setup_collision(self, friction: float) -> None:
@@ -195,8 +201,69 @@ class DartSim:
         self.world.setTime(0.0)
         # Forget the previous run's contacts (they would be read back before the next step).
         self.world.getConstraintSolver().clearLastCollisionResult()
+        self._restored_contacts = None
         self._pending_force = None
         self._push_steps_left = 0
+
+    # --- checkpoints (walking.checkpoint) ---
+    def checkpoint_state(self) -> PhysicsState:
+        """Everything the next steps depend on: DART's generalized state, its time, the
+        last step's contacts and the push in flight (copies).
+
+        Also starts a new collision broadphase (`reset_broadphase`), as
+        `restore_state` does: the future after a checkpoint then starts from the same
+        broadphase as the future after restoring it. So taking a checkpoint changes the
+        walk by rounding (measured: a walk checkpointed every 0.1 s differs from one not
+        checkpointed by up to 1e-9 N and 3e-14 rad; RESEARCH.md)."""
+        self.reset_broadphase()
+        points, forces, normals = self._last_contacts()
+        skel = self.skel
+        return PhysicsState(
+            np.array(skel.getPositions()), np.array(skel.getVelocities()),
+            np.array(skel.getAccelerations()), self.world.getTime(), points, forces,
+            normals, None if self._pending_force is None else self._pending_force.copy(),
+            self._push_steps_left, self._key)
+
+    def restore_state(self, state: PhysicsState) -> None:
+        """Back to `state` (taken from a DartSim built with the same key)."""
+        skel = self.skel
+        skel.setPositions(state.positions)
+        skel.setVelocities(state.velocities)
+        skel.setAccelerations(state.accelerations)
+        skel.resetGeneralizedForces()
+        skel.clearExternalForces()
+        self._pelvis.clearExternalForces()
+        self.world.setTime(state.time_s)
+        self.world.getConstraintSolver().clearLastCollisionResult()
+        self.reset_broadphase()
+        self._restored_contacts = (state.contact_points, state.contact_forces,
+                                   state.contact_normals)
+        self._pending_force = (None if state.push_force_n is None
+                               else state.push_force_n.copy())
+        self._push_steps_left = state.push_steps_left
+
+    def reset_broadphase(self) -> None:
+        """A new collision detector and group (the same settings, no history).
+
+        FCL's broadphase (a dynamic AABB tree) is state DART keeps from step to step and
+        dartpy cannot read or write: its structure, which depends on how the feet moved
+        since it was built, decides the order in which the two feet's contacts reach
+        the LCP, and that order changes the contact impulses by rounding (measured: a
+        restore into a world that had walked 3000 steps on diverged by 1e-14 at the
+        next touchdown, 4e-10 N two seconds later). A fresh one (about 25 us) has no
+        history."""
+        solver = self.world.getConstraintSolver()
+        solver.setCollisionDetector(solver.getCollisionDetector().cloneWithoutCollisionObjects())
+
+    def _last_contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The last step's contacts: points, forces (on collision object 1), normals,
+        each (k, 3)."""
+        if self._restored_contacts is not None:
+            return self._restored_contacts
+        contacts = self.world.getLastCollisionResult().getContacts()
+        return (np.array([c.point for c in contacts]).reshape(-1, 3),
+                np.array([c.force for c in contacts]).reshape(-1, 3),
+                np.array([c.normal for c in contacts]).reshape(-1, 3))
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in Pinocchio's conventions, read from DART."""
@@ -217,6 +284,7 @@ class DartSim:
         if pushing:
             self._pelvis.addExtForce(self._pending_force, self._pelvis_offset_m, False, True)
         self.world.step()
+        self._restored_contacts = None
         if pushing:
             self._pelvis.clearExternalForces()
             self._push_steps_left -= 1
@@ -233,9 +301,8 @@ class DartSim:
         """
         if foot_centres_world_m is None:
             foot_centres_world_m = {s: self.foot_centre_world_m(s) for s in M.SIDES}
-        contacts = self.world.getLastCollisionResult().getContacts()
-        points = np.array([c.point for c in contacts]).reshape(-1, 3)
-        forces = np.array([c.force for c in contacts]).reshape(-1, 3)
+        points, forces, _ = self._last_contacts()
+        forces = forces.copy()
         forces[forces[:, 2] < 0] *= -1.0
         d_left = np.sum((points[:, :2] - foot_centres_world_m["left"][:2]) ** 2, axis=1)
         d_right = np.sum((points[:, :2] - foot_centres_world_m["right"][:2]) ** 2, axis=1)
@@ -254,6 +321,16 @@ class DartSim:
         # Python floats throughout (numpy scalars' arithmetic costs several times more).
         lx, ly, rx, ry = float(left_x_m), float(left_y_m), float(right_x_m), float(right_y_m)
         left = right = 0.0
+        if self._restored_contacts is not None:  # the first tick after a restore
+            points, forces, _ = self._restored_contacts
+            contacts = list(zip(points.tolist(), forces.tolist(), strict=True))
+            for (px, py, _), force in contacts:
+                fz = abs(force[2])
+                if (px - lx) ** 2 + (py - ly) ** 2 <= (px - rx) ** 2 + (py - ry) ** 2:
+                    left += fz
+                else:
+                    right += fz
+            return left, right
         for c in self.world.getLastCollisionResult().getContacts():
             px, py, _ = c.point.tolist()
             fz = abs(c.force.tolist()[2])

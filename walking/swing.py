@@ -26,7 +26,9 @@ stance ankle must react at once.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -50,6 +52,16 @@ class SwingPlanner:
     """The interface: the swing foot's trajectory for each single support."""
 
     name = "swing"
+
+    def checkpoint_state(self) -> Any:
+        """The planner's own state, for a checkpoint (walking.checkpoint): by default a
+        deep copy of its attributes (the method's rules have none that change)."""
+        return copy.deepcopy(vars(self))
+
+    def restore_state(self, state: Any) -> None:
+        """Back to a `checkpoint_state` (the state may be restored again: copy it)."""
+        vars(self).clear()
+        vars(self).update(copy.deepcopy(state))
 
     def plan(self, ctx: SwingContext) -> Trajectory:
         raise NotImplementedError(f"{type(self).__name__}.plan(ctx) must return a "

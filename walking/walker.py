@@ -13,11 +13,21 @@ from __future__ import annotations
 
 import copy
 import time
+import uuid
 from collections.abc import Callable
 
 import numpy as np
 
 from walking import model as M
+from walking._proxsuite import build as proxsuite_build
+from walking.checkpoint import (
+    CHECKPOINT_VERSION,
+    Checkpoint,
+    Checkpointable,
+    CheckpointError,
+    restore_parts,
+    take_parts,
+)
 from walking.com_planners import CoMPlanner, make_planner
 from walking.contacts import pyramid_mu
 from walking.errors import ParameterError, QPError, TaskError
@@ -54,6 +64,7 @@ _SOLVED_CODE = STATUS_CODE["SOLVED"]
 _HELD_CODE = STATUS_CODE["HELD"]
 LIVE_FIELDS = live_fields()
 STEP_FIELDS = step_fields()
+_PROXSUITE_BUILD = proxsuite_build()  # the build that computes the walk (walking._proxsuite)
 
 
 class Walker:
@@ -105,6 +116,10 @@ class Walker:
         self.falls = FallDetector(self.robot.pelvis_frame_id,
                                    [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES])
         self.qp_now = self.controllers[("left", "right")]  # the phase's controller
+        qp = self.qp_now
+        # What a checkpoint restored here must come from: the robot and the QP's form.
+        self._model_key = (M.urdf_path().name, self.robot.nq, self.robot.nv,
+                           qp.eliminate_torques, qp.drop_unloaded_points, qp.n, qp.n_in)
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -136,6 +151,10 @@ class Walker:
         self.falls.reset()
         self.stats = WalkStats(self.robot.na, self._history_ticks)
         self.log = Recorder(self.robot.na)
+        # Checkpoints (walking.checkpoint): which walk this is, and its ticks so far (each
+        # a physics step and, when logging, a log row: the log holds the last len(log)).
+        self.walk_id = uuid.uuid4().hex
+        self.ticks = 0
         self.last_solution: QPSolution | None = None
         self.tasks_now: TaskStack | None = None  # the tasks of the last tick's QP
         self.extra_rows = tuple(0 for _ in self.extra_tasks)  # rows of each extra task
@@ -419,6 +438,7 @@ class Walker:
         t4 = clock()
         sim.step(tau)
         t5 = clock()
+        self.ticks += 1
         self.phase_time += TIME_STEP_S
         if self.verdict.finish_time_s is None and self.standing_at_end:
             self.verdict.finish_time_s = sim.time_s
@@ -470,6 +490,70 @@ class Walker:
             time_s=self.time_s, outcome=self.outcome, outcome_reason=self.outcome_reason,
             outcome_time_s=self.outcome_time_s, fell=self.fell, fall_time_s=self.fall_time_s,
             fall_reason=self.fall_reason, fault=self.fault, final=self.snapshot())
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_parts(self) -> dict[str, Checkpointable]:
+        """The walk's stateful parts, by name, each offering its own state to a checkpoint
+        (walking.checkpoint). A part added to the walker joins checkpoints here."""
+        parts: dict[str, Checkpointable] = {
+            "sim": self.sim, "plan": self.plan, "references": self.references,
+            "com_planner": self.planner, "swing_planner": self.swing_planner,
+            "falls": self.falls, "verdict": self.verdict, "stats": self.stats}
+        parts.update({"qp:" + "+".join(sides): qp for sides, qp in self.controllers.items()})
+        return parts
+
+    def checkpoint(self) -> Checkpoint:
+        """Everything the walk's future depends on, now, as plain picklable data
+        (walking.checkpoint). Take it between ticks."""
+        loop = {"params": self.params, "pending_params": self._pending_params,
+                "q0": self.q0.copy(), "phase_time": self.phase_time,
+                "phase_plan": self.phase_plan, "last_phase_s": self._last_phase_s,
+                "phase_code": self._phase_code, "qp_sides": self.qp_now.contact_sides,
+                "last_solution": copy.deepcopy(self.last_solution), "qp_tick": self.qp_tick,
+                "hold_ticks": self._hold_ticks, "extra_rows": self.extra_rows,
+                "kin": (self.kin.q.copy(), self.kin.v.copy())}
+        return Checkpoint(CHECKPOINT_VERSION, self._model_key, _PROXSUITE_BUILD,
+                          self.walk_id, self.ticks, self.sim.time_s, loop,
+                          take_parts(self.checkpoint_parts()))
+
+    def restore(self, checkpoint: Checkpoint) -> None:
+        """Back exactly to `checkpoint` (from this walker or another of the same model and
+        QP form, in any process): walking on with nothing changed repeats the future that
+        followed it. The log's rows after it are dropped; a log that does not reach back
+        to it (another walk, another walker, rows trimmed) starts afresh from it."""
+        ck = checkpoint
+        if not isinstance(ck, Checkpoint) or ck.version != CHECKPOINT_VERSION:
+            raise CheckpointError(f"not a version-{CHECKPOINT_VERSION} checkpoint: {ck!r:.80}")
+        if ck.model != self._model_key:
+            raise CheckpointError(f"checkpoint of model {ck.model}, this walker is "
+                                  f"{self._model_key}")
+        s = ck.loop
+        if ck.parts["sim"].sim_key != self._sim_key:
+            self._sim_key = ck.parts["sim"].sim_key
+            self.sim = DartSim(*self._sim_key)
+        p = self.params = s["params"]
+        self._pending_params = s["pending_params"]
+        if self._own_planner is None and self.planner.name != p.com_planner:
+            self.planner = make_planner(p.com_planner)
+        if self._own_swing_planner is None and self.swing_planner.name != p.swing_rule:
+            self.swing_planner = make_swing_planner(p.swing_rule)
+        restore_parts(self.checkpoint_parts(), ck.parts)
+        self.q0 = s["q0"].copy()
+        self.phase_time, self.phase_plan = s["phase_time"], s["phase_plan"]
+        self._last_phase_s, self._phase_code = s["last_phase_s"], s["phase_code"]
+        self.qp_now = self.controllers[s["qp_sides"]]
+        self.last_solution = copy.deepcopy(s["last_solution"])
+        self.qp_tick, self._hold_ticks = s["qp_tick"], s["hold_ticks"]
+        self.extra_rows = s["extra_rows"]
+        self.tasks_now = None  # the last tick's tasks (qp_view's residuals): not kept
+        self._mu_key = None  # recomputed from the parameters at the next tick
+        self.kin.update(s["kin"][0].copy(), s["kin"][1].copy())
+        first = self.ticks - len(self.log)  # the tick of the log's first row
+        if self._log_enabled and self.walk_id == ck.walk_id and first <= ck.ticks <= self.ticks:
+            self.log.truncate(ck.ticks - first)
+        else:
+            self.log = Recorder(self.robot.na)
+        self.walk_id, self.ticks = ck.walk_id, ck.ticks
 
     def push(self, impulse_world_ns: np.ndarray, duration_s: float = PUSH_DURATION_S) -> None:
         """A push on the pelvis: `impulse_world_ns` [N s] spread over `duration_s` (a shove;
