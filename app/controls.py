@@ -29,6 +29,7 @@ from app.panels.explain import ExplainPanel
 from app.panels.plan import PlanPanel
 from app.panels.plots import PlotsPanel
 from app.panels.qp import QPPanel
+from app.panels.rewind import RewindPanel
 from app.param_widgets import (
     APPLY_NOTE,
     GROUP_TITLES,
@@ -201,7 +202,7 @@ class Controls:
                 elif label == "Explain":
                     ExplainPanel(gui)
                     gui.add_markdown(APPLY_NOTE)
-        self.panels = (self.qp_panel, self.plots_panel, self.plan_panel)
+        self.panels = (self.qp_panel, self.plots_panel, self.plan_panel, self.rewind_panel)
 
     def _build_walk_tab(self) -> None:
         gui = self._gui
@@ -255,6 +256,8 @@ class Controls:
                                   self._on_push_direction, lambda: self.values.push_direction)
             push = gui.add_button("Push", icon=viser.Icon.HAND_STOP)
             push.on_click(self._guard("push", lambda _e: self._on_push()))
+        with gui.add_folder("Rewind and branch", expand_by_default=True):
+            self.rewind_panel = RewindPanel(gui, self._runner.submit, self._guard)
         with gui.add_folder("Display", expand_by_default=False):
             follow = gui.add_checkbox("camera follows the robot", values.camera_follow,
                                       hint="move every camera with the robot (your orbit "

@@ -107,8 +107,30 @@ class Export:
     request: int
 
 
+@dataclass(frozen=True)
+class ShowMoment:
+    """Pause and show the walk as it was at sim time `t_s` (drawn from the log; clamped
+    into the rewind window, `Timeline`)."""
+
+    t_s: float
+
+
+@dataclass(frozen=True)
+class Branch:
+    """Restore the checkpoint at or before `t_s` and walk on from there with the store's
+    parameters; the future that followed is kept as the abandoned one (drawn faded)."""
+
+    t_s: float
+
+
+@dataclass(frozen=True)
+class ForgetBranch:
+    """Stop drawing the abandoned future."""
+
+
 Command = (SetParam | LoadPreset | Walk | WalkBack | Pause | Reset | SingleStep | SetSpeed
-           | Push | PauseAtPhaseChange | NextPhase | Export)
+           | Push | PauseAtPhaseChange | NextPhase | Export | ShowMoment | Branch
+           | ForgetBranch)
 
 
 # --------------------------------------------------------------------------- state
@@ -128,6 +150,34 @@ class PlanLesson:
 
 
 @dataclass(frozen=True)
+class Timeline:
+    """The rewind window and the branches (app.rewind): what the Walk tab's timeline and
+    status show."""
+
+    start_s: float  # the oldest moment one can rewind to (the oldest checkpoint kept)
+    end_s: float  # the walk's sim time now
+    checkpoints: int  # kept, one every app.rewind.CHECKPOINT_EVERY_S
+    checkpoint_bytes: int  # their memory (shared arrays counted once)
+    branch: int  # 0: the first walk since the last Reset; n: the n-th branch
+    branched_at_s: float | None  # where the live branch left the abandoned future
+    viewing_s: float | None  # the moment shown (paused), None: the live walk
+    abandoned: bool  # an abandoned future is kept (drawn faded)
+
+
+@dataclass(frozen=True)
+class AbandonedFuture:
+    """The future a branch left, from its log, for drawing faded beside the live one:
+    sim time and the CoM's and the feet's paths, subsampled (app.rewind)."""
+
+    branch: int  # the branch that abandoned it
+    from_s: float
+    t_s: np.ndarray  # (n,)
+    com: np.ndarray  # (n, 3)
+    feet: dict[str, np.ndarray]  # side -> (n, 3)
+    outcome: str  # how it ended ("fell", ...) or "" if it was still going
+
+
+@dataclass(frozen=True)
 class RunnerState:
     """What the sim process publishes; never mutated after publication."""
 
@@ -142,3 +192,5 @@ class RunnerState:
     plan: PlanLesson | None = None  # of the store's gait; None until first computed
     plan_current: bool = False  # plan is of the gait now in the store
     pause_at_phase_change: bool = False  # armed: the walk pauses at the next phase change
+    timeline: Timeline | None = None  # the rewind window and the branches
+    moment: Snapshot | None = None  # the moment shown instead of the live walk (paused)

@@ -66,6 +66,7 @@ class RenderLoop:
         self._last_notice_id = 0
         self._last_snapshot: object = None  # the snapshot drawn last
         self._robot_opacity_shown = 1.0  # what the scene shows
+        self._abandoned_drawn: object = None  # the abandoned future drawn (app.rewind)
         self.scene: SceneRenderer | None = None
         self.frames_drawn = 0
         self.draw_times_s: list[float] = []  # wall time of each scene draw (the latest)
@@ -116,16 +117,22 @@ class RenderLoop:
             self._robot_opacity_shown = opacity
         if state is None:
             return
-        if state.snapshot is not self._last_snapshot:
+        abandoned = self._runner.abandoned
+        if abandoned is not self._abandoned_drawn:
+            scene.draw_abandoned(None if abandoned is None else
+                                 {"com": abandoned.com, **abandoned.feet})
+            self._abandoned_drawn = abandoned
+        shown = state.moment or state.snapshot  # a moment rewound to, or the live walk
+        if shown is not self._last_snapshot:
             start = time.perf_counter()
-            scene.draw(state.snapshot)
+            scene.draw(shown)
             self.draw_times_s.append(time.perf_counter() - start)
             del self.draw_times_s[:-DRAW_TIMES_KEPT]
             self.frames_drawn += 1
-            self._last_snapshot = state.snapshot
+            self._last_snapshot = shown
             if follow:
                 scene.follow(list(self._server.get_clients().values()),
-                             np.asarray(state.snapshot.q[:3], float), values.camera_targets)
+                             np.asarray(shown.q[:3], float), values.camera_targets)
         for panel in self._controls.panels:
             panel.update(state)
 
@@ -178,9 +185,28 @@ def status_text(state: RunnerState) -> str:
     else:
         mode = "**paused**" + (" at the initial state" if snap.t == 0.0 else "")
     done = min(snap.next_footstep_index, len(snap.footsteps))
+    timeline = timeline_text(state)
     contact = ", ".join(snap.feet_in_contact) or "none"
     missed = f" ({snap.missed_touchdowns} swings timed out in the air)" \
         if snap.missed_touchdowns else ""
     return (f"**Phase:** {phase}  \n**Sim time:** {snap.t:.3f} s  \n{mode}  \n"
             f"**Footsteps done:** {done} of {len(snap.footsteps)}, {snap.steps_landed} landed"
-            f"{missed}; **feet in contact:** {contact}")
+            f"{missed}; **feet in contact:** {contact}{timeline}")
+
+
+def timeline_text(state: RunnerState) -> str:
+    """Which branch is live, the moment shown, the rewind window (app.rewind)."""
+    tl = state.timeline
+    if tl is None:
+        return ""
+    if tl.branch == 0:
+        branch = "the first walk since Reset"
+    else:
+        branch = f"branch {tl.branch}, from t = {tl.branched_at_s:.2f} s" + (
+            " (the first future drawn faded)" if tl.abandoned else "")
+    viewing = ("" if state.moment is None or tl.viewing_s is None else
+               f"  \n**Rewound to t = {tl.viewing_s:.3f} s** (paused; Walk goes on from "
+               f"t = {tl.end_s:.3f} s, Branch from here restarts from this moment)")
+    return (f"  \n**Live:** {branch}{viewing}  \n**Rewind window:** {tl.start_s:.1f} to "
+            f"{tl.end_s:.1f} s, {tl.checkpoints} checkpoints, "
+            f"{tl.checkpoint_bytes / 1e6:.1f} MB")

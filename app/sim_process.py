@@ -33,8 +33,10 @@ from app.export import APP_LOG_KEEP_TICKS, APP_LOG_MAX_TICKS, RunExport, build_r
 from app.pacing import CHUNK_WALL_S, IDLE_POLL_S, Pacer
 from app.plan_lesson import PlanWorker
 from app.protocol import (
+    Branch,
     Command,
     Export,
+    ForgetBranch,
     LoadPreset,
     NextPhase,
     Pause,
@@ -44,11 +46,13 @@ from app.protocol import (
     RunnerState,
     SetParam,
     SetSpeed,
+    ShowMoment,
     SingleStep,
     Speed,
     Walk,
     WalkBack,
 )
+from app.rewind import Rewind
 from walking.errors import ParameterError, WalkingError
 from walking.params import WalkParams, clamp_value
 
@@ -129,6 +133,9 @@ class _SimLoop:
         self._pause_at_phase_change = False
         self._export_conn = export_conn  # replies to Export (export threads only)
         self._export_lock = threading.Lock()  # one export thread sends at a time
+        self._exports_running = 0  # export threads reading the log (a branch waits)
+        self._count_lock = threading.Lock()  # guards _exports_running
+        self._rewind = Rewind(self.notices.post)
 
     def _send(self, message: tuple[str, Any]) -> None:
         try:
@@ -202,17 +209,22 @@ class _SimLoop:
                 self.notices.post("info", f"preset {name!r} loaded")
                 return changed
             case Walk():
+                self._rewind.live()
                 self._start_walk(direction=1.0)
             case WalkBack():
+                self._rewind.live()
                 self._start_walk(direction=-1.0)
             case Pause():
                 self._running = False
             case Reset():
                 w.reset(self._store)
                 self._running = False
+                self._rewind.reset()
+                self._send(("abandoned", None))
                 self.notices.post("info", "reset to the initial standing state")
             case SingleStep():
                 self._running = False
+                self._rewind.live()
                 if w.fell or w.fault:
                     self.notices.post("warning", "the walk is over: press Reset first")
                 else:
@@ -223,12 +235,21 @@ class _SimLoop:
             case PauseAtPhaseChange():
                 self._pause_at_phase_change = True
             case NextPhase():
+                self._rewind.live()
                 self._pause_at_phase_change = True
                 self._start_walk(direction=1.0)
             case Export(request=request):
                 self._start_export(request)
             case Push(impulse_world_ns=impulse):
                 self._push(impulse)
+            case ShowMoment(t_s=t_s):
+                self._running = False
+                self._rewind.show(w, float(t_s))
+            case Branch(t_s=t_s):
+                self._branch(float(t_s))
+            case ForgetBranch():
+                self._rewind.forget()
+                self._send(("abandoned", None))
             case _:
                 self.notices.post("warning", f"unknown command {command!r} ignored")
         return False
@@ -243,10 +264,20 @@ class _SimLoop:
         self.notices.post("info", f"push of {np.linalg.norm(impulse_array):.2f} N s on the "
                           "pelvis" + ("" if self._running else " (applies at the next tick)"))
 
+    def _branch(self, t_s: float) -> None:
+        with self._count_lock:
+            exporting = self._exports_running > 0
+        if self._rewind.branch(self._walker, t_s, self._store, exporting):
+            self._send(("abandoned", self._rewind.abandoned))
+            self._running = True
+            self._reanchor()
+
     def _start_export(self, request: int) -> None:
         """Take what the run's files need now (between ticks; a few ms, the log is not
         copied) and build them in a thread: the walk goes on meanwhile."""
         record = self._walker.record()
+        with self._count_lock:
+            self._exports_running += 1
 
         def work() -> None:
             try:
@@ -254,6 +285,8 @@ class _SimLoop:
             except Exception as err:  # noqa: BLE001 -- told to the app, which says so
                 traceback.print_exc()
                 reply = repr(err)
+            with self._count_lock:
+                self._exports_running -= 1  # the log is no longer read
             try:
                 with self._export_lock:
                     self._export_conn.send((request, reply))
@@ -307,6 +340,7 @@ class _SimLoop:
     def _tick(self) -> None:
         w = self._walker
         phase_index = w.phase_index
+        self._rewind.before_tick(w)
         w.tick()
         if len(w.log) >= APP_LOG_MAX_TICKS:  # the log's buffer is full: drop its oldest
             w.log = w.log.tail(APP_LOG_KEEP_TICKS, APP_LOG_MAX_TICKS)
@@ -364,4 +398,5 @@ class _SimLoop:
             real_time_factor=self._pacer.real_time_factor() if self._running else 0.0,
             ticks=self._ticks, fault=snapshot.fault, plan=self._plan.lesson,
             plan_current=self._plan.is_current(self._store),
-            pause_at_phase_change=self._pause_at_phase_change)))
+            pause_at_phase_change=self._pause_at_phase_change,
+            timeline=self._rewind.timeline(self._walker), moment=self._rewind.moment)))

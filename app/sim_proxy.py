@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.export import RunExport
 from app.notices import NoticeBoard
-from app.protocol import Command, Export, RunnerState
+from app.protocol import AbandonedFuture, Command, Export, RunnerState
 from app.sim_process import build_app_walker, run_sim_process
 from walking.params import WalkParams
 
@@ -91,6 +91,8 @@ class SimRunner:
         self._next_seq = 1
         self._ready = threading.Event()
         self._state: RunnerState | None = None
+        # The future the live branch abandoned (app.rewind), None when there is none.
+        self.abandoned: AbandonedFuture | None = None
         self._startup_error: str | None = None
         # Export requests waiting for the sim process: number -> (done, [its reply]).
         self._exports: dict[int, tuple[threading.Event, list[Any]]] = {}
@@ -186,6 +188,8 @@ class SimRunner:
                 self._ready.set()
             elif kind == "notice":
                 self.notices.post(*payload)
+            elif kind == "abandoned":
+                self.abandoned = payload
             elif kind == "startup_error":
                 self._startup_error = payload
                 self._ready.set()

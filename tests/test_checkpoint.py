@@ -240,8 +240,13 @@ def test_recorder_truncate_and_series_rewind():
         log.append_row(float(i), 0, *[np.zeros(3)] * 6, 0.0, 0.0, 0.0, 0, 0,
                        np.zeros(9), np.zeros(8), np.zeros(2), np.tile(np.eye(4), (2, 1, 1)),
                        np.tile(np.eye(3), (2, 1, 1)))
+    frozen = log.frozen()  # an export reading the log while a branch cuts it
     log.truncate(3)
     assert len(log) == 3 and np.array_equal(log.arrays()["t"], [0.0, 1.0, 2.0])
+    log.append_row(9.0, 0, *[np.zeros(3)] * 6, 0.0, 0.0, 0.0, 0, 0, np.zeros(9),
+                   np.zeros(8), np.zeros(2), np.tile(np.eye(4), (2, 1, 1)),
+                   np.tile(np.eye(3), (2, 1, 1)))
+    assert np.array_equal(frozen.arrays()["t"], [0.0, 1.0, 2.0, 3.0, 4.0])
     ring = Series(4)
     for i in range(10):
         ring.append(float(i))

@@ -41,6 +41,9 @@ ZMP_PLAN_RGB = (235, 90, 0)  # the ZMP the CoM plan asks for (dark orange)
 # inverted pendulum's CoM (the "ghost").
 ZMP_REFERENCE_RGB = ZMP_PLAN_RGB
 GHOST_RGB = (120, 150, 255)
+# The future a branch abandoned (app.rewind): its CoM and feet paths, muted.
+ABANDONED_RGB = {"com": (140, 140, 140), "left": (150, 180, 235), "right": (235, 165, 155)}
+ABANDONED_LINE_M = 0.004
 AT_TORQUE_LIMIT_RGB = (230, 20, 20)  # a link whose joint is at its torque limit
 AT_POSITION_LIMIT_RGB = (255, 150, 0)  # a link whose joint is at its position limit
 # Friction cones coloured by the slip ratio |f_t| / (mu f_n): these colours at 0, 0.5
@@ -231,6 +234,7 @@ class SceneRenderer:
             for mesh in meshes.meshes
         ]
         self._sent_poses: MeshPoses | None = None
+        self._abandoned: dict[str, viser.LineSegmentsHandle] = {}
         self._footprints: viser.BatchedMeshHandle | None = None
         self._footprint_outlines: viser.LineSegmentsHandle | None = None
         self._footprint_key: _FootprintKey | None = None
@@ -292,6 +296,26 @@ class SceneRenderer:
         self._mesh_colors = [mesh.color_rgb for mesh in meshes.meshes]
         self._highlighted_meshes: set[int] = set()
         self.drawn_t = -1.0  # sim time of the snapshot drawn last
+
+    def draw_abandoned(self, paths: dict[str, np.ndarray] | None) -> None:
+        """The abandoned future's paths ("com", "left", "right": (n, 3) each), in muted
+        colours; None hides them."""
+        scene = self._server.scene
+        with self._server.atomic():
+            for name, rgb in ABANDONED_RGB.items():
+                points = None if paths is None else np.asarray(paths.get(name, ()), float)
+                handle = self._abandoned.get(name)
+                if points is None or len(points) < 2:
+                    if handle is not None:
+                        handle.visible = False
+                    continue
+                segments = polyline_segments(points)
+                if handle is None:
+                    self._abandoned[name] = scene.add_line_segments(
+                        f"/abandoned/{name}", segments, rgb, thickness=ABANDONED_LINE_M)
+                else:
+                    handle.points = segments
+                    handle.visible = True
 
     def set_robot_opacity(self, opacity: float) -> None:
         """1 opaque; lower values show the CoM and forces through the robot."""

@@ -271,6 +271,11 @@ class DartSim:
                                                self.skel.getVelocities())
 
     # --- stepping ---
+    @property
+    def push_in_flight(self) -> bool:
+        """A push is still being applied (steps of it remain)."""
+        return self._push_steps_left > 0
+
     def push(self, force_world_n: np.ndarray, duration_s: float = TIME_STEP_S) -> None:
         """Apply `force_world_n` at the pelvis origin for the next `duration_s` (an impulse
         of force x duration)."""

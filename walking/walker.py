@@ -562,3 +562,7 @@ class Walker:
             raise ParameterError(f"push impulse {impulse_world_ns!r} over {duration_s!r} s: "
                                  "need finite values and a duration in [0.001, 1] s")
         self.sim.push(np.asarray(impulse_world_ns, float) / duration_s, duration_s)
+
+    @property
+    def push_in_flight(self) -> bool:
+        return self.sim.push_in_flight

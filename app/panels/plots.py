@@ -18,7 +18,7 @@ import numpy as np
 import viser
 
 from app.panels.stability_map import StabilityMapPanel
-from app.protocol import RunnerState
+from app.protocol import RunnerState, Timeline
 from walking.snapshot import Snapshot
 
 PLOT_WINDOW_S = 5.0  # sim seconds shown
@@ -27,8 +27,14 @@ PLOT_WINDOW_S = 5.0  # sim seconds shown
 # factor dropped 11.5% with one browser and 30 browsers got 16.5 scene frames per second
 # instead of 28 (benchmarks/app_bench.py).
 PLOT_RATE_HZ = 5.0
-# Samples kept per chart: the window at the renderer's 30 frames per second.
+# Samples sent per chart: the window at the renderer's 30 frames per second.
 PLOT_MAX_SAMPLES = 150
+# Samples kept per chart: the rewind window (app.rewind.REWIND_WINDOW_S, 50 s) at 30 per
+# second, so a moment rewound to shows its chart window, and a branch's abandoned future
+# its faded line.
+PLOT_HISTORY_S = 55.0
+PLOT_HISTORY_SAMPLES = 1800
+ABANDONED_ALPHA = "66"  # the abandoned future's lines: the live colour at 40% opacity
 CHART_HEIGHT_PX = 150
 DESIRED_DASH = (6, 4)  # desired (planned) series are dashed
 # colours (CSS)
@@ -128,42 +134,107 @@ def _held(values: np.ndarray) -> np.ndarray:
 
 
 class RollingChart:
-    """One uPlot chart fed with snapshots: the last PLOT_WINDOW_S of sim time."""
+    """One uPlot chart fed with snapshots: the PLOT_WINDOW_S of sim time up to the walk's
+    last sample, or up to the moment rewound to (`end_s`). After a branch, the samples of
+    the future it abandoned are drawn as faded lines beside the live ones (the solid
+    lines' colours, ABANDONED_ALPHA), sampled at the live samples' times."""
 
     def __init__(self, gui: viser.GuiApi, title: str, lines: tuple[Line, ...]) -> None:
         self.title = title
         self.lines = lines
-        self._t: collections.deque[float] = collections.deque(maxlen=PLOT_MAX_SAMPLES)
+        self._t: collections.deque[float] = collections.deque(maxlen=PLOT_HISTORY_SAMPLES)
         self._values: collections.deque[tuple[float, ...]] = collections.deque(
-            maxlen=PLOT_MAX_SAMPLES)
-        series = [{"label": "t [s]"}] + [
+            maxlen=PLOT_HISTORY_SAMPLES)
+        self.end_s: float | None = None  # the window's end: None, the last sample
+        # The abandoned future's samples: times (n,) and values (n, lines).
+        self.abandoned: tuple[np.ndarray, np.ndarray] | None = None
+        self._faded = [i for i, line in enumerate(lines) if not line.dashed]
+        self._faded_shown = False
+        self._series = ({"label": "t [s]"},) + tuple(
             {"label": line.label, "stroke": line.color, "width": 1.5,
-             **({"dash": list(DESIRED_DASH)} if line.dashed else {})} for line in lines]
+             **({"dash": list(DESIRED_DASH)} if line.dashed else {})} for line in lines)
         self.handle = gui.add_uplot(
-            self._data(), tuple(series), title=title, height=CHART_HEIGHT_PX,
+            self._data(), self._series, title=title, height=CHART_HEIGHT_PX,
             scales={"x": {"time": False}}, legend={"show": True})
         self.updates = 0  # how often data was sent (tests)
 
     def append(self, snap: Snapshot) -> None:
         if self._t and snap.t < self._t[-1]:  # a reset: start over
-            self._t.clear()
-            self._values.clear()
+            self.clear()
         if self._t and snap.t == self._t[-1]:
             return
         self._t.append(snap.t)
         self._values.append(tuple(line.value(snap) for line in self.lines))
-        while self._t and self._t[0] < snap.t - PLOT_WINDOW_S:
+        while self._t and self._t[0] < snap.t - PLOT_HISTORY_S:
             self._t.popleft()
             self._values.popleft()
 
+    def clear(self) -> None:
+        self._t.clear()
+        self._values.clear()
+        self.abandoned = None
+
+    def split(self, at_s: float) -> None:
+        """A branch from sim time `at_s`: the samples after it become the abandoned
+        future's."""
+        t = np.array(self._t)
+        later = t > at_s
+        values = np.array(self._values, dtype=float).reshape(len(t), len(self.lines))
+        self.abandoned = (t[later], values[later]) if later.any() else None
+        kept = int((~later).sum())
+        while len(self._t) > kept:
+            self._t.pop()
+            self._values.pop()
+
+    def _window(self) -> tuple[np.ndarray, np.ndarray]:
+        t = np.array(self._t)
+        values = np.array(self._values, dtype=float).reshape(len(t), len(self.lines))
+        if not len(t):
+            return t, values
+        end = t[-1] if self.end_s is None else self.end_s
+        inside = (t >= end - PLOT_WINDOW_S) & (t <= end + 1e-9)
+        rows = np.flatnonzero(inside)
+        if len(rows) > PLOT_MAX_SAMPLES:
+            rows = rows[np.linspace(0, len(rows) - 1, PLOT_MAX_SAMPLES).astype(int)]
+        return t[rows], values[rows]
+
     def _data(self) -> tuple[np.ndarray, ...]:
-        if not self._t:
-            return tuple(np.zeros(1) for _ in range(len(self.lines) + 1))
-        values = _held(np.array(self._values, dtype=float).reshape(len(self._t), -1))
-        return (np.array(self._t), *(values[:, i] for i in range(len(self.lines))))
+        t, values = self._window()
+        if not len(t):
+            columns = [np.zeros(1) for _ in range(len(self.lines) + 1)]
+            if self.abandoned is not None:
+                columns += [np.zeros(1) for _ in self._faded]
+            return tuple(columns)
+        values = _held(values)
+        columns = [t, *(values[:, i] for i in range(len(self.lines)))]
+        if self.abandoned is not None:
+            # Where the abandoned future has no sample (before the branch, after its
+            # end) its line is the live one, drawn under it.
+            at, av = self.abandoned
+            av = _held(av)
+            during = (t >= at[0]) & (t <= at[-1])
+            for i in self._faded:
+                columns.append(np.where(during, np.interp(t, at, av[:, i]), values[:, i]))
+        return tuple(columns)
+
+    def _faded_series(self) -> tuple[dict, ...]:
+        return tuple({"label": f"{self.lines[i].label} (first future)",
+                      "stroke": self.lines[i].color + ABANDONED_ALPHA, "width": 1.0}
+                     for i in self._faded)
 
     def flush(self) -> None:
-        self.handle.data = self._data()
+        """Send the window. uPlot takes more data columns than series but not fewer, so
+        the faded series come after their data and go before it."""
+        show = self.abandoned is not None
+        if show and not self._faded_shown:
+            self.handle.data = self._data()
+            self.handle.series = self._series + self._faded_series()
+        elif not show and self._faded_shown:
+            self.handle.series = self._series
+            self.handle.data = self._data()
+        else:
+            self.handle.data = self._data()
+        self._faded_shown = show
         self.updates += 1
 
 
@@ -180,10 +251,15 @@ class PlotsPanel:
         self._last_snapshot: Snapshot | None = None
         self._last_flush_s = -np.inf
         self._unsent = False  # samples appended since the last flush
+        self._branch = 0  # the branch whose samples are appended (app.rewind)
+        self._abandoned_kept = False
 
     def update(self, state: RunnerState) -> None:
         self.stability_map.update(state.params)
         snap = state.snapshot
+        timeline = state.timeline
+        if timeline is not None:
+            self._follow_timeline(timeline)
         if snap is not self._last_snapshot:
             self._last_snapshot = snap
             for chart in self.charts:
@@ -195,3 +271,22 @@ class PlotsPanel:
             self._unsent = False
             for chart in self.charts:
                 chart.flush()
+
+    def _follow_timeline(self, timeline: Timeline) -> None:
+        """A new branch splits each chart's samples at its start; a Reset or "Forget
+        branch" drops the abandoned ones; a moment rewound to ends the windows there."""
+        if timeline.branch > self._branch and timeline.branched_at_s is not None:
+            for chart in self.charts:
+                chart.split(timeline.branched_at_s)
+            self._unsent = True
+        elif timeline.branch < self._branch or (self._abandoned_kept
+                                               and not timeline.abandoned):
+            for chart in self.charts:
+                chart.abandoned = None
+            self._unsent = True
+        self._branch = timeline.branch
+        self._abandoned_kept = timeline.abandoned
+        for chart in self.charts:
+            if chart.end_s != timeline.viewing_s:
+                chart.end_s = timeline.viewing_s
+                self._unsent = True
