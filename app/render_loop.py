@@ -205,8 +205,8 @@ def timeline_text(state: RunnerState) -> str:
         branch = f"branch {tl.branch}, from t = {tl.branched_at_s:.2f} s" + (
             " (the first future drawn faded)" if tl.abandoned else "")
     viewing = ("" if state.moment is None or tl.viewing_s is None else
-               f"  \n**Rewound to t = {tl.viewing_s:.3f} s** (paused; Walk goes on from "
-               f"t = {tl.end_s:.3f} s, Branch from here restarts from this moment)")
+               f"  \n**Rewound to t = {tl.viewing_s:.3f} s** (paused; the live walk is at "
+               f"t = {tl.end_s:.3f} s; Branch from here walks on from this moment)")
     return (f"  \n**Live:** {branch}{viewing}  \n**Rewind window:** {tl.start_s:.1f} to "
             f"{tl.end_s:.1f} s, {tl.checkpoints} checkpoints, "
             f"{tl.checkpoint_bytes / 1e6:.1f} MB")

@@ -15,8 +15,8 @@ import time
 import pytest
 from PIL import Image
 
-from app.protocol import Reset, SetParam
-from tests.app_helpers import RUNAWAY_S, wait_event, wait_sim
+from app.protocol import Pause, Push, Reset, SetParam, ShowMoment
+from tests.app_helpers import RUNAWAY_S, wait_event, wait_processed, wait_sim
 
 # Flags that render viser headless without a GPU and keep chromium off the network.
 from view.browser import CHROMIUM_FLAGS, VIEWPORT
@@ -168,3 +168,67 @@ def test_every_tab_a_slider_and_live_charts(app, page):
     assert colours is not None and len(colours) > MIN_CANVAS_COLOURS, "the canvas is blank"
     app.runner.submit(SetParam("distance", PRESETS["classroom"].distance))
     app.runner.submit(Reset())
+
+
+REWIND_PUSH_NS = 8.0  # at PUSH_AT_S, classroom falls within 1.5 s (benchmarks/pushes.py)
+PUSH_AT_S = 1.2
+REWIND_TO_S = 1.1  # the moment rewound to, before the push (then Back: 1.0 s)
+BRANCH_STEP_LENGTH_M = 0.07  # the branch's changed parameter (classroom: 0.05 m)
+BRANCH_WALK_S = 1.5  # the branch walks this long past the abandoned future's fall
+
+
+@pytest.mark.timeout(BROWSER_TEST_TIMEOUT_S)
+def test_rewind_and_branch(app, page):
+    """The first future: a push makes the robot fall. Rewind to before the push on the
+    page's timeline (the Back button), change the step length, Branch from here: the
+    branch walks on, and the page draws both futures (the abandoned one as muted paths
+    in the scene and faded lines in the charts). Screenshots in test-output/."""
+    OUTPUT.mkdir(exist_ok=True)
+    stages = Stages()
+    run = app.runner
+    wait_processed(app, run.submit(Reset()), "the reset")
+    run.submit(SetParam("distance", LONG_WALK_M))
+    page.wait_for_selector("canvas")
+    page.get_by_role("tab", name="Walk").click()
+    page.get_by_role("button", name="Walk", exact=True).click()
+    wait_sim(app, lambda s: s.snapshot.t >= PUSH_AT_S, "walking to the push")
+    run.submit(Push((REWIND_PUSH_NS, 0.0, 0.0)))
+    wait_sim(app, lambda s: s.snapshot.fell, "the fall")
+    fall_s = run.state().snapshot.t
+    stages.done(f"the first future: fell at {fall_s:.2f} s")
+
+    wait_processed(app, run.submit(ShowMoment(REWIND_TO_S)), "the rewind")
+    page.get_by_role("button", name="Back 0.1 s").click()
+    wait_event(lambda: (run.state().timeline.viewing_s or 0.0) < REWIND_TO_S - 0.05,
+               "the Back button", PAGE_POLL_S)
+    viewing_s = run.state().timeline.viewing_s
+    wait_event(lambda: f"Rewound to t = {viewing_s:.3f} s" in page.inner_text("body"),
+               "the page to show the moment", PAGE_POLL_S)
+    page.screenshot(path=str(OUTPUT / "rewind-moment.png"))
+    stages.done(f"rewound to {viewing_s:.3f} s")
+
+    run.submit(SetParam("step_length", BRANCH_STEP_LENGTH_M))
+    page.get_by_role("button", name="Branch from here").click()
+    wait_sim(app, lambda s: s.timeline.branch == 1, "the branch")
+    branched_at = run.state().timeline.branched_at_s
+    assert branched_at <= viewing_s + 1e-9 and branched_at < PUSH_AT_S
+    wait_sim(app, lambda s: s.snapshot.t > fall_s + BRANCH_WALK_S or s.snapshot.fell,
+             "the branch to walk on")
+    state = run.state()
+    assert not state.snapshot.fell, "the branch (no push) fell"
+    assert run.abandoned is not None and run.abandoned.outcome == "fell"
+    wait_processed(app, run.submit(Pause()), "a pause")
+    wait_event(lambda: "branch 1, from t =" in page.inner_text("body"),
+               "the status to name the branch", PAGE_POLL_S)
+    page.get_by_text("Live:").scroll_into_view_if_needed()  # the status in the picture
+    page.screenshot(path=str(OUTPUT / "branch-scene.png"))
+    page.get_by_role("tab", name="Plots").click()
+    wait_event(lambda: "(first future)" in page.inner_text("body"),
+               "the charts' faded lines", PAGE_POLL_S)
+    page.screenshot(path=str(OUTPUT / "branch-plots.png"))
+    stages.done("both futures drawn")
+    assert app.renderer.scene.abandoned_shown == ("com", "left", "right")
+    page.get_by_role("tab", name="Walk").click()
+    run.submit(SetParam("distance", PRESETS["classroom"].distance))
+    run.submit(SetParam("step_length", PRESETS["classroom"].step_length))
+    run.submit(Reset())

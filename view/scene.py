@@ -317,6 +317,11 @@ class SceneRenderer:
                     handle.points = segments
                     handle.visible = True
 
+    @property
+    def abandoned_shown(self) -> tuple[str, ...]:
+        """The abandoned future's paths drawn now (draw_abandoned)."""
+        return tuple(name for name, handle in self._abandoned.items() if handle.visible)
+
     def set_robot_opacity(self, opacity: float) -> None:
         """1 opaque; lower values show the CoM and forces through the robot."""
         for handle in self._robot:

@@ -208,11 +208,11 @@ class RollingChart:
         values = _held(values)
         columns = [t, *(values[:, i] for i in range(len(self.lines)))]
         if self.abandoned is not None:
-            # Where the abandoned future has no sample (before the branch, after its
-            # end) its line is the live one, drawn under it.
+            # Before the branch the abandoned future's line is the live one, drawn under
+            # it; after its last sample it holds that value (a fall stays fallen).
             at, av = self.abandoned
             av = _held(av)
-            during = (t >= at[0]) & (t <= at[-1])
+            during = t >= at[0]
             for i in self._faded:
                 columns.append(np.where(during, np.interp(t, at, av[:, i]), values[:, i]))
         return tuple(columns)
