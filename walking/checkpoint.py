@@ -92,7 +92,7 @@ class PhysicsState:
     contact_normals: np.ndarray  # (k, 3)
     push_force_n: np.ndarray | None  # the push in flight, at the pelvis origin
     push_steps_left: int
-    sim_key: tuple[float, float]  # (ground friction, joint damping): the world built
+    sim_key: tuple[float, float, str]  # walking.sim.sim_key: the world built
 
 
 @dataclass(frozen=True)

@@ -106,6 +106,7 @@ class TickReferences:
         self._swing_duration_s = 0.0
         self._swing_row = -1
         self._swing_side: str | None = None
+        self._swing_held = False
         self._feet_yaw = {s: 0.0 for s in SIDES}
         self._swing_yaw: CubicHermite | None = None
         self._trajectories: tuple[Trajectory, Trajectory | None] | None = None
@@ -124,6 +125,7 @@ class TickReferences:
         self._trajectories = (com, swing)
         self._com_samples = samples_of(com, self._dt)
         self._swing_side = swing_side
+        self._swing_held = False
         self._feet_yaw = dict(feet_yaw_rad)
         self._swing_yaw = swing_yaw
         for s in SIDES:
@@ -138,13 +140,28 @@ class TickReferences:
             self._swing_row = -1
         self.fill_rotations(0.0)
 
+    def hold_swing(self, position_world_m: np.ndarray, t_s: float) -> None:
+        """From phase time `t_s` on, the swing foot's reference is `position_world_m` at
+        rest (it has landed before the planned end: walking.outcome.TOUCHDOWN_EARLY_S).
+        Once held, it stays held for the rest of the phase."""
+        if self._swing_held:
+            return
+        samples = self._swing_samples.copy()
+        k = min(int(t_s / self._dt + 0.5), samples.shape[0] - 1)
+        samples[k:, 0] = position_world_m
+        samples[k:, 1:] = 0.0
+        self._swing_samples = samples
+        self._swing_held = True
+
     def checkpoint_state(self) -> dict:
         """The rows and the phase's trajectories (walking.checkpoint); not their per-tick
         samples (up to 160 KB a phase), made again from them at a restore."""
         return {"rows": self.rows.copy(), "rotations": self.rotations.copy(),
                 "angular": self.angular.copy(), "trajectories": self._trajectories,
                 "swing_side": self._swing_side, "feet_yaw": dict(self._feet_yaw),
-                "swing_yaw": self._swing_yaw}
+                "swing_yaw": self._swing_yaw,
+                # A swing held where it landed (hold_swing) has samples of its own.
+                "held_swing": self._swing_samples if self._swing_held else None}
 
     def restore_state(self, state: dict) -> None:
         self.rows[:] = state["rows"]
@@ -160,7 +177,9 @@ class TickReferences:
         com, swing = self._trajectories
         self._com_samples = samples_of(com, self._dt)  # as start_phase made them
         if swing is not None and self._swing_side is not None:
-            self._swing_samples = samples_of(swing, self._dt)
+            held = state["held_swing"]
+            self._swing_samples = samples_of(swing, self._dt) if held is None else held
+            self._swing_held = held is not None
             self._swing_duration_s = float(swing.duration_s)
             self._swing_row = FOOT_ROW[self._swing_side]
 
