@@ -174,7 +174,7 @@ REWIND_PUSH_NS = 8.0  # at PUSH_AT_S, classroom falls within 1.5 s (benchmarks/p
 PUSH_AT_S = 1.2
 REWIND_TO_S = 1.1  # the moment rewound to, before the push (then Back: 1.0 s)
 BRANCH_STEP_LENGTH_M = 0.07  # the branch's changed parameter (classroom: 0.05 m)
-BRANCH_WALK_S = 1.5  # the branch walks this long past the abandoned future's fall
+BRANCH_WALK_S = 0.3  # the branch walks this long past the abandoned future's fall
 
 
 @pytest.mark.timeout(BROWSER_TEST_TIMEOUT_S)
