@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import viser
 
 from app.download import RunDownloads
@@ -52,7 +53,7 @@ from app.protocol import (
     WalkBack,
 )
 from app.sim_proxy import SimRunner
-from view import REPLAY_FILE
+from view import REPLAY_FILE, camera
 from walking.errors import ParameterError
 from walking.params import PUSH_DURATION_S, WalkParams, clamp_value, param_fields
 
@@ -64,6 +65,7 @@ TABS = (("Walk", ()), ("Gait", ("gait", "planner", "contact")),
 PUSH_DEFAULT_NS = 3.0
 PUSH_MAX_NS = 15.0
 PUSH_STEP_NS = 0.1
+PUSH_WHEN = ("now", "at the next single support")
 PUSH_DIRECTIONS = {
     "forward (+x)": (1.0, 0.0, 0.0),
     "backward (-x)": (-1.0, 0.0, 0.0),
@@ -77,8 +79,9 @@ ROBOT_OPACITY_STEP = 0.05
 WATCHER_BANNER_ORDER = -1.0  # above everything else in a client's panel
 # Keys of the controls that are not WalkParams fields (those are keyed by field name).
 SPEED, PRESET = "__speed", "__preset"
-PUSH_IMPULSE, PUSH_DIRECTION = "__push_impulse", "__push_direction"
+PUSH_IMPULSE, PUSH_DIRECTION, PUSH_WHEN_KEY = "__push_impulse", "__push_direction", "__push_when"
 CAMERA_FOLLOW, ROBOT_OPACITY = "__camera_follow", "__robot_opacity"
+LIGHT_DISPLAY = "__light_display"
 
 
 @dataclass
@@ -90,9 +93,10 @@ class PanelValues:
     preset: str = ""
     push_impulse_ns: float = PUSH_DEFAULT_NS
     push_direction: str = next(iter(PUSH_DIRECTIONS))
+    push_when: str = PUSH_WHEN[0]
     robot_opacity: float = ROBOT_OPACITY_DEFAULT
     camera_follow: bool = True
-    camera_targets: dict[int, Any] = field(default_factory=dict)  # per client: followed to
+    light_display: bool = False  # app.render_loop: fewer frames, no shadows
     lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
 
@@ -207,6 +211,8 @@ class Controls:
         gui = self._gui
         values = self.values
         self.status = gui.add_markdown("starting...")
+        # Right under the status, where it shows without scrolling.
+        self.notice_box = gui.add_markdown("**Notices:** none")
         walk = gui.add_button("Walk", icon=viser.Icon.PLAYER_PLAY, color="green",
                               hint="run; at the end of a walk, walk the distance again")
         walk_back = gui.add_button("Walk back", icon=viser.Icon.PLAYER_TRACK_PREV,
@@ -242,6 +248,7 @@ class Controls:
             "the walk since the last Reset (at most its last 50 to 65 s)")
         download.on_click(self._guard("download",
                                       lambda event: self._downloads.request(event.client)))
+        self.for_every_client = [download]  # inputs that act for their own client only
         with gui.add_folder("Push the robot", expand_by_default=False):
             impulse = gui.add_slider("impulse [N s]", 0.0, PUSH_MAX_NS, PUSH_STEP_NS,
                                      PUSH_DEFAULT_NS,
@@ -253,7 +260,13 @@ class Controls:
                                          initial_value=values.push_direction)
             self._add_app_control(PUSH_DIRECTION, direction, "push direction",
                                   self._on_push_direction, lambda: self.values.push_direction)
-            push = gui.add_button("Push", icon=viser.Icon.HAND_STOP)
+            when = gui.add_dropdown("when", list(PUSH_WHEN), initial_value=values.push_when,
+                                    hint="now, or when the next single support starts "
+                                    "(one foot carries the robot: the hardest moment)")
+            self._add_app_control(PUSH_WHEN_KEY, when, "push when", self._on_push_when,
+                                  lambda: self.values.push_when)
+            push = gui.add_button("Push", icon=viser.Icon.HAND_STOP,
+                                  hint="the status and the notices then say how it ended")
             push.on_click(self._guard("push", lambda _e: self._on_push()))
         with gui.add_folder("Display", expand_by_default=False):
             follow = gui.add_checkbox("camera follows the robot", values.camera_follow,
@@ -266,7 +279,16 @@ class Controls:
                                      hint="lower it to see the CoM through the robot")
             self._add_app_control(ROBOT_OPACITY, opacity, "robot opacity",
                                   self._on_robot_opacity, lambda: self.values.robot_opacity)
-        self.notice_box = gui.add_markdown("**Notices:** none")
+            frame = gui.add_button("Frame the robot", icon=viser.Icon.FOCUS_CENTERED,
+                                   hint="your camera back to the default view of the robot")
+            frame.on_click(self._guard("frame", lambda event: self._on_frame(event.client)))
+            self.for_every_client.append(frame)
+            light = gui.add_checkbox(
+                "light display", values.light_display,
+                hint="for a weak machine or software rendering: fewer scene frames, no "
+                "shadows, the charts less often")
+            self._add_app_control(LIGHT_DISPLAY, light, "light display", self._on_light,
+                                  lambda: self.values.light_display)
 
     def _add_app_control(self, key: str, handle: Any, name: str,
                          on_update: Callable[[Any], Any], current: Callable[[], Any]) -> None:
@@ -360,7 +382,27 @@ class Controls:
             return self.values.camera_follow
         with self.values.lock:
             self.values.camera_follow = raw
-            self.values.camera_targets.clear()  # follow from where each camera is now
+        return raw
+
+    def _on_frame(self, client: Any) -> None:
+        state = self._runner.state()
+        if client is not None and state is not None:
+            camera.frame([client], np.asarray(state.snapshot.q, float))
+
+    def _on_light(self, raw: Any) -> bool:
+        if not isinstance(raw, bool):
+            self._notices.post("warning", f"rejected light display {raw!r}")
+            return self.values.light_display
+        with self.values.lock:
+            self.values.light_display = raw
+        return raw
+
+    def _on_push_when(self, raw: Any) -> str:
+        if raw not in PUSH_WHEN:
+            self._notices.post("warning", f"rejected push time {raw!r}")
+            return self.values.push_when
+        with self.values.lock:
+            self.values.push_when = raw
         return raw
 
     def _on_push_direction(self, raw: Any) -> str:
@@ -374,16 +416,22 @@ class Controls:
     def _on_push(self) -> None:
         with self.values.lock:
             magnitude = self.values.push_impulse_ns
-            direction = PUSH_DIRECTIONS[self.values.push_direction]
-        self._runner.submit(Push(tuple(magnitude * d for d in direction)))
+            name = self.values.push_direction
+            later = self.values.push_when != PUSH_WHEN[0]
+        direction = PUSH_DIRECTIONS[name]
+        self._runner.submit(Push(tuple(magnitude * d for d in direction), later,
+                                 f"{magnitude:.1f} N s {name.split(' ')[0]}"))
 
 
 def show_role(gate: ClientGate, client: viser.ClientHandle) -> None:
-    """Teacher mode: tell each client, in its own panel, whether it controls."""
+    """Teacher mode: tell each client, in its own panel, whether it controls; a
+    watcher's page shows the teacher's controls disabled."""
     if gate.role(client.client_id) is Role.WATCHER:
+        gate.show_watcher_disabled(client.client_id)
         text = ("### You are watching (teacher mode)\nThe teacher controls the simulation: the "
-                "buttons and sliders here are the teacher's, and what you change is not "
-                "applied. The tabs, the plots and the camera are yours.")
+                "greyed-out buttons and sliders show the teacher's values. The tabs, the "
+                "plots, the camera (**Frame the robot**, in Display) and **Download this "
+                "run** are yours.")
     else:
         text = "**Teacher mode: you control the simulation;** the other clients watch."
     client.gui.add_markdown(text, order=WATCHER_BANNER_ORDER)

@@ -107,6 +107,7 @@ class ClientGate:
         self._last_refusal_s: dict[int, float] = {}
         self._buckets: dict[int, tuple[float, float]] = {}  # id -> (tokens, at time)
         self.counters = GateCounters()
+        self._watchers_may_use: set[str] = set()  # uuids of inputs a watcher may use
         self.installed = False
         self.problem = ""  # why the gate is not installed
         self._log_handler = WebsocketErrors(errors)
@@ -249,7 +250,7 @@ class ClientGate:
         if control is None:
             self.counters.malformed += 1
             return False
-        if not self.may_control(client_id):
+        if not self.may_control(client_id) and uuid not in self._watchers_may_use:
             self.counters.refused_watcher += 1
             self._resync_client(client_id, uuid, control)
             self._tell_watcher(client_id)
@@ -261,6 +262,26 @@ class ClientGate:
             self._resync_client(client_id, uuid, control)
             return False
         return True
+
+    def let_watchers_use(self, handles: list[Any]) -> None:
+        """Teacher mode: these inputs only act for the client using them (a download,
+        its own camera), so watchers may use them too."""
+        if self.installed:
+            self._watchers_may_use = {self._internals.uuid_of(h) for h in handles}
+
+    def show_watcher_disabled(self, client_id: int) -> int:
+        """Send a watcher its page's inputs disabled, but those it may use. Returns how
+        many (0 without the gate, whose viser internals it needs)."""
+        if not self.installed:
+            return 0
+        with self._lock:
+            connection = self._connections.get(client_id)
+        if connection is None:
+            return 0
+        uuids = [u for u in self._internals.input_uuids() if u not in self._watchers_may_use]
+        for uuid in uuids:
+            connection.send_disabled(uuid)
+        return len(uuids)
 
     def _resync_client(self, client_id: int, uuid: str, control: InputView) -> None:
         """Send one client the control's current value (its browser shows its own)."""

@@ -22,10 +22,18 @@ SLIDER_GROUPS = ("gait", "planner", "contact", "sim")  # other float groups get 
 SLIDER_DIVISIONS = 100  # a slider's step is about (hi - lo) / this, rounded down to 10^k
 NUMBER_STEP = 0.001
 APPLIES_TEXT = {"tick": "next tick", "step": "next step", "reset": "on Reset"}
+# Fields shown by the method's own symbols (the README and the Explain tab use them);
+# the others by their name with spaces.
+METHOD_NAMES = {"t_dsp": "T_DSP", "t_ssp": "T_SSP"}
+
+
+def display_name(name: str) -> str:
+    """How field `name` is called on the page."""
+    return METHOD_NAMES.get(name, name.replace("_", " "))
 
 
 def _names(when: str) -> str:
-    return ", ".join(name.replace("_", " ") for name in fields_applying(when))
+    return ", ".join(display_name(name) for name in fields_applying(when))
 
 
 # Generated from walking.params's "applies" metadata.
@@ -56,7 +64,7 @@ def control_label(f: dataclasses.Field) -> str:
     """The field's name with its unit, and its range for number boxes."""
     meta = f.metadata
     unit = meta.get("unit", "")
-    label = f.name.replace("_", " ") + (f" [{unit}]" if unit else "")
+    label = display_name(f.name) + (f" [{unit}]" if unit else "")
     if meta["kind"] == "float" and not uses_slider(f):
         label += f" ({meta['lo']:g} to {meta['hi']:g})"
     return label
@@ -77,7 +85,7 @@ def applies_summary(fields: list[dataclasses.Field]) -> str:
     whens = {applies_when(f) for f in fields}
     if len(whens) == 1:
         return f"*Changes here apply {APPLIES_TEXT[whens.pop()]}.*"
-    parts = [f"{f.name.replace('_', ' ')}: {APPLIES_TEXT[applies_when(f)]}" for f in fields]
+    parts = [f"{display_name(f.name)}: {APPLIES_TEXT[applies_when(f)]}" for f in fields]
     return "*Changes apply:* " + "; ".join(parts) + "."
 
 

@@ -49,7 +49,7 @@ def compute_plan_lesson(params: WalkParams) -> PlanLesson:
         ("joint torques within the limits (single support)",
          not any(r.startswith("joint torque") for r in broken),
          f"{report.max_torque_joint} {report.max_torque_nm:.0f} N m, "
-         f"{report.max_torque_ratio:.2f} of its limit"),
+         f"{report.max_torque_ratio:.2f}x its limit"),
         ("the ground only pushes (the plan, and the swing alone with the pelvis still)",
          not any(r.startswith("unilateral") for r in broken),
          f"vertical force {swing.min_vertical_force_n:.0f} .. "

@@ -94,9 +94,13 @@ class SetSpeed:
 @dataclass(frozen=True)
 class Push:
     """An impulse on the pelvis [N s], world frame, from the next tick on (the walker
-    spreads it over a few tens of ms)."""
+    spreads it over a few tens of ms), or, `at_single_support`, from the first tick of
+    the next single support (at once if the walk is in one). `label` names it in the
+    notices ("5.0 N s forward")."""
 
     impulse_world_ns: tuple[float, float, float]
+    at_single_support: bool = False
+    label: str = ""
 
 
 @dataclass(frozen=True)
@@ -142,3 +146,5 @@ class RunnerState:
     plan: PlanLesson | None = None  # of the store's gait; None until first computed
     plan_current: bool = False  # plan is of the gait now in the store
     pause_at_phase_change: bool = False  # armed: the walk pauses at the next phase change
+    push_armed: str = ""  # a push waiting for the next single support (its label)
+    push_verdict: str = ""  # how the last push ended, or is going ("" before any)

@@ -20,12 +20,19 @@ import viser
 
 from app.controls import Controls, same
 from app.notices import Notice, NoticeBoard
+from app.panels.plots import PLOT_RATE_HZ
 from app.protocol import RunnerState
 from app.sim_proxy import SimRunner
+from view import camera
 from view.meshes import RobotMeshes
 from view.scene import SceneRenderer
+from walking.snapshot import Snapshot
 
 RENDER_RATE_HZ = 30.0
+# "light display" (a weak machine, software WebGL): every scene frame the page is sent
+# is one the browser renders, so it is sent fewer (the sim runs on regardless).
+LIGHT_RENDER_RATE_HZ = 10.0
+LIGHT_PLOT_RATE_HZ = 1.0  # and the charts redrawn once a second
 STATUS_PERIOD_S = 0.1  # the status text (and the write-back) at most this often
 RESYNC_GRACE_S = 0.5
 NOTICES_SHOWN = 6
@@ -66,6 +73,8 @@ class RenderLoop:
         self._last_notice_id = 0
         self._last_snapshot: object = None  # the snapshot drawn last
         self._robot_opacity_shown = 1.0  # what the scene shows
+        self._last_camera_t = 0.0  # sim time of the snapshot the cameras last saw
+        self._light_shown = False  # the light display is on
         self.scene: SceneRenderer | None = None
         self.frames_drawn = 0
         self.draw_times_s: list[float] = []  # wall time of each scene draw (the latest)
@@ -83,7 +92,6 @@ class RenderLoop:
 
     # ------------------------------------------------------------------ the thread
     def _run(self) -> None:
-        period = 1.0 / RENDER_RATE_HZ
         last_status = -1.0
         next_frame = time.perf_counter()
         while not self._stop.is_set():
@@ -98,7 +106,8 @@ class RenderLoop:
                 self._show_notices()
             except Exception as err:  # noqa: BLE001 -- keep drawing, and say so
                 self._notices.post("error", f"renderer error: {err!r}")
-                time.sleep(period)
+                time.sleep(1.0 / RENDER_RATE_HZ)
+            period = 1.0 / (LIGHT_RENDER_RATE_HZ if self._light_shown else RENDER_RATE_HZ)
             next_frame += period
             delay = next_frame - time.perf_counter()
             if delay > 0:
@@ -111,9 +120,14 @@ class RenderLoop:
         assert scene is not None  # set by start, before the thread runs
         with values.lock:
             opacity, follow = values.robot_opacity, values.camera_follow
+            light = values.light_display
         if opacity != self._robot_opacity_shown:
             scene.set_robot_opacity(opacity)
             self._robot_opacity_shown = opacity
+        if light != self._light_shown:
+            scene.set_shadows(not light)
+            self._controls.plots_panel.rate_hz = LIGHT_PLOT_RATE_HZ if light else PLOT_RATE_HZ
+            self._light_shown = light
         if state is None:
             return
         if state.snapshot is not self._last_snapshot:
@@ -123,11 +137,19 @@ class RenderLoop:
             del self.draw_times_s[:-DRAW_TIMES_KEPT]
             self.frames_drawn += 1
             self._last_snapshot = state.snapshot
-            if follow:
-                scene.follow(list(self._server.get_clients().values()),
-                             np.asarray(state.snapshot.q[:3], float), values.camera_targets)
+            self._move_cameras(state.snapshot, follow)
         for panel in self._controls.panels:
             panel.update(state)
+
+    def _move_cameras(self, snap: Snapshot, follow: bool) -> None:
+        """Follow the robot; after a Reset (the sim time went back), frame it anew."""
+        restarted = snap.t < self._last_camera_t or (snap.t == 0.0 < self._last_camera_t)
+        self._last_camera_t = snap.t
+        clients = list(self._server.get_clients().values())
+        if restarted:
+            camera.frame(clients, np.asarray(snap.q, float))
+        elif follow:
+            camera.follow(clients, np.asarray(snap.q, float))
 
     def _write_back(self, state: RunnerState) -> None:
         """Write the authoritative value into every control that shows another one."""
@@ -155,8 +177,15 @@ class RenderLoop:
 
 
 def notice_line(notice: Notice) -> str:
-    marker = {"info": "", "warning": "⚠ ", "error": "⛔ "}.get(notice.level, "")
+    # Words, not emoji: a browser without an emoji font draws those as empty boxes.
+    marker = {"info": "", "warning": "**warning:** ", "error": "**error:** "}.get(
+        notice.level, "")
     return f"{marker}{notice.text}"
+
+
+def plural(count: int, noun: str) -> str:
+    """"1 swing", "2 swings"."""
+    return f"{count} {noun}" if count == 1 else f"{count} {noun}s"
 
 
 def status_text(state: RunnerState) -> str:
@@ -179,8 +208,14 @@ def status_text(state: RunnerState) -> str:
         mode = "**paused**" + (" at the initial state" if snap.t == 0.0 else "")
     done = min(snap.next_footstep_index, len(snap.footsteps))
     contact = ", ".join(snap.feet_in_contact) or "none"
-    missed = f" ({snap.missed_touchdowns} swings timed out in the air)" \
-        if snap.missed_touchdowns else ""
+    missed = (f" ({plural(snap.missed_touchdowns, 'swing')} timed out in the air)"
+              if snap.missed_touchdowns else "")
+    if state.push_armed:
+        push = f"  \n**Push:** {state.push_armed}, armed for the next single support"
+    elif state.push_verdict:
+        push = f"  \n**Last push:** {state.push_verdict}"
+    else:
+        push = ""
     return (f"**Phase:** {phase}  \n**Sim time:** {snap.t:.3f} s  \n{mode}  \n"
             f"**Footsteps done:** {done} of {len(snap.footsteps)}, {snap.steps_landed} landed"
-            f"{missed}; **feet in contact:** {contact}")
+            f"{missed}; **feet in contact:** {contact}{push}")

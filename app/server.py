@@ -106,6 +106,7 @@ class TeachingApp:
         self.downloads = RunDownloads(self.runner, self.notices)
         self.controls = Controls(self.server, self.runner, self.notices, self.errors,
                                  PRESETS[preset], dict(PRESETS), preset, self.downloads)
+        self.gate.let_watchers_use(self.controls.for_every_client)
         self.qp_panel = self.controls.qp_panel
         self.plots_panel = self.controls.plots_panel
         self.plan_panel = self.controls.plan_panel

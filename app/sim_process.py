@@ -49,6 +49,7 @@ from app.protocol import (
     Walk,
     WalkBack,
 )
+from app.push_verdict import CHECK_EVERY_TICKS, PushWatch, horizontal_error_m
 from walking.errors import ParameterError, WalkingError
 from walking.params import WalkParams, clamp_value
 
@@ -129,6 +130,9 @@ class _SimLoop:
         self._pause_at_phase_change = False
         self._export_conn = export_conn  # replies to Export (export threads only)
         self._export_lock = threading.Lock()  # one export thread sends at a time
+        self._armed_push: Push | None = None  # waits for the next single support
+        self._push_watch: PushWatch | None = None  # the last push, until its verdict
+        self._push_verdict = ""
 
     def _send(self, message: tuple[str, Any]) -> None:
         try:
@@ -210,6 +214,8 @@ class _SimLoop:
             case Reset():
                 w.reset(self._store)
                 self._running = False
+                self._armed_push = self._push_watch = None
+                self._push_verdict = ""
                 self.notices.post("info", "reset to the initial standing state")
             case SingleStep():
                 self._running = False
@@ -227,21 +233,57 @@ class _SimLoop:
                 self._start_walk(direction=1.0)
             case Export(request=request):
                 self._start_export(request)
-            case Push(impulse_world_ns=impulse):
-                self._push(impulse)
+            case Push():
+                self._push(command)
             case _:
                 self.notices.post("warning", f"unknown command {command!r} ignored")
         return False
 
-    def _push(self, impulse: tuple[float, float, float]) -> None:
-        impulse_array = np.asarray(impulse, dtype=float)
+    def _push(self, push: Push) -> None:
+        impulse_array = np.asarray(push.impulse_world_ns, dtype=float)
         if impulse_array.shape != (3,) or not np.isfinite(impulse_array).all():
-            self.notices.post("warning", f"push {impulse!r} rejected: expected 3 finite "
-                              "numbers [N s]")
+            self.notices.post("warning", f"push {push.impulse_world_ns!r} rejected: "
+                              "expected 3 finite numbers [N s]")
             return
-        self._walker.push(impulse_array)
-        self.notices.post("info", f"push of {np.linalg.norm(impulse_array):.2f} N s on the "
-                          "pelvis" + ("" if self._running else " (applies at the next tick)"))
+        w = self._walker
+        if w.fell or w.fault:
+            self.notices.post("warning", "the walk is over: press Reset first")
+            return
+        if push.at_single_support and w.phase.swing_side is None:
+            self._armed_push = push
+            self.notices.post("info", f"{self._push_name(push)} armed: it comes at the "
+                              "next single support" + ("" if self._running else
+                                                       " (press Walk)"))
+            return
+        self._armed_push = None
+        w.push(impulse_array)
+        com, com_des = w.sim.com_world_m(), w.references_now()[0].position
+        what = f"{self._push_name(push)} at t = {w.time_s:.2f} s ({w.phase.value})"
+        self._push_watch = PushWatch(w.time_s, what, horizontal_error_m(com, com_des))
+        self._push_verdict = what + ": watching..."
+        self.notices.post("info", what + ("" if self._running else
+                                          " (applies at the next tick)"))
+
+    @staticmethod
+    def _push_name(push: Push) -> str:
+        norm = float(np.linalg.norm(np.asarray(push.impulse_world_ns, float)))
+        return f"push of {push.label or f'{norm:.2f} N s'}"
+
+    def _watch_push(self) -> None:
+        """Between ticks: arm's push at a single support's start, the last push's verdict."""
+        w = self._walker
+        if self._armed_push is not None and w.phase.swing_side is not None:
+            self._push(self._armed_push)
+        watch = self._push_watch
+        if watch is None or (self._ticks % CHECK_EVERY_TICKS and not (w.fell or w.fault)):
+            return
+        verdict = watch.observe(
+            w.time_s, horizontal_error_m(w.sim.com_world_m(), w.references_now()[0].position),
+            fell=w.fell, fall_reason=w.fall_reason or w.message, fault=w.fault)
+        if verdict is not None:
+            self._push_watch = None
+            self._push_verdict = verdict
+            self.notices.post("error" if w.fell or w.fault else "info", verdict)
 
     def _start_export(self, request: int) -> None:
         """Take what the run's files need now (between ticks; a few ms, the log is not
@@ -312,6 +354,8 @@ class _SimLoop:
             w.log = w.log.tail(APP_LOG_KEEP_TICKS, APP_LOG_MAX_TICKS)
         self._ticks += 1
         self._dirty = True
+        if self._armed_push is not None or self._push_watch is not None:
+            self._watch_push()
         if self._pause_at_phase_change and w.phase_index != phase_index:
             self._pause_at_phase_change = False
             self._running = False
@@ -364,4 +408,6 @@ class _SimLoop:
             real_time_factor=self._pacer.real_time_factor() if self._running else 0.0,
             ticks=self._ticks, fault=snapshot.fault, plan=self._plan.lesson,
             plan_current=self._plan.is_current(self._store),
-            pause_at_phase_change=self._pause_at_phase_change)))
+            pause_at_phase_change=self._pause_at_phase_change,
+            push_armed=self._push_name(self._armed_push) if self._armed_push else "",
+            push_verdict=self._push_verdict)))

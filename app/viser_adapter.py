@@ -81,6 +81,12 @@ class ClientConnection:
         """Show this client `value` in control `uuid` (nobody else is sent it)."""
         self._connection.queue_message(GuiUpdateMessage(uuid, {"value": value}))
 
+    def send_disabled(self, uuid: str) -> None:
+        """Show this client control `uuid` disabled (greyed out; nobody else's changes).
+        viser's updates carry only the fields they change, so the later value updates
+        every client is sent leave it disabled."""
+        self._connection.queue_message(GuiUpdateMessage(uuid, {"disabled": True}))
+
     def wrap_uuid_handlers(self, wrap: Callable[[Handler], Handler]) -> None:
         """As `ServerInternals.wrap_uuid_handlers`, for this client's own handlers
         (viser's per-client GUI and scene)."""
@@ -156,6 +162,16 @@ class ServerInternals:
         connection = getattr(self._interface, "_live_connections", {}).get(client_id)
         request = getattr(connection, "request", None)
         return getattr(request, "path", "") or ""
+
+    def input_uuids(self) -> list[str]:
+        """The uuids of the shared GUI's inputs (buttons, sliders, ...) now."""
+        return [uuid for uuid, handle in list(self._inputs.items())
+                if not handle._impl.removed]
+
+    @staticmethod
+    def uuid_of(handle: Any) -> str:
+        """The uuid of a GUI handle (what its client messages name)."""
+        return str(handle._impl.uuid)
 
     def input_view(self, uuid: str) -> InputView | None:
         """The GUI input `uuid` of the server's shared GUI (None: no such input, or it

@@ -12,11 +12,12 @@ import re
 import shutil
 import time
 
+import numpy as np
 import pytest
 from PIL import Image
 
-from app.protocol import Reset, SetParam
-from tests.app_helpers import RUNAWAY_S, wait_event, wait_sim
+from app.protocol import LoadPreset, Push, Reset, SetParam, Walk
+from tests.app_helpers import RUNAWAY_S, wait_event, wait_processed, wait_sim
 
 # Flags that render viser headless without a GPU and keep chromium off the network.
 from view.browser import CHROMIUM_FLAGS, VIEWPORT
@@ -168,3 +169,102 @@ def test_every_tab_a_slider_and_live_charts(app, page):
     assert colours is not None and len(colours) > MIN_CANVAS_COLOURS, "the canvas is blank"
     app.runner.submit(SetParam("distance", PRESETS["classroom"].distance))
     app.runner.submit(Reset())
+
+
+# --- the follow camera (issue 23): fast, a 90 deg turn and a push ---
+TURN_WALK_M = 1.0  # fast over 1 m turning 90 deg: about 5 s of sim time
+TURN_DEG = 90.0
+PUSH_NS = 4.0  # forward, at the next single support: fast catches it
+FREE_MARGIN_PX = 10  # the robot's projection keeps this far from the free part's edges
+
+
+def _page_camera(app):
+    """The camera of the page (the only client), as the page last reported it."""
+    (client,) = app.server.get_clients().values()
+    return client.camera
+
+
+def _robot_on_canvas(app, page) -> tuple[float, float, float]:
+    """(x, y) of the pelvis in the page's canvas, by the page's own camera, and the x
+    where the side panel starts (its tab list's left edge)."""
+    from view.camera import projected_px
+
+    cam = _page_camera(app)
+    pelvis = np.asarray(app.runner.state().snapshot.q[:3], float)
+    x, y = projected_px(pelvis, cam.position, cam.look_at, cam.fov, cam.image_width,
+                        cam.image_height)
+    panel_x = page.get_by_role("tab", name="Walk").bounding_box()["x"]
+    return x, y, panel_x
+
+
+def _assert_in_free_view(app, page, when: str) -> None:
+    x, y, panel_x = _robot_on_canvas(app, page)
+    height = _page_camera(app).image_height
+    assert FREE_MARGIN_PX < x < panel_x - FREE_MARGIN_PX, (when, x, panel_x)
+    assert FREE_MARGIN_PX < y < height - FREE_MARGIN_PX, (when, y, height)
+
+
+@pytest.mark.timeout(BROWSER_TEST_TIMEOUT_S)
+def test_the_camera_keeps_the_robot_in_the_free_view(app, page):
+    """fast, turning 90 deg over 1 m, pushed forward at a single support: at every look
+    the robot's projection (the page's camera) lies left of the side panel; the status
+    says how the push ended; with the follow off, Reset frames the robot again."""
+    stages = Stages()
+    page.get_by_role("tab", name="Walk").click()
+    app.runner.submit(LoadPreset("fast"))
+    app.runner.submit(SetParam("distance", TURN_WALK_M))
+    app.runner.submit(SetParam("turn_deg", TURN_DEG))
+    seq = app.runner.submit(Reset())
+    wait_processed(app, seq, "fast, turning, reset")
+    app.runner.submit(Walk())
+    pushed = False
+    looks = 0
+    while True:
+        state = app.runner.state()
+        snap = state.snapshot
+        if not pushed and snap.t > PUSH_AFTER_S:
+            app.runner.submit(Push((PUSH_NS, 0.0, 0.0), True, f"{PUSH_NS} N s forward"))
+            pushed = True
+        _assert_in_free_view(app, page, f"t = {snap.t:.2f} s")
+        looks += 1
+        if snap.finished or snap.fell or snap.fault:
+            break
+        time.sleep(PAGE_POLL_S)
+    page.screenshot(path=str(OUTPUT / "camera-after-turn.png"))
+    stages.done(f"fast turning walk, {looks} looks at the robot's projection")
+    assert snap.outcome == "walked", snap.fall_reason or snap.fault
+    assert abs(np.degrees(_heading(snap.q)) - TURN_DEG) < 5.0
+    wait_event(lambda: "Last push:" in page.inner_text("body"), "the push's verdict",
+               PAGE_POLL_S)
+    assert re.search(r"caught (in [0-9.]+ s|at once)", page.inner_text("body"))
+    # Follow off: the camera stays where the walk ended; Reset brings the robot back to
+    # the start, and the view with it.
+    with app.controls.values.lock:
+        app.controls.values.camera_follow = False
+    page.get_by_role("button", name="Reset").click()
+    wait_event(lambda: app.runner.state().snapshot.t == 0.0, "the reset", PAGE_POLL_S)
+    wait_event(lambda: _free_view(app, page), "the page's camera framing the robot",
+               PAGE_POLL_S)
+    page.screenshot(path=str(OUTPUT / "camera-after-reset.png"))
+    stages.done("Reset framed the robot")
+    with app.controls.values.lock:
+        app.controls.values.camera_follow = True
+    app.runner.submit(LoadPreset("classroom"))
+    app.runner.submit(Reset())
+
+
+PUSH_AFTER_S = 0.8  # sim time: the push is armed once the walk is under way
+
+
+def _free_view(app, page) -> bool:
+    try:
+        _assert_in_free_view(app, page, "")
+    except AssertionError:
+        return False
+    return True
+
+
+def _heading(q) -> float:
+    from view.camera import heading_rad
+
+    return heading_rad(np.asarray(q, float))

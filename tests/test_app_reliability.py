@@ -455,12 +455,22 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
     uuid = teacher.uuid(label)
     before = app.runner.state().params.w_chest
 
-    # The student's change is refused: not applied, not echoed, re-synced, told why.
+    # The student's change is refused: not applied, not echoed, re-synced, told why. Its
+    # own download is not.
     student.set_value(label, 7.0)
     student.click("Walk")
+    student.click("Download this run")
+
+    def disabled(messages: list[dict]) -> set[str]:
+        return {m["uuid"] for m in messages if m["type"] == "GuiUpdateMessage"
+                and m["updates"].get("disabled") is True}
 
     def resynced_and_told(messages: list[dict]) -> bool:
-        return (any(m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid for m in messages)
+        return (any(m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid
+                    and "value" in m["updates"] for m in messages)
+                and uuid in disabled(student.replay + messages)
+                and any(m["type"] == "NotificationShowMessage"
+                        and m["props"]["title"] == "Download" for m in messages)
                 and any(m["type"] == "NotificationShowMessage" for m in messages)
                 and any("You are watching" in m["props"]["_markdown"]
                         for m in student.replay + messages
@@ -471,14 +481,19 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
     assert app.runner.state().params.w_chest == before and not app.runner.state().running
     assert app.controls.handle("w_chest").value == before
     resync = [m["updates"]["value"] for m in messages
-              if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid]
+              if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid and "value" in m["updates"]]
     assert resync == [before]
+    # The watcher's page shows every control disabled but the two that act for it alone.
+    off = disabled(student.replay + messages)
+    assert student.uuid("Walk") in off and student.uuid("Reset") in off
+    assert {student.uuid("Download this run"), student.uuid("Frame the robot")}.isdisjoint(off)
     toasts = [m for m in messages if m["type"] == "NotificationShowMessage"]
     assert any("only the teacher" in m["props"]["body"] for m in toasts)
     assert app.gate.counters.refused_watcher == 2
-    echoed = [m for m in teacher.read(0.3)
-              if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid]
+    teachers = teacher.read(0.3)
+    echoed = [m for m in teachers if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid]
     assert echoed == []  # the refused value never reached the other clients
+    assert not disabled(teacher.replay + teachers)  # the teacher's controls are live
     panel = [m for m in student.replay + messages if m["type"] == "GuiMarkdownMessage"]
     assert any("You are watching" in m["props"]["_markdown"] for m in panel)
 

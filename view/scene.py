@@ -8,13 +8,13 @@ the next footstep changes, which happens once per step).
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import viser
 
+from view import camera
 from view.meshes import MeshPoses, RobotMeshes
 from walking import model as M
 from walking.contacts import cone_edges_world
@@ -83,18 +83,16 @@ MARKER_PIN_HEIGHT_M = 0.14
 MARKER_PIN_LINE_M = 0.007
 COP_TRAIL_POINTS = 60  # the centre of pressure's trail: its last positions drawn
 TRAIL_LINE_M = 0.003
-# --- ground and camera ---
-# The camera follows the robot: it is moved with the pelvis when it has moved this far
-# since the camera last moved (a user's orbit and zoom are kept).
-CAMERA_FOLLOW_STEP_M = 0.02
+# --- ground and camera (the follow camera: view.camera) ---
 GRID_CELL_M = 0.1
 GRID_SECTION_M = 0.5
 # Under any walk of up to 12 m from the start, whichever way it turns (larger grids of
 # 0.1 m cells shimmer toward the horizon; DART's ground is larger still).
 GRID_SIZE_M = (24.0, 24.0)
 GRID_CENTRE_M = (0.0, 0.0, 0.0)
-CAMERA_POSITION_M = (0.85, -0.85, 0.95)  # from above the front left: the ground shows
-CAMERA_LOOK_AT_M = (0.2, 0.0, 0.22)
+# The page a first camera is framed for before it reports its own (view.browser's).
+INITIAL_VIEW_PX = (1400, 900)
+INITIAL_FOV_RAD = np.radians(75.0)  # viser's default vertical field of view
 # A link pose is re-sent when it moved more than this (well below a pixel).
 POSE_TOLERANCE_M = 1e-4
 POSE_TOLERANCE_QUAT = 1e-4  # quaternion component, about 0.01 deg
@@ -219,8 +217,13 @@ class SceneRenderer:
         self._meshes = meshes
         scene = server.scene
         scene.set_up_direction("+z")
-        server.initial_camera.position = CAMERA_POSITION_M
-        server.initial_camera.look_at = CAMERA_LOOK_AT_M
+        # The view Reset and "Frame the robot" give (view.camera), of the robot at rest.
+        offset = camera.frame_offset(0.0)
+        look_at = camera.look_at_for(camera.followed_point(np.zeros(7)), offset,
+                                     INITIAL_FOV_RAD, INITIAL_VIEW_PX[0] / INITIAL_VIEW_PX[1],
+                                     INITIAL_VIEW_PX[0])
+        server.initial_camera.position = look_at + offset
+        server.initial_camera.look_at = look_at
         scene.add_grid("/ground", width=GRID_SIZE_M[0], height=GRID_SIZE_M[1],
                        position=GRID_CENTRE_M, cell_size=GRID_CELL_M,
                        section_size=GRID_SECTION_M, plane_color=GROUND_RGB,
@@ -292,6 +295,13 @@ class SceneRenderer:
         self._mesh_colors = [mesh.color_rgb for mesh in meshes.meshes]
         self._highlighted_meshes: set[int] = set()
         self.drawn_t = -1.0  # sim time of the snapshot drawn last
+
+    def set_shadows(self, on: bool) -> None:
+        """The robot's shadows (and the lights casting them) on or off: with software
+        WebGL, a shadow map costs a second pass over every mesh."""
+        self._server.scene.configure_default_lights(cast_shadow=on)
+        for handle in self._robot:
+            handle.cast_shadow = on
 
     def set_robot_opacity(self, opacity: float) -> None:
         """1 opaque; lower values show the CoM and forces through the robot."""
@@ -470,31 +480,6 @@ class SceneRenderer:
             self._robot[i].color = rgb
         self._highlighted_meshes = set(meshes)
         self.highlighted = wanted
-
-    def follow(self, clients: Sequence[viser.ClientHandle], target_world_m: np.ndarray,
-               last_target: dict[int, np.ndarray]) -> None:
-        """Move each client's camera with `target_world_m` (the pelvis), keeping its
-        orbit and zoom: position and look-at shift by the target's displacement since
-        that client's camera last moved (`last_target`, per client id, updated)."""
-        present = {client.client_id for client in clients}
-        for gone in set(last_target) - present:
-            del last_target[gone]
-        for client in clients:
-            last = last_target.get(client.client_id)
-            if last is None:
-                last_target[client.client_id] = target_world_m.copy()
-                continue
-            delta = target_world_m - last
-            delta[2] = 0.0
-            if float(np.hypot(delta[0], delta[1])) < CAMERA_FOLLOW_STEP_M:
-                continue
-            # viser moves the look-at point with the position: the view turns not at all.
-            # A client that left since get_clients() only makes viser warn: expected here.
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message="Queued a SetCamera",
-                                        category=UserWarning)
-                client.camera.position = np.asarray(client.camera.position) + delta
-            last_target[client.client_id] = last + delta
 
 
 def _box_mesh(length_m: float, width_m: float, height_m: float) -> tuple[np.ndarray,

@@ -73,9 +73,10 @@ class FallDetector:
                 else 0.0)
         reason = ""
         if height < FALL_PELVIS_HEIGHT_M:
-            reason = f"pelvis height {height:.3f} m < {FALL_PELVIS_HEIGHT_M} m"
+            reason = (f"pelvis height {beyond(height, FALL_PELVIS_HEIGHT_M)} m < "
+                      f"{FALL_PELVIS_HEIGHT_M} m")
         elif tilt > FALL_TILT_RAD:
-            reason = f"pelvis tilt {tilt:.2f} rad > {FALL_TILT_RAD} rad"
+            reason = f"pelvis tilt {beyond(tilt, FALL_TILT_RAD)} rad > {FALL_TILT_RAD} rad"
         elif self._ticks_since_body_check >= NON_FOOT_CHECK_EVERY_TICKS:
             self._ticks_since_body_check = 0
             low = min(kin.position(fid)[2] for fid in self.non_foot_frame_ids)
@@ -146,3 +147,12 @@ class Verdict:
         return {"fell": self.fall_time_s, "fault": self.fault_time_s,
                 "walked": self.finish_time_s, "stopped": self.stopped_time_s,
                 "": None}[outcome]
+
+
+def beyond(value: float, limit: float, min_digits: int = 2, max_digits: int = 6) -> str:
+    """`value` with enough decimals (at least `min_digits`) to differ from `limit` as
+    printed: a tilt of 0.7004 rad past a 0.7 rad limit reads "0.7004", not "0.70"."""
+    for digits in range(min_digits, max_digits + 1):
+        if round(value, digits) != round(limit, digits):
+            return f"{value:.{digits}f}"
+    return f"{value:.{max_digits}f}"

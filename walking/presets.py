@@ -48,7 +48,7 @@ PRESETS: dict[str, WalkParams] = {
                               t_dsp=0.05, t_ssp=0.35, swing_height=0.02, com_height=0.46,
                               zmp_forward_offset=-0.03, w_com_dsp=100.0, w_com_ssp=30.0,
                               w_pelvis=10.0, w_foot_swing=300.0, kp_foot=300.0),
-    "classroom": _TRACKING.replace(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
+    "classroom": _TRACKING.replace(t_dsp=0.75, t_ssp=0.6, step_length=0.05, swing_height=0.03,
                                    offset=0.02),
 }
 

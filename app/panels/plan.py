@@ -28,9 +28,15 @@ def feasibility_text(state: RunnerState) -> str:
         head += ("  \n*For the gait before your last change; it is checked again once the "
                  "walk is paused.*")
     rows = ["| | requirement | the plan needs |", "| --- | --- | --- |"]
-    rows += [f"| {'✓' if ok else '✗'} | {name} | {numbers} |"
+    rows += [f"| {'✓' if ok else '✗'} | {table_cell(name)} | {table_cell(numbers)} |"
              for name, ok, numbers in plan.checks]
     return head + "\n\n" + "\n".join(rows)
+
+
+def table_cell(text: str) -> str:
+    """`text` as one cell of a Markdown table: its pipes (as in |F_xy|) escaped, which
+    would otherwise end the cell, and no line break."""
+    return text.replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
 
 
 class PlanPanel:

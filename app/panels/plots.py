@@ -74,9 +74,11 @@ CHARTS: tuple[tuple[str, tuple[Line, ...]], ...] = (
     ("CoM lateral y [m]: desired (dashed) vs actual", (
         Line("y desired", PURPLE, lambda s: float(s.com_des[1]), True),
         Line("y actual", BLACK, lambda s: float(s.com[1])))),
-    ("CoM forward x and height z [m]", (
+    # x and z apart: on one axis, x's metres of travel flatten z's millimetres.
+    ("CoM forward x [m]: desired (dashed) vs actual", (
         Line("x desired", PURPLE, lambda s: float(s.com_des[0]), True),
-        Line("x actual", BLACK, lambda s: float(s.com[0])),
+        Line("x actual", BLACK, lambda s: float(s.com[0])))),
+    ("CoM height z [m]: desired (dashed) vs actual", (
         Line("z desired", ORANGE, lambda s: float(s.com_des[2]), True),
         Line("z actual", GREY, lambda s: float(s.com[2])))),
     ("Feet height z [m]: the swings, desired (dashed) vs actual", (
@@ -180,6 +182,7 @@ class PlotsPanel:
         self._last_snapshot: Snapshot | None = None
         self._last_flush_s = -np.inf
         self._unsent = False  # samples appended since the last flush
+        self.rate_hz = PLOT_RATE_HZ  # charts sent at most this often (the light display less)
 
     def update(self, state: RunnerState) -> None:
         self.stability_map.update(state.params)
@@ -190,7 +193,7 @@ class PlotsPanel:
                 chart.append(snap)
             self._unsent = True
         now = time.perf_counter()
-        if self._unsent and now - self._last_flush_s >= 1.0 / PLOT_RATE_HZ:
+        if self._unsent and now - self._last_flush_s >= 1.0 / self.rate_hz:
             self._last_flush_s = now
             self._unsent = False
             for chart in self.charts:

@@ -34,7 +34,7 @@ MARK_LABEL = "the sliders"
 BLANK_IMAGE_PX = 8
 PANEL_FIGURE_SIZE_IN = (5.0, 4.2)
 PANEL_DPI = 90
-WARNING, ERROR = "⚠", "⛔"
+WARNING, ERROR = "⚠", "**error:**"  # no emoji: without an emoji font it is a box
 SHOWN_VALUE_CHARS = 60  # a refused value is quoted up to this many characters
 
 

@@ -1,0 +1,117 @@
+"""What one software-rendered browser costs the app: the sim's real-time factor at 1x
+with one page open, and how long a tab switch takes, on this machine as it is now.
+
+    python benchmarks/browser_load.py [--light] [--seconds 30] [--switches 4]
+
+Starts the app (classroom, a long walk) in this process, opens the page in Debian's
+chromium (headless, software WebGL, the flags of view.browser) through Playwright,
+presses Walk, then:
+- samples the sim's measured real-time factor (its own window, app.pacing) every
+  second for --seconds of wall time, and the scene frames the renderer sent;
+- switches tabs --switches times (Walk -> Plots -> Walk ...): the time from the click
+  until the Plots tab shows its charts drawn, or the Walk tab its Walk button.
+Prints medians, the load average before and after, and the machine. `--light` turns on
+the "light display" first (where the app has one). Run it from the repository root of
+the version to measure (it imports `app` from there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, os.getcwd())  # the version of the app in the current directory
+
+from app.protocol import SetParam, Walk  # noqa: E402
+from app.server import TeachingApp  # noqa: E402
+from view.browser import CHROMIUM_FLAGS, VIEWPORT  # noqa: E402
+
+WALK_DISTANCE_M = 5.0  # longer than the measurement at classroom's 0.04 m/s
+SAMPLE_PERIOD_S = 1.0
+CHARTS_DRAWN = 4  # the Plots tab counts as shown once this many charts have pixels
+POLL_S = 0.05
+PAGE_TIMEOUT_MS = 600_000  # a runaway guard on a loaded machine
+CHARTS_JS = """() => Array.from(document.querySelectorAll('.uplot canvas'))
+    .filter(c => c.offsetParent !== null && c.width > 0)
+    .filter(c => { const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+                   for (let i = 3; i < d.length; i += 400) if (d[i]) return true;
+                   return false; }).length"""
+
+
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--light", action="store_true", help="the light display on")
+    parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--switches", type=int, default=4)
+    parser.add_argument("--port", type=int, default=8791)
+    args = parser.parse_args(argv)
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        print("chromium is not installed", file=sys.stderr)
+        return 1
+    from playwright.sync_api import sync_playwright
+
+    print(f"{platform.node()} {platform.processor() or platform.machine()}, app from "
+          f"{Path.cwd()}, light display {'on' if args.light else 'off'}")
+    print(f"before: {load()}")
+    app = TeachingApp(port=args.port)
+    app.start()
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
+            page = browser.new_page(viewport=VIEWPORT)
+            page.set_default_timeout(PAGE_TIMEOUT_MS)
+            page.goto(app.url)
+            page.get_by_role("button", name="Walk", exact=True).wait_for()
+            if args.light:  # as the checkbox's callback would
+                with app.controls.values.lock:
+                    app.controls.values.light_display = True
+            app.runner.submit(SetParam("distance", WALK_DISTANCE_M))
+            app.runner.submit(Walk())
+            factors, frames0 = [], app.frames_drawn
+            start = time.perf_counter()
+            while time.perf_counter() - start < args.seconds:
+                time.sleep(SAMPLE_PERIOD_S)
+                state = app.runner.state()
+                if state.running and state.real_time_factor > 0:
+                    factors.append(state.real_time_factor)
+            frames_per_s = (app.frames_drawn - frames0) / (time.perf_counter() - start)
+            switches: dict[str, list[float]] = {"Plots": [], "Walk": []}
+            for _ in range(args.switches):
+                for tab in ("Plots", "Walk"):
+                    t0 = time.perf_counter()
+                    page.get_by_role("tab", name=tab).click()
+                    if tab == "Plots":
+                        while page.evaluate(CHARTS_JS) < CHARTS_DRAWN:
+                            time.sleep(POLL_S)
+                    else:
+                        page.get_by_role("button", name="Walk", exact=True).wait_for(
+                            state="visible")
+                    switches[tab].append(time.perf_counter() - t0)
+            browser.close()
+    finally:
+        app.stop()
+    print(f"sim real-time factor at 1x: median {statistics.median(factors):.2f}, "
+          f"min {min(factors):.2f}, max {max(factors):.2f} ({len(factors)} samples, "
+          f"{args.seconds:g} s)")
+    print(f"scene frames sent: {frames_per_s:.1f} per s")
+    for tab, times in switches.items():
+        print(f"switch to {tab}: median {statistics.median(times):.2f} s, worst "
+              f"{max(times):.2f} s ({len(times)} switches)")
+    print(f"after: {load()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
