@@ -49,6 +49,10 @@ def load() -> str:
     return f"load {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
 
 
+def stage(text: str, since: float) -> None:
+    print(f"  {text} ({time.perf_counter() - since:.1f} s)", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--light", action="store_true", help="the light display on")
@@ -64,9 +68,11 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"{platform.node()} {platform.processor() or platform.machine()}, app from "
           f"{Path.cwd()}, light display {'on' if args.light else 'off'}")
-    print(f"before: {load()}")
+    print(f"before: {load()}", flush=True)
+    began = time.perf_counter()
     app = TeachingApp(port=args.port)
     app.start()
+    stage("app started", began)
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
@@ -74,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
             page.set_default_timeout(PAGE_TIMEOUT_MS)
             page.goto(app.url)
             page.get_by_role("button", name="Walk", exact=True).wait_for()
+            stage("page shown", began)
             if args.light:  # as the checkbox's callback would
                 with app.controls.values.lock:
                     app.controls.values.light_display = True
@@ -87,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
                 if state.running and state.real_time_factor > 0:
                     factors.append(state.real_time_factor)
             frames_per_s = (app.frames_drawn - frames0) / (time.perf_counter() - start)
+            stage("real-time factor sampled", began)
             switches: dict[str, list[float]] = {"Plots": [], "Walk": []}
             for _ in range(args.switches):
                 for tab in ("Plots", "Walk"):
@@ -99,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
                         page.get_by_role("button", name="Walk", exact=True).wait_for(
                             state="visible")
                     switches[tab].append(time.perf_counter() - t0)
+                    stage(f"switched to {tab} in {switches[tab][-1]:.1f} s", began)
             browser.close()
     finally:
         app.stop()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import ast
 import math
 import pathlib
+import re
 import socket
 import subprocess
 import sys
@@ -360,10 +361,39 @@ def test_a_hard_push_makes_it_fall_pause_and_say_why(fresh, client):
     assert not state.running and state.snapshot.fall_reason
     assert any("fell" in t for t in notice_texts(app))
     assert "FELL" in app.controls.status.content or state.snapshot.fell
+    # The push's verdict, in the notices and the status.
+    assert re.search(r"push of 15\.0 N s backward at t = .*: fell at t = [0-9.]+ s",
+                     state.push_verdict), state.push_verdict
+    assert has_notice(app, state.push_verdict)
+    wait_event(lambda: "Last push:" in app.controls.status.content, "the status's verdict")
     client.click("Walk")  # refused until Reset
     wait_event(lambda: has_notice(app, "press Reset first"), "the refusal")
     client.click("Reset")
     wait_sim(app, lambda s: s.snapshot.t == 0.0 and not s.snapshot.fell, "the reset")
+
+
+def test_a_push_at_the_next_single_support_is_caught(fresh, client):
+    """Armed while standing, the push waits for the walk's first single support; the
+    classroom gait catches 3 N s forward, and the status says so."""
+    app = fresh
+    client.set_value("speed", Speed.AS_FAST_AS_POSSIBLE.value)
+    client.set_value("impulse [N s]", 3.0)
+    client.set_value("direction", "forward (+x)")
+    client.set_value("when", "at the next single support")
+    wait_event(lambda: (app.controls.values.push_when != "now"
+                        and app.controls.values.push_impulse_ns == 3.0
+                        and app.controls.values.push_direction == "forward (+x)"),
+               "the push's settings")
+    client.click("Push")
+    wait_sim(app, lambda s: s.push_armed != "", "the push armed")
+    assert app.runner.state().snapshot.t == 0.0  # nothing pushed yet
+    client.click("Walk")
+    state = wait_sim(app, lambda s: "caught" in s.push_verdict or s.snapshot.fell,
+                     "the push's verdict", within_sim_s=SHORT_WALK_WITHIN_SIM_S)
+    assert re.search(r"push of 3\.0 N s forward at t = [0-9.]+ s \(ssp_(left|right)\): "
+                     r"caught (in [0-9.]+ s|at once)", state.push_verdict), state.push_verdict
+    assert state.push_armed == "" and not state.snapshot.fell
+    client.set_value("when", "now")
 
 
 def test_friction_pyramids_open_with_mu(fresh, client):

@@ -209,6 +209,7 @@ def test_the_camera_keeps_the_robot_in_the_free_view(app, page):
     """fast, turning 90 deg over 1 m, pushed forward at a single support: at every look
     the robot's projection (the page's camera) lies left of the side panel; the status
     says how the push ended; with the follow off, Reset frames the robot again."""
+    OUTPUT.mkdir(exist_ok=True)
     stages = Stages()
     page.get_by_role("tab", name="Walk").click()
     app.runner.submit(LoadPreset("fast"))

@@ -6,7 +6,10 @@
   says why (walking.feasibility).
 - `seed-feasible`: the method's geometry at short phase durations (0.25 s) with a lower
   swing apex (0.05 m): what of the method's gait iCub can walk within its joint limits.
-- `classroom`: a calm gait that looks good at real time.
+- `classroom`: a calm gait that looks good at real time, whose plan passes the
+  feasibility check: at T_DSP 0.7 s the method's rest-to-rest CoM shift (its
+  acceleration 6 D / T_DSP^2 at each double support's start, 1.1 m/s^2) put the ZMP
+  7 mm outside the feet for an instant; at 0.75 s it stays inside.
 - `fast`: the zmp-preview CoM planner (walking.com_planners) at 0.13 m steps every 0.4 s
   (T_DSP 0.05 s, T_SSP 0.35 s), the fastest walk here whose plan passes the feasibility
   check (0.314 m/s over 10 m).
