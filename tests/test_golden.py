@@ -24,16 +24,16 @@ GOLDEN_DIR = Path(__file__).parent / "golden"
 # [m] per time window: preset -> ((window end [s], tolerance [m]), ...). DART's results
 # depend at the last bit on heap layout (contact order: the same run launched with stdout
 # to a file or to a pipe differs by 1 ulp), and a reordered sum in the loop changes bits
-# too. The calm classroom walk shrugs that off: a 1-ulp change of its regularization
-# moves it by at most 1.6e-15 m over all of its 15.9 s (measured at T_DSP 0.7 s; at
-# 0.75 s the walk takes 16.5 s). seed-feasible, saturating its ankles, amplifies it:
-# four fresh processes of the same walk agree exactly up to t = 2.15 s, then differ
-# from the golden run by up to 2.9e-4 m by 4 s and 1.6e-3 m in its last steps (measured). So its windows are 1e-6 m to 2 s, 3e-3 m to 4 s and 2e-2 m
-# after (about 10 times the spread); the phase sequence must match throughout, so a
-# missed or late step fails anywhere. A real change, even a small one, shows: 1% more
-# CoM stiffness moves the classroom CoM by 2e-5 m within 2 s and 2.8e-4 m by the end,
-# 280 times its tolerance (test_golden_detects_a_small_change), and seed-feasible by
-# 3.7e-3 m within 2 s.
+# too. The calm classroom walk shrugs that off: a 1-ulp change of its regularization moves
+# it by at most 1.6e-15 m over all of its 15.9 s (measured at T_DSP 0.7 s; at 0.75 s the
+# walk takes 16.5 s). seed-feasible, saturating its ankles, amplifies it: four fresh
+# processes of the same walk agree exactly up to t = 2.15 s, then differ from the golden
+# run by up to 2.9e-4 m by 4 s and 1.6e-3 m in its last steps (measured). So its windows
+# are 1e-6 m to 2 s, 3e-3 m to 4 s and 2e-2 m after (about 10 times the spread); the phase
+# sequence must match throughout, so a missed or late step fails anywhere. A real change,
+# even a small one, shows: 1% more CoM stiffness moves the classroom CoM by 2e-5 m within
+# 2 s and 2.8e-4 m by the end, 280 times its tolerance
+# (test_golden_detects_a_small_change), and seed-feasible by 3.7e-3 m within 2 s.
 CASES = {"classroom": ((float("inf"), 1e-6),),
          "seed-feasible": ((2.0, 1e-6), (4.0, 3e-3), (float("inf"), 2e-2))}
 SAMPLE_EVERY_TICKS = 50
