@@ -92,8 +92,10 @@ def test_frame_puts_the_robot_in_the_free_part_of_the_view():
             x, y = camera.projected_px(target, look_at + offset, look_at, fov, width, height)
             assert x == pytest.approx(free_middle_px, abs=1e-6)
             assert y == pytest.approx(height / 2, abs=1e-6)
+    # iCub's base faces backward: a base yawed by pi + 0.6 rad heads 0.6 rad left of +x.
     q = np.zeros(7)
-    q[3:7] = (0.0, 0.0, math.sin(0.3), math.cos(0.3))  # x y z w: 0.6 rad of yaw
+    half = (math.pi + 0.6) / 2
+    q[3:7] = (0.0, 0.0, math.sin(half), math.cos(half))  # x y z w
     assert camera.heading_rad(q) == pytest.approx(0.6)
 
 

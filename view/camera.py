@@ -33,11 +33,17 @@ FOLLOW_STEP_M = 0.02
 FRAME_OFFSET_M = (0.8, -0.8, 0.75)
 
 
+# iCub's floating base (root_link) faces backward: standing at heading 0 its yaw is pi.
+BASE_YAW_AT_HEADING_0_RAD = math.pi
+
+
 def heading_rad(q: np.ndarray) -> float:
-    """The robot's heading (yaw of the floating base) from Pinocchio's configuration
-    `q` (position, then the quaternion x, y, z, w)."""
+    """The robot's heading in (-pi, pi] (0: facing +x) from Pinocchio's configuration `q`
+    (position, then the base's quaternion x, y, z, w)."""
     x, y, z, w = (float(c) for c in q[3:7])
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    base_yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    turned = base_yaw - BASE_YAW_AT_HEADING_0_RAD
+    return math.atan2(math.sin(turned), math.cos(turned))
 
 
 def followed_point(q: np.ndarray) -> np.ndarray:
