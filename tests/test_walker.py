@@ -191,3 +191,55 @@ def test_walking_again_off_the_ground_is_refused(monkeypatch):
     assert w.walk_again(-1.0) is False  # 0.5 m back is outside too
     monkeypatch.setattr(walking.walker, "WALK_AREA_HALF_M", 1.0)
     assert w.walk_again(1.0)
+
+
+def _swings(arr):
+    """(side, first row, last row) of each single support in a log's arrays."""
+    phases = arr["phase"]
+    out, start = [], None
+    for k in range(len(phases) + 1):
+        now = phases[k] if k < len(phases) else ""
+        before = phases[k - 1] if k > 0 else ""
+        if now != before:
+            if start is not None and before.startswith("ssp"):
+                out.append((before[4:], start, k - 1))
+            start = k
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("early", [True, False])
+def test_a_foot_landed_early_stays_down(monkeypatch, early):
+    """On fast the swing foot lands a few milliseconds before its planned swing end; held
+    where it landed, it stays on the ground to the end of the swing, and each swing still
+    lasts as planned (a single tick without force is a loaded foot's dropout, which
+    walking.report counts apart; a bounce is the foot in the air for several). With no
+    early window (TOUCHDOWN_EARLY_S = 0, as before) every such swing bounced: the foot,
+    landed, was lifted back to its reference (still above the ground) and landed a second
+    time."""
+    import walking.outcome
+    from walking.params import TIME_STEP_S
+
+    if not early:
+        monkeypatch.setattr(walking.outcome, "TOUCHDOWN_EARLY_S", 0.0)
+    p = PRESETS["fast"].replace(distance=0.5)
+    w = Walker(p)
+    w.run()
+    assert w.outcome == "walked"
+    arr = w.log.arrays()
+    swings = _swings(arr)
+    assert len(swings) >= 4
+    landed_early = bounces = 0
+    planned_ticks = round(p.t_ssp / TIME_STEP_S)
+    for side, first, last in swings:
+        force = arr[f"f_{side}_z"]
+        assert last - first + 1 >= planned_ticks  # no swing ends before its plan
+        lifted = first + int(np.argmax(force[first:last + 1] <= 0.0))  # the lift-off
+        landed = lifted + np.flatnonzero(force[lifted:last + 1]
+                                         > walking.outcome.TOUCHDOWN_FORCE_N)
+        if len(landed):  # off the ground for 2 ticks or more after the first touchdown
+            landed_early += landed[0] < first + planned_ticks
+            off = force[landed[0]:last + 1] <= 0.0
+            bounces += bool((off[1:] & off[:-1]).any())
+    assert landed_early >= len(swings) - 1
+    assert bounces == 0 if early else bounces >= len(swings) - 1
