@@ -40,7 +40,7 @@ PAGE_TIMEOUT_MS = 600_000  # a runaway guard on a loaded machine
 CHARTS_JS = """() => Array.from(document.querySelectorAll('.uplot canvas'))
     .filter(c => c.offsetParent !== null && c.width > 0)
     .filter(c => { const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-                   for (let i = 3; i < d.length; i += 400) if (d[i]) return true;
+                   for (let i = 3; i < d.length; i += 4) if (d[i]) return true;
                    return false; }).length"""
 
 
@@ -95,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
                     factors.append(state.real_time_factor)
             frames_per_s = (app.frames_drawn - frames0) / (time.perf_counter() - start)
             stage("real-time factor sampled", began)
+            print(f"sim real-time factor at 1x: median {statistics.median(factors):.2f} "
+                  f"({len(factors)} samples; {load()})", flush=True)
             switches: dict[str, list[float]] = {"Plots": [], "Walk": []}
             for _ in range(args.switches):
                 for tab in ("Plots", "Walk"):
