@@ -21,6 +21,7 @@ import argparse
 import os
 import platform
 import shutil
+import socket
 import statistics
 import sys
 import time
@@ -49,6 +50,12 @@ def load() -> str:
     return f"load {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
 
 
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
 def stage(text: str, since: float) -> None:
     print(f"  {text} ({time.perf_counter() - since:.1f} s)", flush=True)
 
@@ -58,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--light", action="store_true", help="the light display on")
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--switches", type=int, default=4)
-    parser.add_argument("--port", type=int, default=8791)
+    parser.add_argument("--port", type=int, default=0, help="default: a free one")
     args = parser.parse_args(argv)
     chromium = shutil.which("chromium")
     if chromium is None:
@@ -70,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{Path.cwd()}, light display {'on' if args.light else 'off'}")
     print(f"before: {load()}", flush=True)
     began = time.perf_counter()
-    app = TeachingApp(port=args.port)
+    app = TeachingApp(port=args.port or free_port())
     app.start()
     stage("app started", began)
     try:
