@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
                     factors.append(state.real_time_factor)
             frames_per_s = (app.frames_drawn - frames0) / (time.perf_counter() - start)
             stage("real-time factor sampled", began)
-            print(f"sim real-time factor at 1x: median {statistics.median(factors):.2f} "
+            print(f"sim real-time factor at 1x: median {statistics.median(factors):.3f} "
                   f"({len(factors)} samples; {load()})", flush=True)
             switches: dict[str, list[float]] = {"Plots": [], "Walk": []}
             for _ in range(args.switches):
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             browser.close()
     finally:
         app.stop()
-    print(f"sim real-time factor at 1x: median {statistics.median(factors):.2f}, "
+    print(f"sim real-time factor at 1x: median {statistics.median(factors):.3f}, "
           f"min {min(factors):.2f}, max {max(factors):.2f} ({len(factors)} samples, "
           f"{args.seconds:g} s)")
     print(f"scene frames sent: {frames_per_s:.1f} per s")
