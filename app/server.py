@@ -114,6 +114,7 @@ class TeachingApp:
         self.controls = Controls(self.server, self.runner, self.notices, self.errors,
                                  PRESETS[preset], dict(PRESETS), preset, self.downloads,
                                  self.checks)
+        self.gate.let_watchers_use(self.controls.for_every_client)
         self.qp_panel = self.controls.qp_panel
         self.plots_panel = self.controls.plots_panel
         self.plan_panel = self.controls.plan_panel

@@ -6,7 +6,10 @@
   says why (walking.feasibility).
 - `seed-feasible`: the method's geometry at short phase durations (0.25 s) with a lower
   swing apex (0.05 m): what of the method's gait iCub can walk within its joint limits.
-- `classroom`: a calm gait that looks good at real time.
+- `classroom`: a calm gait that looks good at real time, whose plan passes the
+  feasibility check: at T_DSP 0.7 s the method's rest-to-rest CoM shift (its
+  acceleration 6 D / T_DSP^2 at each double support's start, 1.1 m/s^2) put the ZMP
+  7 mm outside the feet for an instant; at 0.75 s it stays inside.
 - `fast`: the zmp-preview CoM planner (walking.com_planners) at 0.13 m steps every 0.4 s
   (T_DSP 0.05 s, T_SSP 0.35 s), the fastest walk here whose plan passes the feasibility
   check (0.314 m/s over 10 m).
@@ -55,7 +58,7 @@ PRESETS: dict[str, WalkParams] = {
                               t_dsp=0.05, t_ssp=0.35, swing_height=0.02, com_height=0.46,
                               zmp_forward_offset=-0.03, w_com_dsp=100.0, w_com_ssp=30.0,
                               w_pelvis=10.0, w_foot_swing=300.0, kp_foot=300.0),
-    "classroom": _TRACKING.replace(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
+    "classroom": _TRACKING.replace(t_dsp=0.75, t_ssp=0.6, step_length=0.05, swing_height=0.03,
                                    offset=0.02),
 }
 

@@ -20,8 +20,8 @@ MAX_ZMP_OUTSIDE_M = 0.002  # the plan's ZMP this far outside the support polygon
 STATEMENT = f"""
 The method moves the CoM in each double support with one rest-to-rest cubic: a shift d
 in T_DSP peaks at 6 d / T_DSP^2, and the ZMP the plan asks for, p = c - (c_z / g) c_ddot,
-leaves the CoM by c_z / g times that. The classroom gait's T_DSP = 0.7 s already puts it
-7 mm outside the feet.
+leaves the CoM by c_z / g times that. At T_DSP = 0.7 s the classroom gait's plan already
+puts it 7 mm outside the feet (the classroom preset takes 0.75 s, whose plan passes).
 
 With the method's planner (com_planner hermite) and T_DSP at most {MAX_T_DSP_S:g} s, make
 the plan keep its ZMP within {MAX_ZMP_OUTSIDE_M * 1000:g} mm of the support polygon over the
