@@ -57,7 +57,7 @@ from walking.errors import ParameterError
 from walking.params import PUSH_DURATION_S, WalkParams, clamp_value, param_fields
 
 # --- tabs: (label, parameter groups shown in it) ---
-TABS = (("Walk", ()), ("Gait", ("gait", "planner", "contact")),
+TABS = (("Walk", ("balance",)), ("Gait", ("gait", "planner", "contact")),
         ("Controller", ("weights", "gains", "sim")),
         ("QP", ()), ("Plots", ()), ("Plan", ()), ("Explain", ()))
 # --- push ---

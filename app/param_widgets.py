@@ -15,8 +15,9 @@ from walking.params import fields_applying
 # --- tabs and folders ---
 GROUP_TITLES = {"gait": "Gait", "planner": "CoM planner", "contact": "Contact and friction",
                 "weights": "Task weights",
-                "gains": "Task gains", "sim": "Simulation model"}
-GROUPS_EXPANDED = ("gait", "contact", "weights")  # the others start folded
+                "gains": "Task gains", "sim": "Simulation model",
+                "balance": "Balance: DCM step adjustment"}
+GROUPS_EXPANDED = ("gait", "balance", "contact", "weights")  # the others start folded
 # --- widgets ---
 SLIDER_GROUPS = ("gait", "planner", "contact", "sim")  # other float groups get number boxes
 SLIDER_DIVISIONS = 100  # a slider's step is about (hi - lo) / this, rounded down to 10^k

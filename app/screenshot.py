@@ -15,7 +15,8 @@ import shutil
 import sys
 import time
 
-from app.protocol import Pause, Walk
+from app.protocol import Pause, Push, SetParam, Walk
+from walking.push_spec import PushSpec
 from app.server import TeachingApp
 from view.browser import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
 
@@ -38,6 +39,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="comma-separated tabs to photograph, one file each (OUT then "
                              "holds {tab}, the tab's name in lower case)")
     parser.add_argument("--preset", default="classroom", help="parameter set to walk")
+    parser.add_argument("--step-adjustment", default=None, choices=("off", "dcm"),
+                        help="set before the walk (default: the preset's)")
+    parser.add_argument("--push", type=PushSpec.parse, default=None,
+                        metavar="AT_S:IMPULSE_NS:DIRECTION_DEG",
+                        help="push the robot at that sim time (as python -m walking)")
+    parser.add_argument("--pause-at", type=float, default=None,
+                        help="pause at this sim time [s] instead of in --phase")
     args = parser.parse_args(argv)
     chromium = shutil.which("chromium")
     if chromium is None:
@@ -60,11 +68,22 @@ def main(argv: list[str] | None = None) -> int:
             page.wait_for_selector("canvas")
             page.get_by_role("button", name="Walk", exact=True).wait_for()
             time.sleep(PAGE_SETTLE_S)
+            if args.step_adjustment is not None:
+                app.runner.submit(SetParam("step_adjustment", args.step_adjustment))
             app.runner.submit(Walk())
             t_ssp_s = app.runner.state().params.t_ssp
             phase_start_s = None
+            push = args.push
             while True:
                 snap = app.runner.state().snapshot
+                if push is not None and snap.t >= push.at_s:
+                    app.runner.submit(Push(tuple(push.impulse_world_ns.tolist())))
+                    push = None
+                if args.pause_at is not None:
+                    if snap.t >= args.pause_at:
+                        break
+                    time.sleep(POLL_S)
+                    continue
                 if snap.fell or snap.finished:
                     print(f"error: the walk ended before {args.phase}", file=sys.stderr)
                     return 1

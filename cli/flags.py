@@ -16,6 +16,7 @@ from typing import NoReturn
 from walking.errors import ParameterError
 from walking.params import WalkParams
 from walking.presets import PRESETS, preset
+from walking.push_spec import PUSH_SPEC_FORMAT, PushSpec
 
 EXIT_USAGE = 2
 DEFAULT_PRESET = "seed-feasible"
@@ -37,6 +38,14 @@ def flag_name(field_name: str) -> str:
     return "--" + field_name.replace("_", "-")
 
 
+def push_spec(text: str) -> PushSpec:
+    """--push's argparse type (walking.push_spec)."""
+    try:
+        return PushSpec.parse(text)
+    except ParameterError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     """`python -m walking`'s parser: the run's own flags, then one per WalkParams field."""
     parser = OneLineParser(prog="python -m walking",
@@ -54,6 +63,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="skip replay.html (the walk to play in a browser, offline)")
     parser.add_argument("--no-feasibility", action="store_true",
                         help="skip the inverse-dynamics feasibility check before the walk")
+    parser.add_argument("--push", type=push_spec, action="append", default=[],
+                        metavar=PUSH_SPEC_FORMAT,
+                        help="push the pelvis at sim time AT_S [s] with IMPULSE_NS [N s] "
+                             "(spread over walking.params.PUSH_DURATION_S) toward "
+                             "DIRECTION_DEG in the world's ground plane (0 = +x, 90 = +y); "
+                             "repeatable")
     groups: dict[str, argparse._ArgumentGroup] = {}
     for f in fields(WalkParams):
         meta = f.metadata

@@ -58,6 +58,9 @@ def main(argv: list[str] | None = None) -> int:
 
     stages.done("imports")
     walker = Walker(params)
+    walker.schedule_pushes(args.push)
+    for push in args.push:
+        print(f"push: {push}")
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
     stages.done("setup")
@@ -107,6 +110,11 @@ def _walk_and_write(args: argparse.Namespace, walker: Walker, helpers: Helpers,
           f"R {metrics['rfoot_swing_rms_error_m'] * 1000:.1f} mm")
     print(f"  QP solve median {metrics['qp_solve_us_median']:.0f} us, p99 "
           f"{metrics['qp_solve_us_p99']:.0f} us, failures {metrics['qp_failures']}")
+    if walker.params.step_adjustment != "off" or metrics["adjusted_steps"]:
+        print(f"  step adjustment: {metrics['adjusted_steps']} steps moved, "
+              f"{metrics['step_adjustment_solves']} solves, "
+              f"{metrics['step_adjustment_us_per_tick']:.1f} us per tick on average; the "
+              f"DCM at most {metrics['dcm_error_max_m'] * 1000:.0f} mm from its plan")
     over_torque = [n for n, j in metrics["joints"].items() if j["tau_qp_peak_nm"]
                    > j["tau_limit_nm"] * (1 + TORQUE_REPORT_SLACK)]
     print(f"  joints: {metrics['joint_limit_violation_ticks']} ticks with a joint beyond its "

@@ -18,10 +18,12 @@ What the log holds, and so what a replay shows:
   paths of each phase (its logged references) and the ZMP they ask for;
 - the vertical contact force on each foot (DART's total per foot, as logged: one arrow
   standing beside each foot, FOOT_FORCE_OFFSET_M outside its centre);
-- links whose joint is at its torque or position limit.
+- links whose joint is at its torque or position limit;
+- the capture point (DCM), measured and planned, with its trail.
 The log has no per-point contact forces, so the friction pyramids and the centre of
-pressure the live page draws are not in a replay; nor the zmp-preview planner's
-prediction (its ZMP reference and "ghost" CoM), which the log does not hold either.
+pressure the live page draws are not in a replay, nor the 1-step capture region; nor the
+zmp-preview planner's prediction (its ZMP reference and "ghost" CoM), which the log does
+not hold either.
 """
 
 from __future__ import annotations
@@ -171,7 +173,9 @@ def frame_snapshots(source: ReplaySource, rows: np.ndarray,
             joints_at_position_limit=joints_at_position_limit(
                 names, log["q_joints"][row], robot.lower_position_rad,
                 robot.upper_position_rad),
-            com_ghost=np.zeros((0, 3)), zmp_reference=np.zeros((0, 3)))  # not logged
+            com_ghost=np.zeros((0, 3)), zmp_reference=np.zeros((0, 3)),  # not logged
+            dcm=np.array(log["dcm"][row]), dcm_des=np.array(log["dcm_des"][row]),
+            capture_zero_step=np.zeros((0, 2)), capture_one_step=np.zeros((0, 2)))
 
 
 def _acceleration(t_s: np.ndarray, positions: np.ndarray, i: int) -> np.ndarray:

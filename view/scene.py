@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from view.capture import CaptureLayer
 from view.meshes import MeshPoses, RobotMeshes
 from walking import model as M
 from walking.contacts import cone_edges_world
@@ -286,6 +287,7 @@ class SceneRenderer:
                                              cast_shadow=False)
         self._zmp_pin = scene.add_line_segments("/zmp/plan_pin", unit_square, ZMP_PLAN_RGB,
                                                 thickness=MARKER_PIN_LINE_M)
+        self.capture = CaptureLayer(scene)  # the DCM and the capture regions
         # What each drawn element shows now (tests compare them with the snapshot).
         self.cone_colors: np.ndarray = np.zeros((0, 3), dtype=np.uint8)  # one per cone
         self.highlighted: dict[str, tuple[int, int, int]] = {}  # joint -> colour
@@ -308,6 +310,7 @@ class SceneRenderer:
             self._draw_plans(snap)
             self._draw_contacts(snap)
             self._draw_zmp(snap)
+            self.capture.draw(snap)
             self._draw_limits(snap)
         self.drawn_t = snap.t
     # ------------------------------------------------------------------ parts

@@ -192,14 +192,20 @@ FOOTSTEP_TOLERANCE_M = 1e-3
 
 def plan_footsteps(feet_world_m: dict[str, np.ndarray], goal_s: float, step_length: float,
                    foot_spread: float, first_side: str = FIRST_SWING_SIDE,
-                   path: WalkPath | None = None) -> list[Footstep]:
+                   path: WalkPath | None = None, alternate: bool = False,
+                   lateral_step_max_m: float | None = None) -> list[Footstep]:
     """Footsteps from where the feet are to both feet side by side at s = goal_s of `path`
     (the x axis by default, where s = x).
 
     The walk goes toward the goal (forward or backward along the path). The trailing foot
     steps first, to `step_length` beyond the leading one; feet alternate until a
     footprint reaches the goal, and the other foot then joins it. Feet already level use
-    `first_side`. Every footprint is `foot_spread` off the path, facing along it.
+    `first_side`, and so does every walk with `alternate` (the other foot steps next
+    wherever the feet are: the re-plan after a step that moved to catch the robot,
+    walking.balance). Every footprint is `foot_spread` off the path, facing along it; with
+    `lateral_step_max_m`, the feet's mid-point comes back to the path from where it is by
+    at most that much a step (a walk pushed sideways walks back to its line; at the goal
+    it steps in place until it is back).
     """
     if not step_length > 0:
         raise ParameterError(f"step_length = {step_length!r} must be > 0")
@@ -217,21 +223,36 @@ def plan_footsteps(feet_world_m: dict[str, np.ndarray], goal_s: float, step_leng
     if at_target("left", goal_s) and at_target("right", goal_s):
         return []
     direction = 1.0 if goal_s >= (s["left"] + s["right"]) / 2 else -1.0
-    if abs(s["left"] - s["right"]) < tol:
+    if alternate or abs(s["left"] - s["right"]) < tol:
         side = first_side
     else:
         side = "left" if direction * (s["left"] - s["right"]) < 0 else "right"
     previous_s = s[other_side(side)]
+    # The feet's mid-point off the path, brought back by at most lateral_step_max_m a step.
+    mid = (coords["left"][1] + coords["right"][1]) / 2 if lateral_step_max_m else 0.0
+    most = lateral_step_max_m or 0.0
+
+    def footprint(side: str, target_s: float) -> Footstep:
+        nonlocal mid
+        mid -= min(max(mid, -most), most)
+        return Footstep(side, path.offset_point(target_s, lateral_sign(side) * foot_spread
+                                                + mid), path.heading_rad(target_s))
+
     steps = []
     while True:
         target = previous_s + direction * step_length
         reached = direction * (target - goal_s) >= -tol
         if reached:
             target = goal_s
-        steps.append(path.footstep(side, target, foot_spread))
+        steps.append(footprint(side, target))
         if reached:
             other = other_side(side)
-            if not at_target(other, goal_s):
+            stepped = set()
+            while abs(mid) >= tol:  # in place at the goal until back on the line
+                steps.append(footprint(other, goal_s))
+                stepped.add(other)
+                other = other_side(other)
+            if other in stepped or not at_target(other, goal_s):
                 steps.append(path.footstep(other, goal_s, foot_spread))
             return steps
         s[side] = previous_s = target

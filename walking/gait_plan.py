@@ -18,7 +18,7 @@ trajectories.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -173,14 +173,33 @@ class GaitPlan:
         self.footsteps = plan_footsteps(self.feet_landed, self._goal_s, p.step_length,
                                         p.spread, FIRST_SWING_SIDE, self.path)
 
-    def _replan(self, p: WalkParams, first_side: str) -> None:
+    def move_step(self, footstep: Footstep) -> None:
+        """The current swing lands on `footstep` instead of the plan's (DCM step
+        adjustment, walking.balance): the schedule and the footsteps take it."""
+        spec = self.spec
+        if spec.phase.swing_side != footstep.side or spec.footstep is None:
+            raise WalkingError(f"moving a {footstep.side} step in {spec.phase.value}")
+        old = spec.footstep
+        self.schedule[self.phase_index] = replace(spec, footstep=footstep)
+        self.footsteps = [footstep if f is old else f for f in self.footsteps]
+
+    def replan_after_moved_step(self, p: WalkParams, first_side: str,
+                                lateral_step_max_m: float) -> None:
+        """At the double support after a step that moved: the footsteps from the landed
+        feet to the same goal, `first_side` first (the feet alternate wherever they are),
+        the feet's mid-point back to the path by at most `lateral_step_max_m` a step."""
+        self._replan(p, first_side, alternate=True, lateral_step_max_m=lateral_step_max_m)
+
+    def _replan(self, p: WalkParams, first_side: str, alternate: bool = False,
+                lateral_step_max_m: float | None = None) -> None:
         """Replace the schedule from the current phase on with a walk of `p`'s gait from
-        the landed feet to the goal. The current phase must be a DSP or the final STAND."""
+        the landed feet to the goal (plan_footsteps' `alternate` and `lateral_step_max_m`
+        as given). The current phase must be a DSP or the final STAND."""
         if self.spec.phase not in (Phase.DSP, Phase.STAND):
             raise WalkingError(f"re-planning in {self.spec.phase.value}: only a double "
                                "support or a stand can start a new plan")
         steps = plan_footsteps(self.feet_landed, self._goal_s, p.step_length, p.spread,
-                               first_side, self.path)
+                               first_side, self.path, alternate, lateral_step_max_m)
         done = self.schedule[: self.phase_index]
         completed = [s.footstep for s in done if s.phase.swing_side and s.footstep]
         self.footsteps = completed + steps

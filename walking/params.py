@@ -23,6 +23,7 @@ PUSH_DURATION_S = 0.05  # a push's impulse is spread over this long [s]
 SWING_RULES = ("finite-difference", "continuous-acceleration")
 COM_PLANNERS = ("hermite", "zmp-preview")  # walking.com_planners
 CONE_CHOICES = ("inner", "outer")
+STEP_ADJUSTMENTS = ("off", "dcm")  # walking.balance, walking.step_adjustment
 
 
 # When a change applies: at the next control tick, from the next step (the footsteps ahead
@@ -89,6 +90,14 @@ class WalkParams:
     preview_feedback: bool = _flag(False, "zmp-preview: re-plan at every phase start from "
                                    "DART's CoM position and velocity (otherwise from where "
                                    "the plan itself had got to)", "planner")
+
+    # --- balance (applies from the next step) ---
+    step_adjustment: str = _choice("off", STEP_ADJUSTMENTS,
+                                   "off: the footsteps are the plan's; dcm: in single support "
+                                   "the next footstep (and its timing) moves to catch the "
+                                   "measured capture point (DCM), and the footsteps after it "
+                                   "are re-planned from where it lands (walking.balance)",
+                                   "balance")
 
     # --- contact model ---
     mu: float = _num(0.7, 0.1, 1.5, "", "friction coefficient used by the QP cones", "contact",

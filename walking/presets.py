@@ -9,7 +9,10 @@
 - `classroom`: a calm gait that looks good at real time.
 - `fast`: the zmp-preview CoM planner (walking.com_planners) at 0.13 m steps every 0.4 s
   (T_DSP 0.05 s, T_SSP 0.35 s), the fastest walk here whose plan passes the feasibility
-  check (0.314 m/s over 10 m).
+  check (0.314 m/s over 10 m), with DCM step adjustment on (walking.balance): unpushed
+  its DCM stays within a few mm of the plan, so the adjustment never engages and the walk
+  is the same as with `off`; pushed, it moves the next footstep to catch the robot.
+  seed, seed-feasible and classroom keep `off`: they are the method.
 """
 
 from __future__ import annotations
@@ -47,7 +50,8 @@ PRESETS: dict[str, WalkParams] = {
     "fast": _TRACKING.replace(com_planner="zmp-preview", distance=3.0, step_length=0.13,
                               t_dsp=0.05, t_ssp=0.35, swing_height=0.02, com_height=0.46,
                               zmp_forward_offset=-0.03, w_com_dsp=100.0, w_com_ssp=30.0,
-                              w_pelvis=10.0, w_foot_swing=300.0, kp_foot=300.0),
+                              w_pelvis=10.0, w_foot_swing=300.0, kp_foot=300.0,
+                              step_adjustment="dcm"),
     "classroom": _TRACKING.replace(t_dsp=0.7, t_ssp=0.6, step_length=0.05, swing_height=0.03,
                                    offset=0.02),
 }

@@ -19,7 +19,7 @@ COLUMNS = {
     "t": 1, "phase": 1, "com_des": 3, "com": 3, "left_des": 3, "left": 3, "right_des": 3,
     "right": 3, "f_left_z": 1, "f_right_z": 1, "qp_solve_us": 1, "qp_status": 1,
     "qp_iterations": 1, "left_yaw_des": 1, "left_yaw": 1, "right_yaw_des": 1,
-    "right_yaw": 1,
+    "right_yaw": 1, "dcm": 2, "dcm_des": 2,
 }
 BASE_WIDTH = 7  # the floating base's part of Pinocchio's q: position, quaternion (x y z w)
 _SLICES = {}
@@ -28,6 +28,9 @@ for _name, _width in COLUMNS.items():
     _SLICES[_name] = slice(_start, _start + _width)
     _start += _width
 ROW_WIDTH = _start
+_DCM_START = _SLICES["dcm"].start  # dcm and dcm_des follow each other
+_NAN2 = np.full(2, np.nan)
+_NAN2.flags.writeable = False
 INITIAL_ROWS = 4096
 
 
@@ -57,21 +60,24 @@ class Recorder:
                foot_des: dict[str, np.ndarray], foot: dict[str, np.ndarray],
                force_z: dict[str, float], qp_solve_us: float, qp_status: str,
                qp_iterations: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-               frame_placements: np.ndarray, rotations_desired: np.ndarray) -> None:
+               frame_placements: np.ndarray, rotations_desired: np.ndarray,
+               dcm: np.ndarray = _NAN2, dcm_des: np.ndarray = _NAN2) -> None:
         """One tick: q, v the whole Pinocchio state, tau the actuated torques applied;
         frame_placements (>= 2, 4, 4) and rotations_desired (>= 2, 3, 3) of the left and
-        right foot (their headings are logged)."""
+        right foot (their headings are logged); the measured and planned DCM (x, y)."""
         self.append_row(t, PHASE_CODE[phase], com_des, com, foot_des["left"], foot["left"],
                         foot_des["right"], foot["right"], force_z["left"], force_z["right"],
                         qp_solve_us, STATUS_CODE.get(qp_status, STATUS_CODE["NOT_RUN"]),
-                        qp_iterations, q, v, tau, frame_placements, rotations_desired)
+                        qp_iterations, q, v, tau, frame_placements, rotations_desired,
+                        dcm, dcm_des)
 
     def append_row(self, t: float, phase_code: int, com_des: np.ndarray, com: np.ndarray,
                    left_des: np.ndarray, left: np.ndarray, right_des: np.ndarray,
                    right: np.ndarray, force_left_z_n: float, force_right_z_n: float,
                    qp_solve_us: float, qp_status_code: int, qp_iterations: int,
                    q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                   frame_placements: np.ndarray, rotations_desired: np.ndarray) -> None:
+                   frame_placements: np.ndarray, rotations_desired: np.ndarray,
+                   dcm: np.ndarray = _NAN2, dcm_des: np.ndarray = _NAN2) -> None:
         """`append` with the phase and status as codes (PHASE_CODE, STATUS_CODE) and the
         feet as arrays: the walker's per-tick form."""
         if self.n == len(self._rows):
@@ -80,6 +86,11 @@ class Recorder:
                              right_des, right, force_left_z_n, force_right_z_n, qp_solve_us,
                              qp_status_code, qp_iterations, frame_placements,
                              rotations_desired, self._joints[self.n], q, v, tau)
+        row = self._rows[self.n]
+        row[_DCM_START] = dcm[0]
+        row[_DCM_START + 1] = dcm[1]
+        row[_DCM_START + 2] = dcm_des[0]
+        row[_DCM_START + 3] = dcm_des[1]
         self.n += 1
 
     def _grow(self, rows: int) -> None:
@@ -247,6 +258,13 @@ class WalkStats:
         self.missed_touchdowns = 0
         # Peak |tau| of the QP's solutions, before any clipping [N m].
         self.peak_tau_nm = np.zeros(n_joints)
+        # DCM step adjustment (walking.balance): steps that landed moved, its QP's
+        # failures, the wall time of each tick that solved it (QP and swing re-plan) [us],
+        # and all of its wall time, every tick included [s].
+        self.adjusted_steps = 0
+        self.step_adjustment_failures = 0
+        self.step_adjustment_us = Series(history_ticks)
+        self.step_adjustment_s = 0.0
 
 
 # ---------------------------------------------------------------------------- compiled

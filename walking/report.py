@@ -24,6 +24,7 @@ CSV_COLUMNS = (
     + [f"rfoot_des_{a}" for a in "xyz"] + [f"rfoot_{a}" for a in "xyz"]
     + ["f_left_z", "f_right_z", "qp_solve_us", "qp_status"]
     + ["lfoot_yaw_des", "lfoot_yaw", "rfoot_yaw_des", "rfoot_yaw"]
+    + ["dcm_x", "dcm_y", "dcm_des_x", "dcm_des_y"]
 )
 # joints.csv's floating-base columns: Pinocchio's q[:7] from DART's state (position [m],
 # orientation quaternion x y z w).
@@ -68,6 +69,7 @@ def compute_metrics(record: RunRecord, wall_time_s: float,
     solve = stats.qp_solve_us.values() if len(stats.qp_solve_us) else np.array([np.nan])
     tick = stats.tick_us.values() if len(stats.tick_us) else np.array([np.nan])
     iterations = stats.qp_iterations.values()
+    adjust_us = stats.step_adjustment_us.values()
     robot = record.robot
     names = robot.joint_names
     swing_err = {}
@@ -115,6 +117,19 @@ def compute_metrics(record: RunRecord, wall_time_s: float,
         "qp_iterations_median": float(np.median(iterations)) if len(iterations)
         else float("nan"),
         "qp_failures": stats.qp_failures,
+        # DCM step adjustment (walking.balance): steps that landed moved (and the walk
+        # re-planned from them), its QP's failures, the ticks that solved it and their wall
+        # time (QP and swing re-plan) [us], its wall time averaged over every tick [us]
+        "adjusted_steps": stats.adjusted_steps,
+        "step_adjustment_failures": stats.step_adjustment_failures,
+        "step_adjustment_solves": len(adjust_us),
+        "step_adjustment_solve_us_median": float(np.median(adjust_us)) if len(adjust_us)
+        else float("nan"),
+        "step_adjustment_us_per_tick": stats.step_adjustment_s * 1e6 / len(tick)
+        if len(stats.tick_us) else float("nan"),
+        # the measured DCM's largest distance to the plan's [m]
+        "dcm_error_max_m": float(np.hypot(*(arr["dcm"] - arr["dcm_des"]).T).max())
+        if len(com) else float("nan"),
         "qp_cold_restarts": stats.qp_cold_restarts,
         # the QP's torques before any clipping
         "peak_torque_nm": dict(zip(names, stats.peak_tau_nm.tolist(), strict=True)),
@@ -186,7 +201,8 @@ def write_csv(log: Recorder, path: Path) -> None:
                 + [f"{a['f_left_z'][i]:.3f}", f"{a['f_right_z'][i]:.3f}",
                    f"{a['qp_solve_us'][i]:.1f}", a["qp_status"][i]]
                 + [f"{a[k][i]:.6f}" for k in ("left_yaw_des", "left_yaw", "right_yaw_des",
-                                              "right_yaw")])
+                                              "right_yaw")]
+                + [f"{v:.6f}" for v in (*a["dcm"][i], *a["dcm_des"][i])])
 
 
 def write_joints_csv(log: Recorder, joint_names: tuple[str, ...], path: Path) -> None:

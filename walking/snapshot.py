@@ -57,3 +57,12 @@ class Snapshot:
     # (n, 3) each, on the same times.
     com_ghost: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     zmp_reference: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    # --- balance (walking.balance): the capture point, measured (DART) and planned
+    # (x, y), and the capture regions (k, 2): the 0-step one (the support polygon) and the
+    # 1-step one (empty outside single support, or when no step can capture the robot).
+    dcm: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    dcm_des: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    capture_zero_step: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    capture_one_step: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    step_adjusting: bool = False  # the step adjustment is moving this swing's footstep
+    adjusted_steps: int = 0  # steps that landed where the step adjustment sent them

@@ -18,15 +18,18 @@ from collections.abc import Callable
 import numpy as np
 
 from walking import model as M
+from walking.balance import LATERAL_RETURN_M, Balance
 from walking.com_planners import CoMPlanner, make_planner
 from walking.contacts import pyramid_mu
 from walking.errors import ParameterError, QPError, TaskError
+from walking.footsteps import FIRST_SWING_SIDE, other_side
 from walking.fsm import Phase, PhaseSpec
 from walking.gait_plan import GaitPlan, PhasePlan
 from walking.joints import limit_torques
 from walking.kinematics import Kinematics
 from walking.outcome import FallDetector, Verdict, swing_over
 from walking.params import PUSH_DURATION_S, TIME_STEP_S, WalkParams, live_fields, step_fields
+from walking.push_spec import PushSpec
 from walking.qp import QPSolution, WholeBodyQP
 from walking.recorder import PHASE_CODE, STATUS_CODE, Recorder, WalkStats
 from walking.references import Reference, TickReferences
@@ -105,6 +108,7 @@ class Walker:
         self.falls = FallDetector(self.robot.pelvis_frame_id,
                                    [self.robot.model.getFrameId(n) for n in NON_FOOT_BODIES])
         self.qp_now = self.controllers[("left", "right")]  # the phase's controller
+        self.balance = Balance()  # the DCM and the step adjustment (walking.balance)
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -147,6 +151,8 @@ class Walker:
         self._mu_tilde = 0.0
         self.phase_plan: PhasePlan | None = None
         self._last_phase_s = 0.0  # how long the phase before this one lasted
+        self.balance.reset()
+        self._pushes: list[PushSpec] = []  # scheduled (schedule_pushes), by time
         self._start_phase()
 
     # ------------------------------------------------------------------ the plan
@@ -289,16 +295,29 @@ class Walker:
         self.qp_now = qp
         feet = {s: kin.position(self.robot.foot_frame_id[s]).copy() for s in M.SIDES}
         previous = self.phase_plan.com if self.phase_plan is not None else None
-        plan = self.plan.phase_plan(self.params, self.planner, self.swing_planner, kin.com,
+        params = self.params
+        if self.balance.plan_from_measured:
+            # After a step that moved: the CoM plan from DART's CoM and its velocity (the
+            # old plan's state is where the robot would have been without the push).
+            self.balance.plan_from_measured = False
+            params = params.replace(preview_feedback=True)
+        plan = self.plan.phase_plan(params, self.planner, self.swing_planner, kin.com,
                                     kin.com_velocity, feet, previous, self._last_phase_s)
         self.phase_plan = plan
         self.references.start_phase(plan.com, plan.swing, spec.phase.swing_side,
                                     plan.swing_yaw, feet, self.plan.feet_yaw)
         self._phase_code = PHASE_CODE[spec.phase]
+        self.balance.start_phase(spec)
 
     def _advance_phase(self, touched_down: bool) -> None:
         """To the next phase; `touched_down`: DART reports the swing foot on the ground (a
-        step counts only then; otherwise the swing timed out in the air)."""
+        step counts only then; otherwise the swing timed out in the air). A step that the
+        step adjustment moved lands where it was sent (walking.balance)."""
+        spec = self.spec
+        moved = self.balance.landed_step(spec) if spec.phase.swing_side else None
+        if moved is not None:
+            self.plan.move_step(moved)
+            self.stats.adjusted_steps += 1
         if self.plan.advance() is not None:
             if touched_down:
                 self.stats.steps_completed += 1
@@ -308,6 +327,14 @@ class Walker:
         self.phase_time = 0.0
         if self.spec.phase is Phase.DSP:
             self._apply_pending_params()
+            if self.balance.replan_pending:
+                # The footsteps ahead from where the moved foot landed, to the same goal;
+                # this phase's CoM plan from the robot's measured state (_start_phase).
+                self.balance.replan_pending = False
+                self.balance.plan_from_measured = True
+                self.plan.replan_after_moved_step(
+                    self.params, other_side(spec.phase.swing_side or FIRST_SWING_SIDE),
+                    LATERAL_RETURN_M)
         self._start_phase()
 
     # ------------------------------------------------------------------ control
@@ -371,8 +398,8 @@ class Walker:
             return
         spec = self.spec
         # Phase transitions (time-based; a swing waits for touchdown up to a bound).
-        over, landed = swing_over(self.phase_time, spec.duration_s, spec.phase.swing_side,
-                                  force_left, force_right)
+        over, landed = swing_over(self.phase_time, self.balance.phase_end_s,
+                                  spec.phase.swing_side, force_left, force_right)
         if over:
             self._advance_phase(landed)
         references = self.references
@@ -380,6 +407,10 @@ class Walker:
         if references.turning:
             references.fill_rotations(self.phase_time)
         p = self.params
+        # The DCM; in single support the step adjustment may move the swing and the CoM
+        # rows (walking.balance). com_des: the CoM plan's position, for the log.
+        com_des = self.balance.tick(p, self.spec, self.phase_time, refs, self.plan.feet_yaw,
+                                    kin.com, kin.com_velocity, self.stats)
         tasks = self.tasks.update_rows(refs, references.rotations, self.q0, task_gains(p),
                                        phase_weights(p, self.spec.phase), references.angular)
         if self.extra_tasks:
@@ -413,10 +444,13 @@ class Walker:
             # Desired and actual at the same instant; actual = DART's state (q, v read from
             # DART this tick) through forward kinematics; tau as applied.
             self.log.append_row(
-                sim.time_s, self._phase_code, refs[0], kin.com, refs[3], placements[0, :3, 3],
+                sim.time_s, self._phase_code, com_des, kin.com, refs[3], placements[0, :3, 3],
                 refs[6], placements[1, :3, 3], force_left, force_right, solve_us, status,
-                iters, q, v, tau, placements, references.rotations)
+                iters, q, v, tau, placements, references.rotations, self.balance.dcm,
+                self.balance.dcm_des)
         t4 = clock()
+        if self._pushes and sim.time_s >= self._pushes[0].at_s - 1e-9:
+            self.push(self._pushes.pop(0).impulse_world_ns)
         sim.step(tau)
         t5 = clock()
         self.phase_time += TIME_STEP_S
@@ -443,9 +477,12 @@ class Walker:
         phase_index = self.phase_index
         while not self.finished and self.sim.time_s < limit - 1e-9:
             self.tick()
-            if each_phase is not None and self.phase_index != phase_index:
+            if self.phase_index != phase_index:
                 phase_index = self.phase_index
-                each_phase()
+                if max_sim_time_s is None:  # a re-plan (step adjustment) may add steps
+                    limit = max(limit, self.planned_duration_s() + RUN_OVERTIME_S)
+                if each_phase is not None:
+                    each_phase()
         if self.finished:
             return
         if max_sim_time_s is None:
@@ -470,6 +507,12 @@ class Walker:
             time_s=self.time_s, outcome=self.outcome, outcome_reason=self.outcome_reason,
             outcome_time_s=self.outcome_time_s, fell=self.fell, fall_time_s=self.fall_time_s,
             fall_reason=self.fall_reason, fault=self.fault, final=self.snapshot())
+
+    def schedule_pushes(self, pushes: list[PushSpec] | tuple[PushSpec, ...]) -> None:
+        """Pushes to apply at their sim times (walking.push_spec; the CLI's --push), each
+        by `push` at the first tick at or after its time (a push that starts while another
+        is under way replaces it). Cleared by reset."""
+        self._pushes = sorted(pushes, key=lambda push: push.at_s)
 
     def push(self, impulse_world_ns: np.ndarray, duration_s: float = PUSH_DURATION_S) -> None:
         """A push on the pelvis: `impulse_world_ns` [N s] spread over `duration_s` (a shove;

@@ -12,8 +12,10 @@ from typing import Protocol
 import numpy as np
 
 from walking import model as M
+from walking.balance import Balance
 from walking.com_planners import CoMPlanner
 from walking.contacts import pyramid_mu
+from walking.footsteps import Footstep
 from walking.fsm import Phase
 from walking.gait_plan import GaitPlan, PhasePlan
 from walking.kinematics import Kinematics
@@ -58,6 +60,8 @@ class WalkerParts(Protocol):
     qp_now: WholeBodyQP
     qp_tick: tuple[int, float, int]
     last_solution: QPSolution | None
+    balance: Balance
+    phase_time: float
 
     @property
     def phase(self) -> Phase: ...
@@ -127,9 +131,24 @@ def make_snapshot(w: WalkerParts) -> Snapshot:
                                                  robot.upper_position_rad)
     phase_plan = w.phase_plan
     swing = phase_plan.swing if phase_plan is not None else None
+    spec = w.plan.spec
+    stance = {"left": "right", "right": "left"}.get(spec.phase.swing_side or "", "left")
+    support = (np.vstack([corners[s][:, :2] for s in in_contact]) if in_contact
+               else np.zeros((0, 2)))
+    footsteps = tuple(w.plan.footsteps)
+    target = w.balance.step_target
+    if (w.balance.engaged and target is not None and spec.footstep is not None
+            and any(f is spec.footstep for f in footsteps)):
+        # The step adjustment is moving this swing's footstep: show where the foot is sent.
+        moved = Footstep(spec.footstep.side, np.array([target[0], target[1], 0.0]),
+                         spec.footstep.yaw_rad)
+        footsteps = tuple(moved if f is spec.footstep else f for f in footsteps)
+    zero_step, one_step = w.balance.capture_regions(
+        w.params, spec, w.phase_time, support, kin.position(robot.foot_frame_id[stance]),
+        w.plan.feet_yaw[stance])
     return Snapshot(
         t=sim.time_s, phase=w.phase.value, q=q, com=sim.com_world_m(),
-        com_des=com_ref.position.copy(), footsteps=tuple(w.plan.footsteps),
+        com_des=com_ref.position.copy(), footsteps=footsteps,
         next_footstep_index=w.plan.steps_done, feet_in_contact=in_contact,
         foot_corners=corners, contact_points=points, contact_forces=forces,
         mu_tilde=pyramid_mu(w.params.mu, w.params.cone),
@@ -147,4 +166,6 @@ def make_snapshot(w: WalkerParts) -> Snapshot:
         force_z_n={s: float(contacts[s].force_world_n[2]) for s in M.SIDES},
         qp=qp_view(w), joints_at_torque_limit=at_torque_limit,
         joints_at_position_limit=at_position_limit,
-        params=w.params)
+        params=w.params, dcm=w.balance.dcm.copy(), dcm_des=w.balance.dcm_des.copy(),
+        capture_zero_step=zero_step, capture_one_step=one_step,
+        step_adjusting=w.balance.engaged, adjusted_steps=w.stats.adjusted_steps)

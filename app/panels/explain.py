@@ -40,6 +40,25 @@ NOTES: tuple[tuple[str, str], ...] = (
      "forces act on average: p = sum f_z,i p_i / sum f_z,i over the contact points. It "
      "can never leave the support polygon; when the plan's ZMP is outside, the controller "
      "deviates and the CoM error grows (Plots)."),
+    ("Capture point (pink disc and trail; dark pink: the plan's)", "The divergent "
+     "component of motion, DCM: xi = c + c_dot / omega, omega = sqrt(g / h), from DART's CoM "
+     "and its velocity (the plan's from the CoM plan). It runs away from the centre of "
+     "pressure p: xi_dot = omega (xi - p). While it is inside the support polygon (green: "
+     "the 0-step capture region) the robot can stop over its feet; once it leaves, only a "
+     "step can catch it. Watch it in Plots against the support's edges."),
+    ("1-step capture region (pink outline, single support)", "Where the swing foot, "
+     "landing within the rest of this swing and inside the leg's reach (no crossing, no "
+     "touching the stance foot), still captures the robot: with the CoP anywhere on the "
+     "stance sole until touchdown at T, the DCM is then at p + (xi - p) e^(omega T), and "
+     "the new sole must contain it (Koolen et al. 2012). It shrinks and runs off as the "
+     "DCM leaves the stance foot; when it is empty, one step is not enough."),
+    ("Step adjustment (Balance folder)", "off: the footsteps are the plan's. dcm: in single "
+     "support, once the measured DCM is 1 cm from the plan's, a small QP moves the next "
+     "footstep (and the swing's end, within 0.5 to 1.2 T_SSP) so that the DCM lands where a "
+     "steady walk has it, and the footsteps after it are re-planned from where it lands. "
+     "The lesson: load fast, switch it off, push the robot sideways in single support "
+     "(Push, left or right): it falls; Reset, switch it on, push again: the yellow "
+     "footprint moves out to catch the DCM."),
     ("Friction pyramids", "The QP's linearized cones at the loaded corners (inner: mu / "
      "sqrt 2, outer: mu). Colour: |f_t| / (mu f_n) of the force DART measures there, with "
      f"the QP's mu: {_SCALE} and above. Near 1 the corner asks for all the friction the "

@@ -34,6 +34,7 @@ DESIRED_DASH = (6, 4)  # desired (planned) series are dashed
 # colours (CSS)
 BLUE, RED, BLACK, PURPLE, TEAL, ORANGE, GREEN, GREY = (
     "#2a6ee6", "#e13c2d", "#191919", "#823cc8", "#00aaa0", "#eb5a00", "#1ea046", "#999999")
+PINK, PINK_DARK = "#ff3caa", "#961464"  # the capture point's (view.capture)
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,16 @@ CHARTS: tuple[tuple[str, tuple[Line, ...]], ...] = (
         Line("support max", GREEN, _support_bound(0, True)),
         Line("plan's ZMP", ORANGE, lambda s: float(s.zmp_plan[0]), True),
         Line("measured CoP", TEAL, _cop(0)))),
+    ("Capture point (DCM) y [m]: planned (dashed) vs measured, against the support", (
+        Line("support min", GREEN, _support_bound(1, False)),
+        Line("support max", GREEN, _support_bound(1, True)),
+        Line("DCM planned", PINK_DARK, lambda s: float(s.dcm_des[1]), True),
+        Line("DCM measured", PINK, lambda s: float(s.dcm[1])))),
+    ("Capture point (DCM) x [m]: planned (dashed) vs measured, against the support", (
+        Line("support min", GREEN, _support_bound(0, False)),
+        Line("support max", GREEN, _support_bound(0, True)),
+        Line("DCM planned", PINK_DARK, lambda s: float(s.dcm_des[0]), True),
+        Line("DCM measured", PINK, lambda s: float(s.dcm[0])))),
     ("QP solve time [us] and iterations (x 10)", (
         Line("solve time", BLACK, lambda s: s.qp.solve_time_us),
         Line("iterations x 10", ORANGE, lambda s: 10.0 * s.qp.iterations))),
