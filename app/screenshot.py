@@ -16,14 +16,16 @@ import sys
 import time
 
 from app.protocol import Pause, Push, SetParam, Walk
-from walking.push_spec import PushSpec
 from app.server import TeachingApp
 from view.browser import CHROMIUM_FLAGS, PAGE_TIMEOUT_MS, VIEWPORT
+from walking.push_spec import PushSpec
 
 PAGE_SETTLE_S = 2.0  # after the page shows its panel, before the walk starts
 DRAW_SETTLE_S = 2.5  # after the pause, so the browser shows the paused frame
 POLL_S = 0.002
 DEFAULT_PORT = 8766
+# A runaway guard for the sim process's start (a busy machine needs more than the app's own).
+START_TIMEOUT_S = 600.0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: with several --tabs, OUT must contain {tab}", file=sys.stderr)
         return 2
     app = TeachingApp(port=args.port, preset=args.preset)
-    app.start()
+    app.start(START_TIMEOUT_S)
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
@@ -98,8 +100,9 @@ def main(argv: list[str] | None = None) -> int:
                 close.dispatch_event("click")  # the "software WebGL" notice
             time.sleep(DRAW_SETTLE_S)
             for tab in tabs:
-                page.get_by_role("tab", name=tab).click()
-                time.sleep(DRAW_SETTLE_S)
+                if tab != "Walk":  # the page opens on the Walk tab
+                    page.get_by_role("tab", name=tab).click()
+                    time.sleep(DRAW_SETTLE_S)
                 out = args.out.replace("{tab}", tab.lower())
                 page.screenshot(path=out)
                 print(f"wrote {out}")

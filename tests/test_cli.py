@@ -101,8 +101,10 @@ def test_seed_run_writes_everything_and_reports_the_fall(tmp_path):
     assert params["step_length"] == 0.08 and params["swing_height"] == 0.1
     assert params["com_height"] == 0.47 and params["t_dsp"] == 0.1
     lines = (out / "trajectory.csv").read_text().splitlines()
-    # the issue's columns first, then the feet's headings (desired and DART's) [rad]
-    assert lines[0] == ISSUE_CSV_COLUMNS + ",lfoot_yaw_des,lfoot_yaw,rfoot_yaw_des,rfoot_yaw"
+    # the issue's columns first, then the feet's headings (desired and DART's) [rad], then
+    # the capture point, measured and planned [m]
+    assert lines[0] == (ISSUE_CSV_COLUMNS + ",lfoot_yaw_des,lfoot_yaw,rfoot_yaw_des,rfoot_yaw"
+                        + ",dcm_x,dcm_y,dcm_des_x,dcm_des_y")
     n_ticks = round(metrics["sim_time_s"] / 0.001)
     assert abs(len(lines) - 1 - n_ticks) <= 1
     # joints.csv: a row per tick (the same ticks as trajectory.csv), every actuated joint
