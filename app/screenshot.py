@@ -26,6 +26,7 @@ POLL_S = 0.002
 DEFAULT_PORT = 8766
 # A runaway guard for the sim process's start (a busy machine needs more than the app's own).
 START_TIMEOUT_S = 600.0
+PICTURE_TIMEOUT_MS = 600_000  # and for the page's steps (software WebGL on a busy machine)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
             page = browser.new_page(viewport=VIEWPORT)
-            page.set_default_timeout(PAGE_TIMEOUT_MS)
+            page.set_default_timeout(max(PAGE_TIMEOUT_MS, PICTURE_TIMEOUT_MS))
             page.goto(app.url)
             page.wait_for_selector("canvas")
             page.get_by_role("button", name="Walk", exact=True).wait_for()

@@ -32,10 +32,10 @@ foot's centre and R_s its heading's rotation; the box is in the stance foot's fr
 sideways, toward the swing foot's side, from LATERAL_MIN_M (the sole's width plus a
 clearance: the swing foot never crosses the stance foot's line nor touches it) to
 LATERAL_MAX_M (the leg's reach). u_now and T_now are where and when the foot is headed
-now. The weights (w_b >> w_u >> w_tau relative to their scales) make the foot move first
-to keep the DCM offset of a steady walk, and change the timing when the foot meets its
-box: a step that cannot go far enough is taken sooner (tau smaller), since the DCM runs
-further the longer the swing lasts.
+now. The weights (w_b >> w_u, w_tau) make the foot move first to keep the DCM offset of a
+steady walk, and change the timing when the foot meets its box: a step that cannot go far
+enough is taken sooner (tau smaller), since the DCM runs further the longer the swing
+lasts.
 
 Without inequalities active the solution is closed form: with d = xi_now - p_s and
 r = p_s - (u_nom + b_nom - d tau_nom), the Lagrange conditions give
@@ -71,8 +71,12 @@ LATERAL_MIN_M = 0.08
 LATERAL_MAX_M = 0.35  # the leg's sideways reach [m]
 SWING_SPEED_MAX_M_S = 2.0  # the swing foot's target moves at most this far per second left
 # --- the QP's weights (unitless; m and tau are both of order 0.1-1)
+# w_tau = 0.1 (research-dcm's) shortened the swing of a 10 N s push from the left on
+# `fast` instead of moving the foot out, the foot landed short and the walk fell; at 1.0
+# that push walks (fast --distance 1, 10 N s at 0.925 s: 0, 45, 90, 135, 180 deg walked,
+# 270 fell, at both weights but 90).
 W_STEP = 1.0
-W_TIMING = 0.1
+W_TIMING = 1.0
 W_OFFSET = 100.0
 QP_MAX_ITERATIONS = 200
 QP_EPS_ABS = 1e-9

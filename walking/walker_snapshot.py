@@ -103,6 +103,20 @@ def qp_view(w: WalkerParts) -> QPView:
                   planned)
 
 
+def _swing_now(w: WalkerParts, swing: Trajectory | None) -> np.ndarray:
+    """The swing plan drawn: the phase's, or the rest of the swing re-targeted by the
+    step adjustment (walking.balance) once it moved."""
+    retargeted = w.balance.retargeted
+    if retargeted is None:
+        return _sample(swing) if swing is not None else np.zeros((0, 3))
+    out = np.zeros((3, 3))
+    points = []
+    for t in np.linspace(w.phase_time, max(retargeted.end_s, w.phase_time), PLAN_SAMPLES):
+        retargeted.evaluate(float(t), 0.0, out)
+        points.append(out[0].copy())
+    return np.array(points)
+
+
 def make_snapshot(w: WalkerParts) -> Snapshot:
     """An immutable picture of `w` now (all arrays copied; DART values for 'actual')."""
     sim = w.sim
@@ -154,7 +168,7 @@ def make_snapshot(w: WalkerParts) -> Snapshot:
         mu_tilde=pyramid_mu(w.params.mu, w.params.cone),
         com_plan=_sample(phase_plan.com) if phase_plan is not None else np.zeros((0, 3)),
         com_ghost=ghost_com.copy(), zmp_reference=ghost_zmp.copy(),
-        swing_plan=_sample(swing) if swing is not None else np.zeros((0, 3)),
+        swing_plan=_swing_now(w, swing),
         fell=verdict.fell, fall_reason=verdict.fall_reason, fault=verdict.fault,
         finished=w.finished, message=verdict.message, outcome=w.outcome,
         steps_landed=w.stats.steps_completed, missed_touchdowns=w.stats.missed_touchdowns,
