@@ -55,12 +55,18 @@ def test_logged_dcm_is_its_definition(pushed_off):
     assert np.hypot(*(a["dcm"] - a["dcm_des"]).T).max() > 0.05
 
 
-def test_sideways_push_falls_off_walks_with_dcm(walker, pushed_off, monkeypatch):
+def test_sideways_push_falls_off_walks_with_dcm(walker, pushed_off):
     assert pushed_off[0] == "fell"
     assert walk(walker, "dcm") == "walked"
     assert walker.stats.adjusted_steps >= 1
     feet = {s: walker.kin.position(walker.robot.foot_frame_id[s]) for s in ("left", "right")}
     assert abs((feet["left"][0] + feet["right"][0]) / 2 - FAST.distance) < 0.02  # the goal
-    # with the adjustment disabled in the code, "dcm" falls like "off"
+
+
+def test_the_push_falls_with_the_adjustment_disabled_in_the_code(walker, monkeypatch):
+    """"dcm" with Balance._adjust doing nothing falls like "off": what walks is the
+    adjustment (a walk of its own: one test's walks stay under pytest's runaway guard on
+    a busy machine)."""
     monkeypatch.setattr(Balance, "_adjust", lambda *args: None)
     assert walk(walker, "dcm") == "fell"
+    assert walker.stats.adjusted_steps == 0
