@@ -7,7 +7,9 @@
   walk not ended long after its plan): the walker declares it.
 - A touchdown (`swing_over`): a swing ends when its planned time is up and DART reports
   the swing foot on the ground (its vertical force above TOUCHDOWN_FORCE_N), or when it
-  has waited TOUCHDOWN_WAIT_MAX_S for that (a swing that timed out in the air).
+  has waited TOUCHDOWN_WAIT_MAX_S for that (a swing that timed out in the air). A foot
+  that lands up to TOUCHDOWN_EARLY_S before its planned end is held where it landed until
+  then (the phase ends as planned).
 
 `Verdict` holds it: "walked" (standing at the end), "fell", "fault", "stopped"
 (a time limit came first) or "" while the walk goes on, with its reason and time.
@@ -36,19 +38,29 @@ TOUCHDOWN_FORCE_N = 5.0  # vertical force on the swing foot that counts as touch
 TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing end
 # A phase is over this close to its planned duration [s] (phase time is a sum of ticks).
 PHASE_END_TOLERANCE_S = 1e-9
+# A touchdown this long before the planned swing end holds the swing foot where it landed
+# until the planned end (the phase ends then, as planned). The swing foot tracks its
+# reference about 0.1 mm low, so it lands a few milliseconds early (1-8 ms on fast and
+# seed-feasible); following its reference on, still above the ground, its task lifted the
+# landed foot back up and it landed a second time (every swing of both bounced so).
+TOUCHDOWN_EARLY_S = 0.02
 
 
 def swing_over(phase_time_s: float, duration_s: float, swing_side: str | None,
-               force_left_n: float, force_right_n: float) -> tuple[bool, bool]:
-    """(the phase is over, the swing foot has touched down) at `phase_time_s` of a phase
-    of `duration_s` whose swing foot is `swing_side` (None: no swing), given DART's
-    vertical force on each foot (module docstring)."""
-    if phase_time_s < duration_s - PHASE_END_TOLERANCE_S:
-        return False, False
+               force_left_n: float, force_right_n: float) -> tuple[bool, bool, bool]:
+    """(the phase is over, the swing foot has touched down, the swing foot has landed
+    early and is to be held where it is) at `phase_time_s` of a phase of `duration_s`
+    whose swing foot is `swing_side` (None: no swing), given DART's vertical force on each
+    foot (module docstring)."""
+    early_s = TOUCHDOWN_EARLY_S if swing_side is not None else 0.0
+    if phase_time_s < duration_s - early_s - PHASE_END_TOLERANCE_S:
+        return False, False, False
     if swing_side is None:
-        return True, False
+        return True, False, False
     landed = (force_left_n if swing_side == "left" else force_right_n) > TOUCHDOWN_FORCE_N
-    return landed or phase_time_s - duration_s >= TOUCHDOWN_WAIT_MAX_S, landed
+    if phase_time_s < duration_s - PHASE_END_TOLERANCE_S:
+        return False, landed, landed
+    return landed or phase_time_s - duration_s >= TOUCHDOWN_WAIT_MAX_S, landed, False
 
 
 class FallDetector:
