@@ -331,3 +331,14 @@ def _children(obj: object) -> list:
     if hasattr(obj, "__dict__"):
         return list(vars(obj).values())
     return [getattr(obj, name, None) for name in getattr(type(obj), "__slots__", ())]
+
+
+def checked_checkpoint(checkpoint: Any, model_key: tuple[Any, ...]) -> Checkpoint:
+    """`checkpoint`, if it is one of this version taken of a walker of `model_key` (the
+    robot and the QP's form); else CheckpointError."""
+    ck = checkpoint
+    if not isinstance(ck, Checkpoint) or ck.version != CHECKPOINT_VERSION:
+        raise CheckpointError(f"not a version-{CHECKPOINT_VERSION} checkpoint: {ck!r:.80}")
+    if ck.model != model_key:
+        raise CheckpointError(f"checkpoint of model {ck.model}, this walker is {model_key}")
+    return ck

@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -61,6 +62,20 @@ def swing_over(phase_time_s: float, duration_s: float, swing_side: str | None,
     if phase_time_s < duration_s - PHASE_END_TOLERANCE_S:
         return False, landed, landed
     return landed or phase_time_s - duration_s >= TOUCHDOWN_WAIT_MAX_S, landed, False
+
+
+class VerdictField:
+    """An attribute of a walker read from its `verdict` (a Verdict) under the same name:
+    `fell = VerdictField()` in the walker's class makes `walker.fell` its verdict's."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, walker: Any, owner: type | None = None) -> Any:
+        return self if walker is None else getattr(walker.verdict, self.name)
+
+    def __set__(self, walker: Any, value: Any) -> None:
+        raise AttributeError(f"{self.name} is the verdict's: read-only")
 
 
 class FallDetector:

@@ -12,7 +12,10 @@
   7 mm outside the feet for an instant; at 0.75 s it stays inside.
 - `fast`: the zmp-preview CoM planner (walking.com_planners) at 0.13 m steps every 0.4 s
   (T_DSP 0.05 s, T_SSP 0.35 s), the fastest walk here whose plan passes the feasibility
-  check (0.314 m/s over 10 m).
+  check (0.314 m/s over 10 m), with DCM step adjustment on (walking.balance): unpushed
+  its DCM stays within a few mm of the plan, so the adjustment never engages and the walk
+  is the same as with `off`; pushed, it moves the next footstep to catch the robot.
+  seed, seed-feasible and classroom keep `off`: they are the method.
 - `brisk`: `fast` at 0.15 m steps every 0.35 s (T_SSP 0.3 s), a 0.015 m apex, and the ZMP
   reference rolling 0.1 m heel to toe along each stance sole (`zmp_travel`): the fastest
   walk here that meets every bar. Over 10 m (`python -m walking --preset brisk --distance
@@ -57,7 +60,8 @@ PRESETS: dict[str, WalkParams] = {
     "fast": _TRACKING.replace(com_planner="zmp-preview", distance=3.0, step_length=0.13,
                               t_dsp=0.05, t_ssp=0.35, swing_height=0.02, com_height=0.46,
                               zmp_forward_offset=-0.03, w_com_dsp=100.0, w_com_ssp=30.0,
-                              w_pelvis=10.0, w_foot_swing=300.0, kp_foot=300.0),
+                              w_pelvis=10.0, w_foot_swing=300.0, kp_foot=300.0,
+                              step_adjustment="dcm"),
     "classroom": _TRACKING.replace(t_dsp=0.75, t_ssp=0.6, step_length=0.05, swing_height=0.03,
                                    offset=0.02),
 }
@@ -71,8 +75,10 @@ PRESETS: dict[str, WalkParams] = {
 # millimetres: T_SSP 0.3 s needs the 0.015 m apex (0.02 m: the ankle at 1.03). A smoother
 # swing profile (a quintic, no jump in acceleration at lift-off) made it worse:
 # docs/planners.md.
+# brisk keeps the step adjustment off (fast's is dcm): its figures were measured so, and
+# dcm on brisk has not been measured.
 PRESETS["brisk"] = PRESETS["fast"].replace(step_length=0.15, t_ssp=0.3, swing_height=0.015,
-                                           zmp_travel=0.1)
+                                           zmp_travel=0.1, step_adjustment="off")
 
 
 def preset(name: str) -> WalkParams:

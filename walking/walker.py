@@ -20,23 +20,26 @@ import numpy as np
 
 from walking import model as M
 from walking._proxsuite import build as proxsuite_build
+from walking.balance import LATERAL_RETURN_M, Balance
 from walking.checkpoint import (
     CHECKPOINT_VERSION,
     Checkpoint,
     Checkpointable,
-    CheckpointError,
+    checked_checkpoint,
     restore_parts,
     take_parts,
 )
 from walking.com_planners import CoMPlanner, make_planner
 from walking.contacts import pyramid_mu
 from walking.errors import ParameterError, QPError, TaskError
+from walking.footsteps import FIRST_SWING_SIDE, other_side
 from walking.fsm import Phase, PhaseSpec
 from walking.gait_plan import GaitPlan, PhasePlan
 from walking.joints import limit_torques
 from walking.kinematics import Kinematics
-from walking.outcome import FallDetector, Verdict, swing_over
+from walking.outcome import FallDetector, Verdict, VerdictField, swing_over
 from walking.params import PUSH_DURATION_S, TIME_STEP_S, WalkParams, live_fields, step_fields
+from walking.push_spec import PushSpec
 from walking.qp import QPSolution, WholeBodyQP
 from walking.recorder import PHASE_CODE, STATUS_CODE, Recorder, WalkStats
 from walking.references import Reference, TickReferences
@@ -120,6 +123,7 @@ class Walker:
         # What a checkpoint restored here must come from: the robot and the QP's form.
         self._model_key = (M.urdf_path().name, self.robot.nq, self.robot.nv,
                            qp.eliminate_torques, qp.drop_unloaded_points, qp.n, qp.n_in)
+        self.balance = Balance()  # the DCM and the step adjustment (walking.balance)
         self.reset()
 
     # ------------------------------------------------------------------ setup
@@ -166,6 +170,8 @@ class Walker:
         self._mu_tilde = 0.0
         self.phase_plan: PhasePlan | None = None
         self._last_phase_s = 0.0  # how long the phase before this one lasted
+        self.balance.reset()
+        self._pushes: list[PushSpec] = []  # scheduled (schedule_pushes), by time
         self._start_phase()
 
     # ------------------------------------------------------------------ the plan
@@ -194,38 +200,15 @@ class Walker:
         return self.sim.time_s
 
     # ------------------------------------------------------------------ the verdict
-    @property
-    def fell(self) -> bool:
-        return self.verdict.fell
-
-    @property
-    def fault(self) -> str:
-        """Why the controller stopped the walk ("" if it did not)."""
-        return self.verdict.fault
-
-    @property
-    def fall_reason(self) -> str:
-        return self.verdict.fall_reason
-
-    @property
-    def fall_time_s(self) -> float | None:
-        return self.verdict.fall_time_s
-
-    @property
-    def fault_time_s(self) -> float | None:
-        return self.verdict.fault_time_s
-
-    @property
-    def stopped_reason(self) -> str:
-        return self.verdict.stopped_reason
-
-    @property
-    def finish_time_s(self) -> float | None:
-        return self.verdict.finish_time_s
-
-    @property
-    def message(self) -> str:
-        return self.verdict.message
+    # The verdict's (walking.outcome.Verdict), read through the walker.
+    fell = VerdictField()
+    fault = VerdictField()  # why the controller stopped the walk ("" if it did not)
+    fall_reason = VerdictField()
+    fall_time_s = VerdictField()
+    fault_time_s = VerdictField()
+    stopped_reason = VerdictField()
+    finish_time_s = VerdictField()
+    message = VerdictField()
 
     @property
     def contact_solver_stats(self) -> dict[str, float] | None:
@@ -313,16 +296,29 @@ class Walker:
         self.qp_now = qp
         feet = {s: kin.position(self.robot.foot_frame_id[s]).copy() for s in M.SIDES}
         previous = self.phase_plan.com if self.phase_plan is not None else None
-        plan = self.plan.phase_plan(self.params, self.planner, self.swing_planner, kin.com,
+        params = self.params
+        if self.balance.plan_from_measured:
+            # After a step that moved: the CoM plan from DART's CoM and its velocity (the
+            # old plan's state is where the robot would have been without the push).
+            self.balance.plan_from_measured = False
+            params = params.replace(preview_feedback=True)
+        plan = self.plan.phase_plan(params, self.planner, self.swing_planner, kin.com,
                                     kin.com_velocity, feet, previous, self._last_phase_s)
         self.phase_plan = plan
         self.references.start_phase(plan.com, plan.swing, spec.phase.swing_side,
                                     plan.swing_yaw, feet, self.plan.feet_yaw)
         self._phase_code = PHASE_CODE[spec.phase]
+        self.balance.start_phase(spec)
 
     def _advance_phase(self, touched_down: bool) -> None:
         """To the next phase; `touched_down`: DART reports the swing foot on the ground (a
-        step counts only then; otherwise the swing timed out in the air)."""
+        step counts only then; otherwise the swing timed out in the air). A step that the
+        step adjustment moved lands where it was sent (walking.balance)."""
+        spec = self.spec
+        moved = self.balance.landed_step(spec) if spec.phase.swing_side else None
+        if moved is not None:
+            self.plan.move_step(moved)
+            self.stats.adjusted_steps += 1
         if self.plan.advance() is not None:
             if touched_down:
                 self.stats.steps_completed += 1
@@ -332,6 +328,14 @@ class Walker:
         self.phase_time = 0.0
         if self.spec.phase is Phase.DSP:
             self._apply_pending_params()
+            if self.balance.replan_pending:
+                # The footsteps ahead from where the moved foot landed, to the same goal;
+                # this phase's CoM plan from the robot's measured state (_start_phase).
+                self.balance.replan_pending = False
+                self.balance.plan_from_measured = True
+                self.plan.replan_after_moved_step(
+                    self.params, other_side(spec.phase.swing_side or FIRST_SWING_SIDE),
+                    LATERAL_RETURN_M)
         self._start_phase()
 
     # ------------------------------------------------------------------ control
@@ -396,9 +400,10 @@ class Walker:
             return
         spec = self.spec
         # Phase transitions (time-based; a swing waits for touchdown up to a bound, and a
-        # foot landed up to TOUCHDOWN_EARLY_S early is held where it is until then).
+        # foot landed up to TOUCHDOWN_EARLY_S early is held where it is until then). A
+        # swing the step adjustment re-timed ends at its new time (walking.balance).
         side = spec.phase.swing_side
-        over, landed, hold = swing_over(self.phase_time, spec.duration_s, side,
+        over, landed, hold = swing_over(self.phase_time, self.balance.phase_end_s, side,
                                         force_left, force_right)
         references = self.references
         if over:
@@ -410,6 +415,10 @@ class Walker:
         if references.turning:
             references.fill_rotations(self.phase_time)
         p = self.params
+        # The DCM; in single support the step adjustment may move the swing and the CoM
+        # rows (walking.balance). com_des: the CoM plan's position, for the log.
+        com_des = self.balance.tick(p, self.spec, self.phase_time, refs, self.plan.feet_yaw,
+                                    kin.com, kin.com_velocity, self.stats)
         tasks = self.tasks.update_rows(refs, references.rotations, self.q0, task_gains(p),
                                        phase_weights(p, self.spec.phase), references.angular)
         if self.extra_tasks:
@@ -443,10 +452,13 @@ class Walker:
             # Desired and actual at the same instant; actual = DART's state (q, v read from
             # DART this tick) through forward kinematics; tau as applied.
             self.log.append_row(
-                sim.time_s, self._phase_code, refs[0], kin.com, refs[3], placements[0, :3, 3],
+                sim.time_s, self._phase_code, com_des, kin.com, refs[3], placements[0, :3, 3],
                 refs[6], placements[1, :3, 3], force_left, force_right, solve_us, status,
-                iters, q, v, tau, placements, references.rotations, contacts)
+                iters, q, v, tau, placements, references.rotations, contacts,
+                self.balance.dcm, self.balance.dcm_des)
         t4 = clock()
+        if self._pushes and sim.time_s >= self._pushes[0].at_s - 1e-9:
+            self.push(self._pushes.pop(0).impulse_world_ns)
         sim.step(tau)
         t5 = clock()
         self.ticks += 1
@@ -474,9 +486,12 @@ class Walker:
         phase_index = self.phase_index
         while not self.finished and self.sim.time_s < limit - 1e-9:
             self.tick()
-            if each_phase is not None and self.phase_index != phase_index:
+            if self.phase_index != phase_index:
                 phase_index = self.phase_index
-                each_phase()
+                if max_sim_time_s is None:  # a re-plan (step adjustment) may add steps
+                    limit = max(limit, self.planned_duration_s() + RUN_OVERTIME_S)
+                if each_phase is not None:
+                    each_phase()
         if self.finished:
             return
         if max_sim_time_s is None:
@@ -510,7 +525,8 @@ class Walker:
         parts: dict[str, Checkpointable] = {
             "sim": self.sim, "plan": self.plan, "references": self.references,
             "com_planner": self.planner, "swing_planner": self.swing_planner,
-            "falls": self.falls, "verdict": self.verdict, "stats": self.stats}
+            "falls": self.falls, "verdict": self.verdict, "stats": self.stats,
+            "balance": self.balance}
         parts.update({"qp:" + "+".join(sides): qp for sides, qp in self.controllers.items()})
         return parts
 
@@ -523,7 +539,7 @@ class Walker:
                 "phase_code": self._phase_code, "qp_sides": self.qp_now.contact_sides,
                 "last_solution": copy.deepcopy(self.last_solution), "qp_tick": self.qp_tick,
                 "hold_ticks": self._hold_ticks, "extra_rows": self.extra_rows,
-                "kin": (self.kin.q.copy(), self.kin.v.copy())}
+                "kin": (self.kin.q.copy(), self.kin.v.copy()), "pushes": list(self._pushes)}
         return Checkpoint(CHECKPOINT_VERSION, self._model_key, _PROXSUITE_BUILD,
                           self.walk_id, self.ticks, self.sim.time_s, loop,
                           take_parts(self.checkpoint_parts()))
@@ -533,12 +549,7 @@ class Walker:
         QP form, in any process): walking on with nothing changed repeats the future that
         followed it. The log's rows after it are dropped; a log that does not reach back
         to it (another walk, another walker, rows trimmed) starts afresh from it."""
-        ck = checkpoint
-        if not isinstance(ck, Checkpoint) or ck.version != CHECKPOINT_VERSION:
-            raise CheckpointError(f"not a version-{CHECKPOINT_VERSION} checkpoint: {ck!r:.80}")
-        if ck.model != self._model_key:
-            raise CheckpointError(f"checkpoint of model {ck.model}, this walker is "
-                                  f"{self._model_key}")
+        ck = checked_checkpoint(checkpoint, self._model_key)
         s = ck.loop
         if ck.parts["sim"].sim_key != self._sim_key:
             friction, damping, solver = self._sim_key = ck.parts["sim"].sim_key
@@ -557,6 +568,7 @@ class Walker:
         self.last_solution = copy.deepcopy(s["last_solution"])
         self.qp_tick, self._hold_ticks = s["qp_tick"], s["hold_ticks"]
         self.extra_rows = s["extra_rows"]
+        self._pushes = list(s["pushes"])
         self.tasks_now = None  # the last tick's tasks (qp_view's residuals): not kept
         self._mu_key = None  # recomputed from the parameters at the next tick
         self.kin.update(s["kin"][0].copy(), s["kin"][1].copy())
@@ -566,6 +578,12 @@ class Walker:
         else:
             self.log = Recorder(self.robot.na)
         self.walk_id, self.ticks = ck.walk_id, ck.ticks
+
+    def schedule_pushes(self, pushes: list[PushSpec] | tuple[PushSpec, ...]) -> None:
+        """Pushes to apply at their sim times (walking.push_spec; the CLI's --push), each
+        by `push` at the first tick at or after its time (a push that starts while another
+        is under way replaces it). Cleared by reset."""
+        self._pushes = sorted(pushes, key=lambda push: push.at_s)
 
     def push(self, impulse_world_ns: np.ndarray, duration_s: float = PUSH_DURATION_S) -> None:
         """A push on the pelvis: `impulse_world_ns` [N s] spread over `duration_s` (a shove;

@@ -12,8 +12,10 @@ from typing import Protocol
 import numpy as np
 
 from walking import model as M
+from walking.balance import Balance
 from walking.com_planners import CoMPlanner
 from walking.contacts import pyramid_mu
+from walking.footsteps import Footstep
 from walking.fsm import Phase
 from walking.gait_plan import GaitPlan, PhasePlan
 from walking.kinematics import Kinematics
@@ -58,6 +60,8 @@ class WalkerParts(Protocol):
     qp_now: WholeBodyQP
     qp_tick: tuple[int, float, int]
     last_solution: QPSolution | None
+    balance: Balance
+    phase_time: float
 
     @property
     def phase(self) -> Phase: ...
@@ -99,6 +103,20 @@ def qp_view(w: WalkerParts) -> QPView:
                   planned)
 
 
+def _swing_now(w: WalkerParts, swing: Trajectory | None) -> np.ndarray:
+    """The swing plan drawn: the phase's, or the rest of the swing re-targeted by the
+    step adjustment (walking.balance) once it moved."""
+    retargeted = w.balance.retargeted
+    if retargeted is None:
+        return _sample(swing) if swing is not None else np.zeros((0, 3))
+    out = np.zeros((3, 3))
+    points = []
+    for t in np.linspace(w.phase_time, max(retargeted.end_s, w.phase_time), PLAN_SAMPLES):
+        retargeted.evaluate(float(t), 0.0, out)
+        points.append(out[0].copy())
+    return np.array(points)
+
+
 def make_snapshot(w: WalkerParts) -> Snapshot:
     """An immutable picture of `w` now (all arrays copied; DART values for 'actual')."""
     sim = w.sim
@@ -127,15 +145,30 @@ def make_snapshot(w: WalkerParts) -> Snapshot:
                                                  robot.upper_position_rad)
     phase_plan = w.phase_plan
     swing = phase_plan.swing if phase_plan is not None else None
+    spec = w.plan.spec
+    stance = {"left": "right", "right": "left"}.get(spec.phase.swing_side or "", "left")
+    support = (np.vstack([corners[s][:, :2] for s in in_contact]) if in_contact
+               else np.zeros((0, 2)))
+    footsteps = tuple(w.plan.footsteps)
+    target = w.balance.step_target
+    if (w.balance.engaged and target is not None and spec.footstep is not None
+            and any(f is spec.footstep for f in footsteps)):
+        # The step adjustment is moving this swing's footstep: show where the foot is sent.
+        moved = Footstep(spec.footstep.side, np.array([target[0], target[1], 0.0]),
+                         spec.footstep.yaw_rad)
+        footsteps = tuple(moved if f is spec.footstep else f for f in footsteps)
+    zero_step, one_step = w.balance.capture_regions(
+        w.params, spec, w.phase_time, support, kin.position(robot.foot_frame_id[stance]),
+        w.plan.feet_yaw[stance])
     return Snapshot(
         t=sim.time_s, phase=w.phase.value, q=q, com=sim.com_world_m(),
-        com_des=com_ref.position.copy(), footsteps=tuple(w.plan.footsteps),
+        com_des=com_ref.position.copy(), footsteps=footsteps,
         next_footstep_index=w.plan.steps_done, feet_in_contact=in_contact,
         foot_corners=corners, contact_points=points, contact_forces=forces,
         mu_tilde=pyramid_mu(w.params.mu, w.params.cone),
         com_plan=_sample(phase_plan.com) if phase_plan is not None else np.zeros((0, 3)),
         com_ghost=ghost_com.copy(), zmp_reference=ghost_zmp.copy(),
-        swing_plan=_sample(swing) if swing is not None else np.zeros((0, 3)),
+        swing_plan=_swing_now(w, swing),
         fell=verdict.fell, fall_reason=verdict.fall_reason, fault=verdict.fault,
         finished=w.finished, message=verdict.message, outcome=w.outcome,
         steps_landed=w.stats.steps_completed, missed_touchdowns=w.stats.missed_touchdowns,
@@ -147,4 +180,6 @@ def make_snapshot(w: WalkerParts) -> Snapshot:
         force_z_n={s: float(contacts[s].force_world_n[2]) for s in M.SIDES},
         qp=qp_view(w), joints_at_torque_limit=at_torque_limit,
         joints_at_position_limit=at_position_limit,
-        params=w.params)
+        params=w.params, dcm=w.balance.dcm.copy(), dcm_des=w.balance.dcm_des.copy(),
+        capture_zero_step=zero_step, capture_one_step=one_step,
+        step_adjusting=w.balance.engaged, adjusted_steps=w.stats.adjusted_steps)
