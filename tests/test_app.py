@@ -480,11 +480,11 @@ def test_support_polygon_shows_at_the_initial_state(fresh):
 
 
 def test_apply_note_lists_every_field_from_the_params_metadata():
-    from app.param_widgets import APPLY_NOTE
+    from app.param_widgets import APPLY_NOTE, display_name
     from walking.params import RESET_FIELDS, fields_applying
 
     for name in fields_applying("tick") + fields_applying("step") + RESET_FIELDS:
-        assert name.replace("_", " ") in APPLY_NOTE
+        assert display_name(name) in APPLY_NOTE  # the method's names: T_DSP, T_SSP
 
 
 def test_server_process_loads_neither_dart_nor_the_kernels():

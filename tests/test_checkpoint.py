@@ -128,7 +128,9 @@ def test_a_changed_parameter_after_restore_changes_the_future(turning):
 # process; every other column within 2.6e-10). Restores into the same objects stay exact
 # (the tests above). Known gap: to close with proxsuite's portable build
 # (WALKING_PROXSUITE_BUILD=portable; research-checkpoint's RESEARCH.md: exact there).
-AVX_CONTACTS_GAP = pytest.mark.xfail(strict=True, reason="contacts columns amplify the AVX "
+# Not strict: whether the 1e-10 differences appear depends on where the new solvers sit
+# in memory, so these sometimes pass (a clean-clone run passed both, another failed both).
+AVX_CONTACTS_GAP = pytest.mark.xfail(strict=False, reason="contacts columns amplify the AVX "
                                      "build's 1e-10 N differences (see the comment)")
 
 @pytest.mark.slow

@@ -65,7 +65,10 @@ class RewindPanel:
     def _show(self, raw: Any) -> None:
         if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
             return  # viser's slider sends numbers; the sim process checks again
-        self._submit(ShowMoment(float(raw)))
+        t = min(max(float(raw), self.slider.min), self.slider.max)
+        if t != raw:  # out of the slider's range: clamped, and every page shown so at once
+            self.slider.value = t  # (an assignment runs no guarded callback)
+        self._submit(ShowMoment(t))
 
     def _step(self, delta_s: float) -> None:
         tl = self._timeline
