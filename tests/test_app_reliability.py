@@ -44,6 +44,7 @@ from tests.app_helpers import (
     wait_sim,
 )
 from walking.params import param_fields, validate_value
+from walking.presets import PRESETS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 WAIT_S = 15.0  # longest join of a test's own client thread (it reads in short windows)
@@ -508,9 +509,9 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
     wait_event(lambda: len(panel.pages) == 2, "both pages' exercise controls")
     page = panel.pages[max(panel.pages)]  # the student connected second
 
-    def own(kind: str, name: str):
+    def own(kind: str, name: str):  # in any message the student has had so far
         return lambda ms: any(m["type"] == kind and m.get("props", {}).get("label") == name
-                              for m in student.replay + ms)
+                              for m in student.replay + messages + ms)
 
     seen = messages + read_until(student, own("GuiButtonMessage", "Check"), "its own Check")
     uuids = {m["props"]["label"]: m["uuid"] for m in student.replay + seen
@@ -524,7 +525,8 @@ def test_teacher_mode_only_the_teacher_controls(teacher_app):
                   "updates": {"value": True}})
     wait_event(lambda: "FAIL" in page.result.content, "the student's verdict")
     assert app.checks.checks_run == checks + 1
-    assert "| ✗ | T_DSP | 0.7 s | <= 0.5 s |" in page.result.content, page.result.content
+    t_dsp = f"{PRESETS['classroom'].t_dsp:g} s"
+    assert f"| ✗ | T_DSP | {t_dsp} | <= 0.5 s |" in page.result.content, page.result.content
     assert app.gate.counters.refused_watcher == refused
     assert app.runner.state().params.w_chest == 3.0  # the shared walk is the teacher's
 
