@@ -144,10 +144,7 @@ class ClientGate:
         async def gated(client_id: int, message: GuiUpdateMessage) -> None:
             if not self._admit(client_id, message):
                 return
-            for handler in handlers:
-                result = handler(client_id, message)
-                if asyncio.iscoroutine(result):
-                    await result
+            await _run_handlers(handlers, client_id, message)
 
         return gated
 
@@ -171,10 +168,7 @@ class ClientGate:
                         control.value, updates["value"], control.options):
                     self.counters.bad_value += 1
                     return
-            for handler in handlers:
-                result = handler(sender, message)
-                if asyncio.iscoroutine(result):
-                    await result
+            await _run_handlers(handlers, sender, message)
 
         return gated
 
@@ -371,3 +365,11 @@ def value_problem(current: Any, value: Any, options: tuple[str, ...] | None = No
         return ""
     return f"{type(current).__name__} controls accept no client updates"
 
+
+async def _run_handlers(handlers: list[Callable[..., Any]], client_id: int,
+                        message: GuiUpdateMessage) -> None:
+    """viser's GUI-update handlers for an admitted message, each awaited if it is async."""
+    for handler in handlers:
+        result = handler(client_id, message)
+        if asyncio.iscoroutine(result):
+            await result
