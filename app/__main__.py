@@ -99,8 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         print("stopping", flush=True)
         return 0
-    print("loading the robot and the simulation...", flush=True)
-    try:  # Ctrl+C while loading stops the app as cleanly as later
+    try:  # Ctrl+C while loading stops the app as cleanly as later (from this line on:
+        # a SIGTERM sent as soon as the line is read lands while print still returns)
+        print("loading the robot and the simulation...", flush=True)
         app.start()
         if app.teacher_url:
             print(f"teacher mode: the first client to connect controls, the others watch. "

@@ -206,7 +206,10 @@ def test_exercises_tab_checks_the_sliders_gait_while_the_page_goes_on(app, page)
     app.runner.submit(Reset())
 
 
-REWIND_PUSH_NS = 8.0  # at PUSH_AT_S, classroom falls within 1.5 s (benchmarks/pushes.py)
+# Forward on classroom, pushed anywhere in 1.2-1.9 s of its walk, 12 N s fells it within
+# 1.7 s (`python -m walking --preset classroom --distance 2 --push AT:12:0`); 8 N s fell at
+# 1.2 s but walked on from 1.3 s, and the page may land the push a few polls late.
+REWIND_PUSH_NS = 12.0
 PUSH_AT_S = 1.2
 REWIND_TO_S = 1.1  # the moment rewound to, before the push (then Back: 1.0 s)
 BRANCH_STEP_LENGTH_M = 0.07  # the branch's changed parameter (classroom: 0.05 m)
