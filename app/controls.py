@@ -298,8 +298,8 @@ class Controls:
             self.for_every_client.append(frame)
             light = gui.add_checkbox(
                 "light display", values.light_display,
-                hint="for a weak machine or software rendering: fewer scene frames, no "
-                "shadows, the charts less often")
+                hint="for a weak machine or software rendering: plain lights (no "
+                "environment map, no shadows), fewer scene frames, the charts less often")
             self._add_app_control(LIGHT_DISPLAY, light, "light display", self._on_light,
                                   lambda: self.values.light_display)
 

@@ -29,8 +29,9 @@ from view.scene import SceneRenderer
 from walking.snapshot import Snapshot
 
 RENDER_RATE_HZ = 30.0
-# "light display" (a weak machine, software WebGL): every scene frame the page is sent
-# is one the browser renders, so it is sent fewer (the sim runs on regardless).
+# "light display" (a weak machine, software WebGL): plain lights (no environment map, no
+# shadows: SceneRenderer.set_full_lighting), and every scene frame the page is sent is one
+# the browser renders, so it is sent fewer (the sim runs on regardless).
 LIGHT_RENDER_RATE_HZ = 10.0
 LIGHT_PLOT_RATE_HZ = 1.0  # and the charts redrawn once a second
 STATUS_PERIOD_S = 0.1  # the status text (and the write-back) at most this often
@@ -126,7 +127,7 @@ class RenderLoop:
             scene.set_robot_opacity(opacity)
             self._robot_opacity_shown = opacity
         if light != self._light_shown:
-            scene.set_shadows(not light)
+            scene.set_full_lighting(not light)
             self._controls.plots_panel.rate_hz = LIGHT_PLOT_RATE_HZ if light else PLOT_RATE_HZ
             self._light_shown = light
         if state is None:

@@ -11,8 +11,10 @@ presses Walk, then:
 - switches tabs --switches times (Walk -> Plots -> Walk ...): the time from the click
   until the Plots tab shows its charts drawn, or the Walk tab its Walk button.
 Prints medians, the load average before and after, and the machine. `--light` turns on
-the "light display" first (where the app has one). Run it from the repository root of
-the version to measure (it imports `app` from there).
+the "light display" first (where the app has one). Also prints the page's animation
+frames per second (standing, then walking) and the CPU chromium's processes took while
+walking (their /proc counters). Run it from the repository root of the version to
+measure (it imports `app` from there).
 """
 
 from __future__ import annotations
@@ -45,6 +47,19 @@ CHARTS_JS = """() => Array.from(document.querySelectorAll('.uplot canvas'))
                    return false; }).length"""
 
 
+# Counts the page's animation frames (one requestAnimationFrame loop of its own).
+FRAME_COUNTER_JS = """(() => { window.__frames = 0;
+    const count = () => { window.__frames++; requestAnimationFrame(count); };
+    requestAnimationFrame(count); })();"""
+FRAME_RATE_WINDOW_S = 8.0
+
+
+def page_frames_per_s(page) -> float:
+    first, start = page.evaluate("window.__frames"), time.perf_counter()
+    time.sleep(FRAME_RATE_WINDOW_S)
+    return (page.evaluate("window.__frames") - first) / (time.perf_counter() - start)
+
+
 def load() -> str:
     one, five, fifteen = os.getloadavg()
     return f"load {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
@@ -54,6 +69,22 @@ def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return int(probe.getsockname()[1])
+
+
+def chromium_cpu_s() -> float:
+    """CPU time [s] (user + system) of every chromium process on this machine now."""
+    total, tick_s = 0, 1.0 / os.sysconf("SC_CLK_TCK")
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            if "chromium" not in (proc / "comm").read_text():
+                continue
+            fields = (proc / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:  # the process ended meanwhile
+            continue
+        total += int(fields[11]) + int(fields[12])  # utime, stime
+    return total * tick_s
 
 
 def stage(text: str, since: float) -> None:
@@ -84,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_FLAGS)
             page = browser.new_page(viewport=VIEWPORT)
+            page.add_init_script(FRAME_COUNTER_JS)
             page.set_default_timeout(PAGE_TIMEOUT_MS)
             page.goto(app.url)
             page.get_by_role("button", name="Walk", exact=True).wait_for()
@@ -91,16 +123,20 @@ def main(argv: list[str] | None = None) -> int:
             if args.light:  # as the checkbox's callback would
                 with app.controls.values.lock:
                     app.controls.values.light_display = True
+            standing_fps = page_frames_per_s(page)
             app.runner.submit(SetParam("distance", WALK_DISTANCE_M))
             app.runner.submit(Walk())
-            factors, frames0 = [], app.frames_drawn
+            factors, frames0, cpu0 = [], app.frames_drawn, chromium_cpu_s()
             start = time.perf_counter()
             while time.perf_counter() - start < args.seconds:
                 time.sleep(SAMPLE_PERIOD_S)
                 state = app.runner.state()
                 if state.running and state.real_time_factor > 0:
                     factors.append(state.real_time_factor)
-            frames_per_s = (app.frames_drawn - frames0) / (time.perf_counter() - start)
+            sampled_s = time.perf_counter() - start
+            walking_fps = page_frames_per_s(page)
+            frames_per_s = (app.frames_drawn - frames0) / sampled_s
+            chromium_cores = (chromium_cpu_s() - cpu0) / sampled_s
             stage("real-time factor sampled", began)
             print(f"sim real-time factor at 1x: median {statistics.median(factors):.3f} "
                   f"({len(factors)} samples; {load()})", flush=True)
@@ -124,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
           f"min {min(factors):.2f}, max {max(factors):.2f} ({len(factors)} samples, "
           f"{args.seconds:g} s)")
     print(f"scene frames sent: {frames_per_s:.1f} per s")
+    print(f"chromium while walking: {chromium_cores:.2f} cores (CPU s per s)")
+    print(f"page frames per s: standing {standing_fps:.1f}, walking {walking_fps:.1f}")
     for tab, times in switches.items():
         print(f"switch to {tab}: median {statistics.median(times):.2f} s, worst "
               f"{max(times):.2f} s ({len(times)} switches)")

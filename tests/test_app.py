@@ -630,3 +630,34 @@ def test_the_qp_panel_shows_darts_friction_beyond_the_model():
     text = "\n".join(contact_lines(odd))
     assert "more friction than the ground has" in text
     assert "without normal force: 1 contacts, 8.5 N" in text
+
+
+
+LIGHTING_READ_S = 0.5  # the client reads the stream this long between two looks
+
+
+def _lighting_sent(client: RawClient, full: bool) -> None:
+    """Wait until the page has been sent the environment map (full) or none, and the
+    default lights with shadows (full) or without."""
+    seen: dict[str, dict] = {}
+
+    def sent() -> bool:
+        for m in client.read(LIGHTING_READ_S):
+            if m["type"] in ("EnvironmentMapMessage", "EnableLightsMessage"):
+                seen[m["type"]] = m
+        env, lights = seen.get("EnvironmentMapMessage"), seen.get("EnableLightsMessage")
+        return (env is not None and lights is not None
+                and (env["hdri_data"] is not None) == full and lights["cast_shadow"] == full)
+
+    wait_event(sent, f"the {'full' if full else 'plain'} lighting")
+
+
+def test_the_light_display_drops_the_environment_map_and_puts_it_back(app, client):
+    """The light display (Display) draws with plain lights: the page is sent "no
+    environment map" and lights without shadows; when it goes off again, the map (viser's
+    own default) and the shadows come back."""
+    client.set_value("light display", True)
+    _lighting_sent(client, full=False)
+    client.set_value("light display", False)
+    _lighting_sent(client, full=True)
+    assert not app.controls.values.light_display

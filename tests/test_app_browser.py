@@ -50,6 +50,12 @@ def page(app):
             # (with software WebGL on a loaded 2-core machine a tab takes many seconds).
             the_page.set_default_timeout(RUNAWAY_S * 1000)
             the_page.goto(app.url)
+            # As on any machine without a GPU: software WebGL draws a frame of the full
+            # lighting in seconds (benchmarks/browser_load.py), so the light display
+            # goes on, from the page's own checkbox, before the tests look at the page.
+            the_page.get_by_text("Display", exact=True).first.click()  # its folder
+            the_page.get_by_label("light display").check()
+            wait_event(lambda: app.controls.values.light_display, "the light display")
             yield the_page
         finally:
             browser.close()

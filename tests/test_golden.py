@@ -33,8 +33,8 @@ GOLDEN_DIR = Path(__file__).parent / "golden"
 # after (about 10 times the spread); the phase sequence must match throughout, so a
 # missed or late step fails anywhere. A real change, even a small one, shows: 1% more
 # CoM stiffness moves the classroom CoM by 2e-5 m within 2 s and 2.8e-4 m by the end,
-# 280 times its tolerance (test_golden_detects_a_small_change), and seed-feasible by
-# 3.7e-3 m within 2 s.
+# 280 times its tolerance (test_golden_detects_a_small_change looks at its first 2 s),
+# and seed-feasible by 3.7e-3 m within 2 s.
 #
 # DART's contact solver: the two cases above run on its dantzig solver (the default),
 # whose pivoting is exact, so only the contact order moves bits. The coulomb solver sweeps
@@ -99,14 +99,18 @@ def test_golden_trajectory(name):
         start = end
 
 
+DETECT_WALK_S = 2.0  # the changed walk's first seconds are enough to show it
+
+
 @pytest.mark.slow
 def test_golden_detects_a_small_change():
-    """A 1% change of one gain moves the classroom walk well beyond the tolerance: the
-    comparison can fail."""
+    """A 1% change of one gain moves the classroom walk well beyond the tolerance within
+    its first DETECT_WALK_S (by 1.9e-5 m, 19 times the tolerance; 2.3e-5 m by 8 s,
+    measured): the comparison can fail."""
     golden = json.loads((GOLDEN_DIR / "classroom.json").read_text())
     p = PRESETS["classroom"].replace(contact_solver=CASES["classroom"][1])
     w = Walker(p.replace(kp_com=p.kp_com * 1.01))
-    w.run()
+    w.run(max_sim_time_s=DETECT_WALK_S)
     com = w.log.arrays()["com"][::SAMPLE_EVERY_TICKS]
     n = min(len(com), len(golden["com"]))
     assert np.abs(com[:n] - np.array(golden["com"])[:n]).max() > 10 * CASES["classroom"][2][0][1]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 import viser
@@ -47,6 +48,7 @@ ABANDONED_RGB = {"com": (140, 140, 140), "left": (150, 180, 235), "right": (235,
 ABANDONED_LINE_M = 0.004
 AT_TORQUE_LIMIT_RGB = (230, 20, 20)  # a link whose joint is at its torque limit
 AT_POSITION_LIMIT_RGB = (255, 150, 0)  # a link whose joint is at its position limit
+ENVIRONMENT_MAP: Final = "city"  # viser's own default map, back after the light display
 # Friction cones coloured by the slip ratio |f_t| / (mu f_n): these colours at 0, 0.5
 # and 1 (and above), linearly between.
 SLIP_COLORMAP = ((0.0, (0, 150, 200)), (0.5, (250, 200, 0)), (1.0, (220, 0, 0)))
@@ -336,10 +338,15 @@ class SceneRenderer:
     def abandoned_shown(self) -> tuple[str, ...]:
         """The abandoned future's paths drawn now (draw_abandoned)."""
         return tuple(name for name, handle in self._abandoned.items() if handle.visible)
-    def set_shadows(self, on: bool) -> None:
-        """The robot's shadows (and the lights casting them) on or off: with software
-        WebGL, a shadow map costs a second pass over every mesh."""
-        self._server.scene.configure_default_lights(cast_shadow=on)
+    def set_full_lighting(self, on: bool) -> None:
+        """viser's full lighting (its image-based lighting from an environment map, and
+        the robot's shadows) on, or off for plain lights. With software WebGL (Chromium
+        without a GPU: SwiftShader) the environment map is what makes a frame slow: an
+        idle page drew 0.56 frames a second with it and 12.8 without, 37 without shadows
+        too (benchmarks/browser_load.py; 1400x900 on this 2-core machine)."""
+        scene = self._server.scene
+        scene.configure_environment_map(ENVIRONMENT_MAP if on else None)
+        scene.configure_default_lights(cast_shadow=on)
         for handle in self._robot:
             handle.cast_shadow = on
 
