@@ -76,6 +76,7 @@ class RenderLoop:
         self._robot_opacity_shown = 1.0  # what the scene shows
         self._abandoned_drawn: object = None  # the abandoned future drawn (app.rewind)
         self._last_camera_t = 0.0  # sim time of the snapshot the cameras last saw
+        self._framed: set[int] = set()  # clients whose camera has been framed once
         self._light_shown = False  # the light display is on
         self.scene: SceneRenderer | None = None
         self.frames_drawn = 0
@@ -150,14 +151,21 @@ class RenderLoop:
             panel.update(state)
 
     def _move_cameras(self, snap: Snapshot, follow: bool) -> None:
-        """Follow the robot; after a Reset (the sim time went back), frame it anew."""
+        """Follow the robot; a page that just told its camera, and every page after a
+        Reset (the sim time went back), gets the default view of it. (viser's initial
+        camera alone left a new page looking at the robot from metres away.)"""
         restarted = snap.t < self._last_camera_t or (snap.t == 0.0 < self._last_camera_t)
         self._last_camera_t = snap.t
-        clients = list(self._server.get_clients().values())
+        clients = self._server.get_clients()
+        q = np.asarray(snap.q, float)
+        new = [c for i, c in clients.items() if i not in self._framed and camera.reported(c)]
+        self._framed = {i for i in clients if i in self._framed} | {c.client_id for c in new}
         if restarted:
-            camera.frame(clients, np.asarray(snap.q, float))
-        elif follow:
-            camera.follow(clients, np.asarray(snap.q, float))
+            camera.frame(list(clients.values()), q)
+        else:
+            camera.frame(new, q)
+            if follow:
+                camera.follow([c for c in clients.values() if c not in new], q)
 
     def _write_back(self, state: RunnerState) -> None:
         """Write the authoritative value into every control that shows another one."""

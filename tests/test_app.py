@@ -661,3 +661,35 @@ def test_the_light_display_drops_the_environment_map_and_puts_it_back(app, clien
     client.set_value("light display", False)
     _lighting_sent(client, full=True)
     assert not app.controls.values.light_display
+
+
+FAR_CAMERA = {"position": [5.0, -5.0, 5.0], "look_at": [0.0, 0.0, 0.0]}  # metres away
+CAMERA_READ_S = 0.5
+
+
+def test_a_new_page_gets_the_default_view_of_the_robot(app):
+    """A page that tells a camera metres away (viser's initial one, or a stored view) is
+    given the default view of the robot (view.camera.frame_offset) once, without a
+    Reset: the first thing a class sees is the robot, not empty ground."""
+    from app.wire_client import CAMERA_MESSAGE
+    from view.camera import frame_offset, heading_rad
+
+    c = connect(app, send_camera=False)
+    try:
+        c.send({**CAMERA_MESSAGE, **FAR_CAMERA})
+        seen: dict[str, list[float]] = {}
+
+        def framed() -> bool:
+            for m in c.read(CAMERA_READ_S):
+                if m["type"] == "SetCameraPositionMessage" and not m["initial"]:
+                    seen["position"] = m["position"]
+                if m["type"] == "SetCameraLookAtMessage" and not m["initial"]:
+                    seen["look_at"] = m["look_at"]
+            return len(seen) == 2
+
+        wait_event(framed, "the page's camera to be framed")
+        q = np.asarray(app.runner.state().snapshot.q, float)
+        offset = np.subtract(seen["position"], seen["look_at"])
+        assert np.allclose(offset, frame_offset(heading_rad(q)), atol=1e-6), offset
+    finally:
+        c.close()

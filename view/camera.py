@@ -102,7 +102,7 @@ def frame_offset(heading: float) -> np.ndarray:
     return np.array([c * x - s * y, s * x + c * y, z])
 
 
-def _reported(client: viser.ClientHandle) -> bool:
+def reported(client: viser.ClientHandle) -> bool:
     """The client has told its camera (its size and field of view) at least once."""
     try:
         return client.camera.image_width > 0
@@ -116,7 +116,7 @@ def place(client: viser.ClientHandle, target_m: np.ndarray,
     from `offset_m` (default: where the camera is now, relative to its look-at point).
     Returns False if the camera is already there (within FOLLOW_STEP_M) or the client
     has not reported its camera yet."""
-    if not _reported(client):
+    if not reported(client):
         return False
     camera = client.camera
     if offset_m is None:
