@@ -139,6 +139,7 @@ class RenderLoop:
                                  {"com": abandoned.com, **abandoned.feet})
             self._abandoned_drawn = abandoned
         shown = state.moment or state.snapshot  # a moment rewound to, or the live walk
+        self._frame_new_pages(shown)
         if shown is not self._last_snapshot:
             start = time.perf_counter()
             scene.draw(shown)
@@ -150,22 +151,25 @@ class RenderLoop:
         for panel in self._controls.panels:
             panel.update(state)
 
+    def _frame_new_pages(self, snap: Snapshot) -> None:
+        """A page that just told its camera gets the default view of the robot, paused
+        or not (viser's initial camera alone left a new page looking at the robot from
+        metres away)."""
+        clients = self._server.get_clients()
+        new = [c for i, c in clients.items() if i not in self._framed and camera.reported(c)]
+        if new:
+            camera.frame(new, np.asarray(snap.q, float))
+        self._framed = {i for i in clients if i in self._framed} | {c.client_id for c in new}
+
     def _move_cameras(self, snap: Snapshot, follow: bool) -> None:
-        """Follow the robot; a page that just told its camera, and every page after a
-        Reset (the sim time went back), gets the default view of it. (viser's initial
-        camera alone left a new page looking at the robot from metres away.)"""
+        """Follow the robot; after a Reset (the sim time went back), frame it anew."""
         restarted = snap.t < self._last_camera_t or (snap.t == 0.0 < self._last_camera_t)
         self._last_camera_t = snap.t
-        clients = self._server.get_clients()
-        q = np.asarray(snap.q, float)
-        new = [c for i, c in clients.items() if i not in self._framed and camera.reported(c)]
-        self._framed = {i for i in clients if i in self._framed} | {c.client_id for c in new}
+        clients = list(self._server.get_clients().values())
         if restarted:
-            camera.frame(list(clients.values()), q)
-        else:
-            camera.frame(new, q)
-            if follow:
-                camera.follow([c for c in clients.values() if c not in new], q)
+            camera.frame(clients, np.asarray(snap.q, float))
+        elif follow:
+            camera.follow(clients, np.asarray(snap.q, float))
 
     def _write_back(self, state: RunnerState) -> None:
         """Write the authoritative value into every control that shows another one."""

@@ -21,7 +21,16 @@ import numpy as np
 import pytest
 
 from app.param_widgets import applies_when, control_label, slider_step
-from app.protocol import LoadPreset, NextPhase, Pause, Reset, SetSpeed, Speed, Walk
+from app.protocol import (
+    LoadPreset,
+    NextPhase,
+    Pause,
+    Reset,
+    SetSpeed,
+    ShowMoment,
+    Speed,
+    Walk,
+)
 from app.server import PortInUseError, TeachingApp, port_is_free
 from app.wire_client import RawClient
 from tests.app_helpers import (
@@ -663,6 +672,7 @@ def test_the_light_display_drops_the_environment_map_and_puts_it_back(app, clien
     assert not app.controls.values.light_display
 
 
+PAGE_FRAMED_AFTER_S = 0.2  # the page connects while the walk shows this moment
 FAR_CAMERA = {"position": [5.0, -5.0, 5.0], "look_at": [0.0, 0.0, 0.0]}  # metres away
 CAMERA_READ_S = 0.5
 
@@ -670,10 +680,14 @@ CAMERA_READ_S = 0.5
 def test_a_new_page_gets_the_default_view_of_the_robot(app):
     """A page that tells a camera metres away (viser's initial one, or a stored view) is
     given the default view of the robot (view.camera.frame_offset) once, without a
-    Reset: the first thing a class sees is the robot, not empty ground."""
+    Reset, paused too: the first thing a class sees is the robot, not empty ground."""
     from app.wire_client import CAMERA_MESSAGE
     from view.camera import frame_offset, heading_rad
 
+    # Paused on a moment of the rewind window: no new snapshot is drawn meanwhile.
+    wait_processed(app, app.runner.submit(Walk()), "the walk")
+    wait_sim(app, lambda s: s.snapshot.t > PAGE_FRAMED_AFTER_S, "some walking")
+    wait_processed(app, app.runner.submit(ShowMoment(PAGE_FRAMED_AFTER_S)), "the rewind")
     c = connect(app, send_camera=False)
     try:
         c.send({**CAMERA_MESSAGE, **FAR_CAMERA})
@@ -688,8 +702,10 @@ def test_a_new_page_gets_the_default_view_of_the_robot(app):
             return len(seen) == 2
 
         wait_event(framed, "the page's camera to be framed")
-        q = np.asarray(app.runner.state().snapshot.q, float)
+        state = app.runner.state()
+        q = np.asarray((state.moment or state.snapshot).q, float)
         offset = np.subtract(seen["position"], seen["look_at"])
         assert np.allclose(offset, frame_offset(heading_rad(q)), atol=1e-6), offset
     finally:
         c.close()
+        wait_processed(app, app.runner.submit(Reset()), "the reset")
