@@ -8,6 +8,7 @@ After an intended change of behaviour, regenerate with
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +17,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import RUNAWAY_S
+from walking._proxsuite import ENVIRONMENT_VARIABLE
 from walking.presets import PRESETS
 from walking.walker import Walker
 
@@ -48,6 +50,12 @@ CASES = {"classroom": ("classroom", "dantzig", ((float("inf"), 1e-6),)),
                            ((2.0, 1e-6), (4.0, 3e-3), (float("inf"), 2e-2))),
          "classroom-coulomb": ("classroom", "coulomb", ((float("inf"), 1e-6),))}
 SAMPLE_EVERY_TICKS = 50
+# proxsuite's AVX builds round depending on where a solver's buffers sit in memory (up to
+# 7e-10 in x between two new solvers of one QP, RESEARCH.md): fresh processes of one walk
+# then differ by chance, and a clean-clone suite once saw classroom-coulomb 7.9e-6 m and
+# seed-feasible 2.0e-6 m (within 2 s) from their golden runs. The portable build does not
+# (walking._proxsuite), so the golden runs are recorded and replayed on it.
+GOLDEN_PROXSUITE_BUILD = "portable"
 
 
 def record(name: str) -> dict:
@@ -74,9 +82,10 @@ def record_in_fresh_process(name: str) -> dict:
     """`record` in a new interpreter: a second identical walk in the same process differs
     from the first by 1 ulp after about 600 ticks (DART keeps process-wide state), then
     diverges, so a reproducible run is the first of its process."""
+    env = {**os.environ, ENVIRONMENT_VARIABLE: GOLDEN_PROXSUITE_BUILD}
     out = subprocess.run([sys.executable, "-m", "tests.test_golden", "--print", name],
                          capture_output=True, text=True, timeout=RUNAWAY_S, check=True,
-                         cwd=Path(__file__).parent.parent)
+                         cwd=Path(__file__).parent.parent, env=env)
     return json.loads(out.stdout)
 
 
