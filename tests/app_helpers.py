@@ -21,6 +21,7 @@ from typing import Any
 from tests.conftest import RUNAWAY_S  # a wait this long is a hang
 
 POLL_S = 0.02
+READ_WINDOW_S = 0.1  # read_until looks at what arrived this often
 APP_TEST_TIMEOUT_S = 900  # pytest's limit for a test that runs the app (a runaway guard)
 HOG_CODE = "while True:\n    pass\n"
 
@@ -100,3 +101,14 @@ def cpu_hogs(count: int | None = None) -> Iterator[None]:
             hog.kill()
         for hog in hogs:
             hog.wait()
+
+
+def read_until(client: Any, done: Callable[[list[dict]], bool], what: str) -> list[dict]:
+    """Every message a raw client (app.wire_client.RawClient) receives until
+    `done(messages so far)` holds; AssertionError after RUNAWAY_S."""
+    messages: list[dict] = []
+    end = time.monotonic() + RUNAWAY_S
+    while not done(messages):
+        assert time.monotonic() < end, f"no {what} after {RUNAWAY_S} s (runaway guard)"
+        messages += client.read(READ_WINDOW_S)
+    return messages

@@ -36,6 +36,7 @@ from app.wire_client import RawClient
 from tests.app_helpers import (
     APP_TEST_TIMEOUT_S,
     RUNAWAY_S,
+    read_until,
     wait_applied,
     wait_event,
     wait_processed,
@@ -641,24 +642,20 @@ def test_the_qp_panel_shows_darts_friction_beyond_the_model():
     assert "without normal force: 1 contacts, 8.5 N" in text
 
 
+def _last(messages: list[dict], kind: str, initial_too: bool = True) -> dict | None:
+    """The last message of type `kind` (if not `initial_too`, of those not marked as
+    viser's initial camera setup)."""
+    found = [m for m in messages if m["type"] == kind and (initial_too or not m["initial"])]
+    return found[-1] if found else None
 
-LIGHTING_READ_S = 0.5  # the client reads the stream this long between two looks
 
-
-def _lighting_sent(client: RawClient, full: bool) -> None:
-    """Wait until the page has been sent the environment map (full) or none, and the
-    default lights with shadows (full) or without."""
-    seen: dict[str, dict] = {}
-
-    def sent() -> bool:
-        for m in client.read(LIGHTING_READ_S):
-            if m["type"] in ("EnvironmentMapMessage", "EnableLightsMessage"):
-                seen[m["type"]] = m
-        env, lights = seen.get("EnvironmentMapMessage"), seen.get("EnableLightsMessage")
-        return (env is not None and lights is not None
-                and (env["hdri_data"] is not None) == full and lights["cast_shadow"] == full)
-
-    wait_event(sent, f"the {'full' if full else 'plain'} lighting")
+def _full_lighting_sent(messages: list[dict], full: bool) -> bool:
+    """The page's last environment map and default lights are the full lighting (the map
+    and shadows) or the plain one (neither)."""
+    env = _last(messages, "EnvironmentMapMessage")
+    lights = _last(messages, "EnableLightsMessage")
+    return (env is not None and lights is not None
+            and (env["hdri_data"] is not None) == full and lights["cast_shadow"] == full)
 
 
 def test_the_light_display_drops_the_environment_map_and_puts_it_back(app, client):
@@ -666,15 +663,14 @@ def test_the_light_display_drops_the_environment_map_and_puts_it_back(app, clien
     environment map" and lights without shadows; when it goes off again, the map (viser's
     own default) and the shadows come back."""
     client.set_value("light display", True)
-    _lighting_sent(client, full=False)
+    read_until(client, lambda ms: _full_lighting_sent(ms, full=False), "the plain lighting")
     client.set_value("light display", False)
-    _lighting_sent(client, full=True)
+    read_until(client, lambda ms: _full_lighting_sent(ms, full=True), "the full lighting")
     assert not app.controls.values.light_display
 
 
 PAGE_FRAMED_AFTER_S = 0.2  # the page connects while the walk shows this moment
 FAR_CAMERA = {"position": [5.0, -5.0, 5.0], "look_at": [0.0, 0.0, 0.0]}  # metres away
-CAMERA_READ_S = 0.5
 
 
 def test_a_new_page_gets_the_default_view_of_the_robot(app):
@@ -691,20 +687,14 @@ def test_a_new_page_gets_the_default_view_of_the_robot(app):
     c = connect(app, send_camera=False)
     try:
         c.send({**CAMERA_MESSAGE, **FAR_CAMERA})
-        seen: dict[str, list[float]] = {}
-
-        def framed() -> bool:
-            for m in c.read(CAMERA_READ_S):
-                if m["type"] == "SetCameraPositionMessage" and not m["initial"]:
-                    seen["position"] = m["position"]
-                if m["type"] == "SetCameraLookAtMessage" and not m["initial"]:
-                    seen["look_at"] = m["look_at"]
-            return len(seen) == 2
-
-        wait_event(framed, "the page's camera to be framed")
+        kinds = ("SetCameraPositionMessage", "SetCameraLookAtMessage")
+        messages = read_until(c, lambda ms: all(_last(ms, k, initial_too=False) for k in kinds),
+                              "the page's camera to be framed")
+        position, look_at = (_last(messages, k, initial_too=False) for k in kinds)
+        assert position is not None and look_at is not None
         state = app.runner.state()
         q = np.asarray((state.moment or state.snapshot).q, float)
-        offset = np.subtract(seen["position"], seen["look_at"])
+        offset = np.subtract(position["position"], look_at["look_at"])
         assert np.allclose(offset, frame_offset(heading_rad(q)), atol=1e-6), offset
     finally:
         c.close()

@@ -39,6 +39,7 @@ from tests.app_helpers import (
     RUNAWAY_S,
     cpu_hogs,
     free_port,
+    read_until,
     wait_event,
     wait_processed,
     wait_sim,
@@ -48,7 +49,6 @@ from walking.presets import PRESETS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 WAIT_S = 15.0  # longest join of a test's own client thread (it reads in short windows)
-READ_WINDOW_S = 0.1  # read_until looks at what arrived this often
 POLL_S = 0.02
 SEED = 20240605
 # --- fuzz ---
@@ -82,14 +82,6 @@ POOL_MAX_WORKERS = 32
 pytestmark = pytest.mark.timeout(APP_TEST_TIMEOUT_S)  # a runaway guard only
 
 
-def read_until(client: RawClient, done, what: str) -> list[dict]:
-    """Every message the client receives until `done(messages so far)` holds."""
-    messages: list[dict] = []
-    end = time.monotonic() + RUNAWAY_S
-    while not done(messages):
-        assert time.monotonic() < end, f"no {what} after {RUNAWAY_S} s (runaway guard)"
-        messages += client.read(READ_WINDOW_S)
-    return messages
 
 
 

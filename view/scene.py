@@ -341,9 +341,9 @@ class SceneRenderer:
     def set_full_lighting(self, on: bool) -> None:
         """viser's full lighting (its image-based lighting from an environment map, and
         the robot's shadows) on, or off for plain lights. With software WebGL (Chromium
-        without a GPU: SwiftShader) the environment map is what makes a frame slow: an
-        idle page drew 0.56 frames a second with it and 12.8 without, 37 without shadows
-        too (benchmarks/browser_load.py; 1400x900 on this 2-core machine)."""
+        without a GPU: SwiftShader) the environment map is what makes a frame slow: a
+        standing page ran 0.4-0.5 animation frames a second with it, 20-27 with the light
+        display (benchmarks/browser_load.py; 1400x900, 2 cores; docs/performance.md)."""
         scene = self._server.scene
         scene.configure_environment_map(ENVIRONMENT_MAP if on else None)
         scene.configure_default_lights(cast_shadow=on)
