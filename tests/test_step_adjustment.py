@@ -5,17 +5,27 @@ footsteps and the push spec. No simulation."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from walking.balance import Balance, clip_convex
+from walking.balance import (
+    ENGAGED_COM_OVER_SWING,
+    ENGAGED_UPPER_BODY_SCALE,
+    RECOVERY_DSP_S,
+    Balance,
+    clip_convex,
+    foot_rectangle,
+    inside_distance,
+)
 from walking.errors import ParameterError
 from walking.footsteps import plan_footsteps
 from walking.fsm import Phase, PhaseSpec
 from walking.params import WalkParams
 from walking.push_spec import PushSpec
 from walking.step_adjustment import (
+    CAPTURE_OUTWARD_MAX_M,
     LATERAL_MIN_M,
     StepAdjuster,
     StepLimits,
@@ -28,7 +38,8 @@ from walking.swing_retarget import RetargetedSwing, quintic_coefficients
 
 OMEGA = math.sqrt(9.81 / 0.46)
 WIDE = StepLimits(forward_m=10.0, back_m=10.0, lateral_min_m=-10.0, lateral_max_m=10.0,
-                  swing_speed_m_s=1e3, time_left_min_s=0.0, time_left_max_s=5.0)
+                  swing_speed_m_s=1e3, time_left_min_s=0.0, time_left_max_s=5.0,
+                  outward_offset_max_m=math.inf)
 
 
 def test_dcm_is_its_definition():
@@ -105,6 +116,62 @@ def test_the_timing_stays_in_its_bounds_and_a_blocked_step_comes_sooner():
                    [-0.02, -0.027], 0.17, limits)
     assert limits.time_left_min_s - 1e-9 <= answer.time_left_s < 0.17
     assert answer.time_left_s <= limits.time_left_max_s + 1e-9
+
+
+def test_the_capture_row_keeps_the_dcm_inside_the_new_foots_outer_edge():
+    """Pushed toward the stance side of a right swing (the swing foot's outer side): at the
+    plan's time the foot would meet its reach and the DCM land beyond it; the capture row
+    takes the step sooner, the DCM lands at most b_out outward of the new foot's centre."""
+    adjuster = StepAdjuster()
+    stance = np.array([0.25, 0.02])  # the left foot carries, the right swings
+    cop = stance + [0.0, -0.02]  # at its inner edge
+    xi, u_nom, b_nom, t_nom = [0.23, -0.10], [0.375, -0.06], [-0.022, 0.027], 0.34
+    limits = StepLimits(time_left_min_s=0.175, time_left_max_s=0.42)
+    without = solve(adjuster, xi, cop, stance, "right", u_nom, b_nom, t_nom,
+                    replace(limits, outward_offset_max_m=math.inf))
+    assert -without.dcm_offset_m[1] > CAPTURE_OUTWARD_MAX_M + 0.02  # beyond the outer edge
+    answer = solve(adjuster, xi, cop, stance, "right", u_nom, b_nom, t_nom, limits)
+    assert answer.captured
+    assert -answer.dcm_offset_m[1] <= CAPTURE_OUTWARD_MAX_M + 1e-6
+    assert answer.time_left_s < without.time_left_s - 0.02  # sooner
+    assert limits.time_left_min_s - 1e-9 <= answer.time_left_s
+    assert stance[1] - answer.step_world_m[1] <= limits.lateral_max_m + 1e-6  # in reach
+    # (1) holds: u + b = p + (xi - p) tau
+    p = np.asarray(cop)
+    assert np.allclose(answer.step_world_m + answer.dcm_offset_m,
+                       p + (np.asarray(xi) - p) * answer.tau, atol=1e-6)
+    # Pushed so far that no step within reach and time catches it: the row is dropped
+    # and the foot goes as far as it may.
+    far = solve(adjuster, [0.23, -0.3], cop, stance, "right", u_nom, b_nom, t_nom, limits)
+    assert not far.captured
+    assert stance[1] - far.step_world_m[1] == pytest.approx(limits.lateral_max_m, abs=1e-6)
+
+
+def test_a_long_double_support_only_when_the_feet_can_bring_the_dcm_back():
+    balance = Balance()
+    params = WalkParams(t_dsp=0.05)
+    feet = {"left": np.array([0.25, 0.02]), "right": np.array([0.31, -0.25])}
+    yaw = {"left": 0.0, "right": 0.0}
+    balance.dcm = np.array([0.3, -0.26])  # inside the right sole
+    assert balance.recovery_dsp_s(params, feet, yaw) == RECOVERY_DSP_S
+    balance.dcm = np.array([0.3, -0.30])  # beyond its outer edge
+    assert balance.recovery_dsp_s(params, feet, yaw) == params.t_dsp
+    # inside_distance: positive inside, negative outside, in metres
+    sole = foot_rectangle(np.zeros(2), 0.3)
+    assert inside_distance(np.zeros(2), sole) > 0.02
+    assert inside_distance(np.array([0.0, 0.5]), sole) < -0.4
+
+
+def test_engaged_weights_hold_the_com_and_free_the_upper_body():
+    balance = Balance()
+    params = WalkParams(w_foot_swing=300.0)
+    weights = (30.0, 300.0, 100.0, 1.0, 10.0, 0.01)
+    assert balance.task_weights(params, weights) == weights  # not engaged: the plan's
+    balance.retargeted = RetargetedSwing(0.175, 0.02, 0.35, np.array([0.26, 0.06]))
+    w = balance.task_weights(params, weights)
+    assert w[0] == ENGAGED_COM_OVER_SWING * 300.0 and w[1:3] == weights[1:3]
+    assert w[3:5] == (ENGAGED_UPPER_BODY_SCALE * 1.0, ENGAGED_UPPER_BODY_SCALE * 10.0)
+    assert w[5] == weights[5]
 
 
 def test_steady_offset_limits_and_periodicity():

@@ -187,8 +187,10 @@ def test_fast_neighbours_walk(name):
 
 
 def test_the_fast_gait_on_the_methods_planner_falls():
-    """Same robot, same QP, same gait: the rest-to-rest Hermite CoM plan cannot walk it."""
-    w, m, _ = walk(PRESETS["fast"].replace(distance=1.0, com_planner="hermite"))
+    """Same robot, same QP, same gait: the rest-to-rest Hermite CoM plan cannot walk it
+    (without step adjustment; with it, walking.balance catches every step: README)."""
+    w, m, _ = walk(PRESETS["fast"].replace(distance=1.0, com_planner="hermite",
+                                           step_adjustment="off"))
     assert w.fell and m["outcome"] == "fell"
 
 

@@ -19,9 +19,13 @@ from walking.walker import Walker
 pytestmark = pytest.mark.slow
 
 FAST = PRESETS["fast"].replace(distance=0.6)
-# 10 N s from the side in the middle of fast's second single support (the right foot
-# carries, the left swings): `off` falls, `dcm` walks on (benchmarks/dcm_target.py).
-SIDEWAYS = PushSpec(0.925, 10.0, 90.0)
+# 10 N s from the side in the middle of fast's second single support, toward the foot
+# that carries (the right; the left swings): the swing foot cannot land under the DCM
+# (it may not cross), so two steps catch it, the second one out beyond the right foot.
+# `off` falls; `dcm` walks on (benchmarks/dcm_target.py). Here (0.6 m) it falls without
+# the long double support or without the engaged weights (walking.balance); on 1 m and
+# 2 m walks, without the capture row (walking.step_adjustment; its unit test checks it).
+SIDEWAYS = PushSpec(0.925, 10.0, 270.0)
 
 
 @pytest.fixture(scope="module")

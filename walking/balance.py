@@ -75,6 +75,8 @@ from walking.step_adjustment import (
 )
 from walking.swing_retarget import RetargetedSwing
 
+PhaseWeights = tuple[float, float, float, float, float, float]  # walking.tasks.TASK_NAMES
+
 # The adjustment engages once the measured DCM is this far from the plan's [m] (3x the
 # largest unpushed error of `fast`, 3.4 mm).
 DCM_DEADBAND_M = 0.01
@@ -87,6 +89,20 @@ ADJUST_FREEZE_S = 0.05
 # The shortest and longest swing the adjustment may make, as fractions of T_SSP.
 SWING_TIME_MIN_FRACTION = 0.5
 SWING_TIME_MAX_FRACTION = 1.2
+# Once engaged, the CoM task's weight is this many times the swing foot's, and the chest's
+# and pelvis' orientation weights are scaled by ENGAGED_UPPER_BODY_SCALE. With the plan's
+# weights (fast: CoM 30, swing foot 300) the QP gives up the CoM first: a swing retargeted
+# 0.2-0.3 m sideways within 0.2 s throws the CoM outward (the leg's angular momentum) and
+# the DCM ran up to 2.3 times faster than the pendulum about the commanded CoP predicts.
+# Weighted so, the QP keeps the CoM's pendulum and leans the upper body against the leg
+# (the hip strategy). fast, 10 N s toward the stance side mid swing (270 deg): walks
+# with the CoM's weight 2 and 3 times the swing foot's, falls at 1 (the plan's ratio 0.1
+# falls too), 5 and 10; with the upper body's scale at 0.1 and 0.3, falls at 1 (in-process
+# walks of 1 m). Its cost: 10 N s forward in the middle of the second double support now
+# falls (the CoM held back while the foot reaches forward), where the plan's weights
+# walked; 33 of 40 pushes survived against 27 (README, "Balance that reacts").
+ENGAGED_COM_OVER_SWING = 2.5
+ENGAGED_UPPER_BODY_SCALE = 0.1
 # The DCM feedback's gain k, as k / omega, and the CoP's margin inside the sole [m].
 DCM_FEEDBACK_GAIN = 1.0
 COP_MARGIN_M = 0.01
@@ -95,6 +111,13 @@ FOOT_HALF_WIDTH_M = (M.FOOT_Y_MAX_M - M.FOOT_Y_MIN_M) / 2
 # After a step that moved, the walk comes back to its line by at most this much a step
 # [m] (in one step, after a 0.4 m side walk, the return was itself a push the other way).
 LATERAL_RETURN_M = 0.03
+# The double support after a step that moved lasts at least this long [s]: long enough for
+# the CoP, held at the edge of the foot that caught the DCM, to bring the DCM back over
+# the feet before the next foot lifts.
+RECOVERY_DSP_S = 0.3
+# ... when the DCM is this far inside the feet's hull at its start [m] (outside, the DCM
+# runs away from any CoP the feet can give: the next foot must lift at once).
+RECOVERY_DCM_INSIDE_M = 0.0
 # A step counts as adjusted when it lands this far from its planned footstep [m] or this
 # much sooner or later than planned [s].
 ADJUSTED_STEP_M = 0.005
@@ -187,6 +210,18 @@ class Balance:
         stats.step_adjustment_s += time.perf_counter() - start
         return com_des
 
+    def task_weights(self, params: WalkParams, weights: PhaseWeights) -> PhaseWeights:
+        """The QP's task weights this tick (walking.tasks.TASK_NAMES' order) from the
+        phase's: as they are unless the step adjustment is engaged; then the CoM's is
+        ENGAGED_COM_OVER_SWING times the swing foot's and the chest's and pelvis'
+        ENGAGED_UPPER_BODY_SCALE times theirs (the constants' comment says why)."""
+        if self.retargeted is None:
+            return weights
+        w_com, w_left, w_right, w_chest, w_pelvis, w_posture = weights
+        w_com = max(w_com, ENGAGED_COM_OVER_SWING * params.w_foot_swing)
+        scale = ENGAGED_UPPER_BODY_SCALE
+        return w_com, w_left, w_right, w_chest * scale, w_pelvis * scale, w_posture
+
     def cop_command(self, refs: np.ndarray, feet_yaw_rad: dict[str, float], swing_side: str,
                     omega: float) -> np.ndarray:
         """p_cmd of the DCM feedback (module docstring) from the CoM plan's rows of `refs`,
@@ -252,7 +287,18 @@ class Balance:
         longest = max(SWING_TIME_MAX_FRACTION * params.t_ssp - phase_time_s, shortest)
         limits = self.limits
         return StepLimits(limits.forward_m, limits.back_m, limits.lateral_min_m,
-                          limits.lateral_max_m, limits.swing_speed_m_s, shortest, longest)
+                          limits.lateral_max_m, limits.swing_speed_m_s, shortest, longest,
+                          limits.outward_offset_max_m)
+
+    def recovery_dsp_s(self, params: WalkParams, feet_xy_m: dict[str, np.ndarray],
+                       feet_yaw_rad: dict[str, float]) -> float:
+        """How long the double support after a moved step lasts: RECOVERY_DSP_S when the
+        measured DCM is inside both soles' hull (the CoP can bring it back over the feet
+        before the next foot lifts), T_DSP when it is not."""
+        hull = convex_hull(np.vstack([foot_rectangle(feet_xy_m[s], feet_yaw_rad[s])
+                                      for s in sorted(feet_xy_m)]))
+        inside = inside_distance(self.dcm, hull) >= RECOVERY_DCM_INSIDE_M
+        return max(params.t_dsp, RECOVERY_DSP_S) if inside else params.t_dsp
 
     def landed_step(self, spec: PhaseSpec) -> Footstep | None:
         """At the end of a swing: the footstep the foot was sent to if it moved
@@ -291,11 +337,7 @@ class Balance:
         landing = (r[None, :, :] + (self.dcm[None, None, :] - r[None, :, :])
                    * growth[:, None, None]).reshape(-1, 2)
         c, s = math.cos(stance_yaw_rad), math.sin(stance_yaw_rad)
-        half = np.array([[FOOT_HALF_LENGTH_M, FOOT_HALF_WIDTH_M],
-                         [-FOOT_HALF_LENGTH_M, FOOT_HALF_WIDTH_M],
-                         [-FOOT_HALF_LENGTH_M, -FOOT_HALF_WIDTH_M],
-                         [FOOT_HALF_LENGTH_M, -FOOT_HALF_WIDTH_M]])
-        sole = half @ np.array([[c, s], [-s, c]])  # the new foot's corners, stance heading
+        sole = foot_rectangle(np.zeros(2), stance_yaw_rad)  # the new foot, stance heading
         feet = convex_hull((landing[:, None, :] + sole[None, :, :]).reshape(-1, 2))
         # The reach box (the QP's), in the stance foot's frame.
         sign = 1.0 if side == "left" else -1.0
@@ -304,6 +346,26 @@ class Balance:
                         [limits.forward_m, lateral[1]], [-limits.back_m, lateral[1]]])
         box_world = np.asarray(stance_centre_m, float)[:2] + box @ np.array([[c, s], [-s, c]])
         return zero_step, clip_convex(feet, box_world)
+
+
+def foot_rectangle(centre_m: np.ndarray, yaw_rad: float) -> np.ndarray:
+    """A sole's corners on the ground (4, 2), counter-clockwise, from its centre and
+    heading."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    half = np.array([[FOOT_HALF_LENGTH_M, FOOT_HALF_WIDTH_M],
+                     [-FOOT_HALF_LENGTH_M, FOOT_HALF_WIDTH_M],
+                     [-FOOT_HALF_LENGTH_M, -FOOT_HALF_WIDTH_M],
+                     [FOOT_HALF_LENGTH_M, -FOOT_HALF_WIDTH_M]])
+    return np.asarray(centre_m, float)[:2] + half @ np.array([[c, s], [-s, c]])
+
+
+def inside_distance(point: np.ndarray, polygon: np.ndarray) -> float:
+    """How far `point` (x, y) is inside the convex, counter-clockwise `polygon` (k, 2):
+    its distance to the nearest edge's line, negative outside [m]."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    normals = np.stack([-edges[:, 1], edges[:, 0]], axis=1)  # inward for CCW
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    return float(((np.asarray(point, float)[:2] - polygon) * normals).sum(axis=1).min())
 
 
 def clip_convex(polygon: np.ndarray, window: np.ndarray) -> np.ndarray:

@@ -203,11 +203,14 @@ class GaitPlan:
         self.footsteps = [footstep if f is old else f for f in self.footsteps]
 
     def replan_after_moved_step(self, p: WalkParams, first_side: str,
-                                lateral_step_max_m: float) -> None:
+                                lateral_step_max_m: float, dsp_s: float) -> None:
         """At the double support after a step that moved: the footsteps from the landed
         feet to the same goal, `first_side` first (the feet alternate wherever they are),
-        the feet's mid-point back to the path by at most `lateral_step_max_m` a step."""
+        the feet's mid-point back to the path by at most `lateral_step_max_m` a step; this
+        double support lasts `dsp_s` (at least T_DSP)."""
         self._replan(p, first_side, alternate=True, lateral_step_max_m=lateral_step_max_m)
+        now = self.schedule[self.phase_index]
+        self.schedule[self.phase_index] = replace(now, duration_s=max(now.duration_s, dsp_s))
 
     def _replan(self, p: WalkParams, first_side: str, alternate: bool = False,
                 lateral_step_max_m: float | None = None) -> None:

@@ -25,6 +25,7 @@ adjustment is the small QP over z = (u_x, u_y, tau, b_x, b_y) (world x, y):
          lo <= R_s^T (u - s) <= hi                                reach box (below)
          |R_s^T (u - u_now)| <= v_max T_now  (per axis)           the foot can get there
          e^(omega T_min) <= tau <= e^(omega T_max)                 timing bounds
+         sigma R_s^T b <= b_out                                    capture (below)
 
 with u_nom the plan's footstep, tau_nom = e^(omega T_nom) its time left, s the stance
 foot's centre and R_s its heading's rotation; the box is in the stance foot's frame
@@ -36,6 +37,16 @@ now. The weights (w_b >> w_u, w_tau) make the foot move first to keep the DCM of
 steady walk, and change the timing when the foot meets its box: a step that cannot go far
 enough is taken sooner (tau smaller), since the DCM runs further the longer the swing
 lasts.
+
+The capture row keeps the DCM at touchdown from landing beyond the new foot's outer edge
+(sigma = +1 for a left swing: its outer side is its left): a DCM out there can be caught
+only by the other foot stepping across the new one, which the reach box forbids, so no
+later step catches it (a 10 N s push toward the stance side of `fast` fell so: the first
+step went as far inward as it may, the second kept its planned time, its foot met the box
+and the DCM landed 2 cm beyond it). b_out is the sole's half width less CAPTURE_MARGIN_M;
+the QP meets it by taking the step sooner. When nothing within the bounds meets it (a DCM
+that no step within the leg's reach can catch), the row is dropped and the QP is solved
+again, to land as near as it can.
 
 Without inequalities active the solution is closed form: with d = xi_now - p_s and
 r = p_s - (u_nom + b_nom - d tau_nom), the Lagrange conditions give
@@ -55,10 +66,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import proxsuite
 
+from walking import model as M
 from walking.errors import WalkingError
 from walking.jit import compiled
 
@@ -70,6 +83,12 @@ REACH_BACK_M = 0.25  # farthest behind it [m]
 LATERAL_MIN_M = 0.08
 LATERAL_MAX_M = 0.35  # the leg's sideways reach [m]
 SWING_SPEED_MAX_M_S = 2.0  # the swing foot's target moves at most this far per second left
+# The capture row (module docstring): the DCM at touchdown stays this far inside the new
+# foot's outer edge [m]; the sole's half width is FOOT_HALF_WIDTH_M (walking.model's box).
+CAPTURE_MARGIN_M = 0.01
+FOOT_HALF_WIDTH_M = (M.FOOT_Y_MAX_M - M.FOOT_Y_MIN_M) / 2
+CAPTURE_OUTWARD_MAX_M = FOOT_HALF_WIDTH_M - CAPTURE_MARGIN_M
+CAPTURE_TOLERANCE_M = 1e-6  # an answer beyond the row by more did not meet it
 # --- the QP's weights (unitless; m and tau are both of order 0.1-1)
 # w_tau = 0.1 (research-dcm's) shortened the swing of a 10 N s push from the left on
 # `fast` instead of moving the foot out, the foot landed short and the walk fell; at 1.0
@@ -82,6 +101,7 @@ QP_MAX_ITERATIONS = 200
 QP_EPS_ABS = 1e-9
 N_VARIABLES = 5  # u_x, u_y, tau, b_x, b_y
 QP_BIG = 1e20  # proxsuite's "no bound"
+SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 
 class StepAdjustmentError(WalkingError):
@@ -100,6 +120,8 @@ class StepLimits:
     swing_speed_m_s: float = SWING_SPEED_MAX_M_S
     time_left_min_s: float = 0.0  # the timing bounds on T, the time left in the swing
     time_left_max_s: float = math.inf
+    # b_out, the capture row's bound on the DCM offset's outward part (inf: no row)
+    outward_offset_max_m: float = CAPTURE_OUTWARD_MAX_M
 
 
 @dataclass(frozen=True)
@@ -114,6 +136,7 @@ class StepAdjustment:
     dcm_offset_m: np.ndarray  # (2,) b = xi(T) - u
     solve_us: float
     iterations: int
+    captured: bool  # the capture row held (False: no step within the bounds meets it)
 
 
 @compiled
@@ -205,10 +228,10 @@ class StepAdjuster:
         self._A = np.zeros((2, N_VARIABLES))
         self._A[0, 0] = self._A[1, 1] = self._A[0, 3] = self._A[1, 4] = 1.0
         self._b = np.zeros(2)
-        self._C = np.zeros((3, N_VARIABLES))
+        self._C = np.zeros((4, N_VARIABLES))
         self._C[2, 2] = 1.0
-        self._l = np.zeros(3)
-        self._u = np.zeros(3)
+        self._l = np.zeros(4)
+        self._u = np.zeros(4)
 
     def solve(self, dcm_m: np.ndarray, omega_1_s: float, cop_m: np.ndarray,
               stance_centre_m: np.ndarray, stance_yaw_rad: float, swing_side: str,
@@ -273,19 +296,33 @@ class StepAdjuster:
         self._l[0:2], self._u[0:2] = lo, hi
         self._l[2] = math.exp(w * t_lo)
         self._u[2] = math.exp(w * t_hi) if w * t_hi < 40.0 else QP_BIG
+        # The capture row: sigma (the offset's part to the stance foot's left) <= b_out.
+        C[3, 3:5] = (-sign * s, sign * c)
+        self._l[3] = -QP_BIG
+        bounded = math.isfinite(limits.outward_offset_max_m)
+        self._u[3] = limits.outward_offset_max_m if bounded else QP_BIG
         start = time.perf_counter()
-        qp = proxsuite.proxqp.dense.QP(N_VARIABLES, 2, 3)
+        x, status, iterations = self._solve_qp(g)
+        captured = (bounded and status == SOLVED and bool(np.isfinite(x).all())
+                    and float(C[3] @ x) <= self._u[3] + CAPTURE_TOLERANCE_M)
+        if bounded and not captured:  # no step within the bounds catches it: land nearest
+            self._u[3] = QP_BIG
+            x, status, more = self._solve_qp(g)
+            iterations += more
+        solve_us = (time.perf_counter() - start) * 1e6
+        if status != SOLVED or not np.isfinite(x).all():
+            raise StepAdjustmentError(f"step adjustment QP: {status.name}, x = {x}")
+        tau = float(max(x[2], 1.0))
+        return StepAdjustment(x[0:2].copy(), math.log(tau) / w, tau, x[3:5].copy(), solve_us,
+                              iterations, captured)
+
+    def _solve_qp(self, g: np.ndarray) -> tuple[np.ndarray, Any, int]:
+        """One cold proxsuite solve of the QP as set: (x, status, iterations)."""
+        qp = proxsuite.proxqp.dense.QP(N_VARIABLES, 2, len(self._l))
         settings = qp.settings
         settings.max_iter = QP_MAX_ITERATIONS
         settings.eps_abs = QP_EPS_ABS
         settings.verbose = False
-        qp.init(self._H, g, A, self._b, C, self._l, self._u)
+        qp.init(self._H, g, self._A, self._b, self._C, self._l, self._u)
         qp.solve()
-        solve_us = (time.perf_counter() - start) * 1e6
-        status = qp.results.info.status
-        x = qp.results.x
-        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.isfinite(x).all():
-            raise StepAdjustmentError(f"step adjustment QP: {status.name}, x = {x}")
-        tau = float(max(x[2], 1.0))
-        return StepAdjustment(x[0:2].copy(), math.log(tau) / w, tau, x[3:5].copy(), solve_us,
-                              int(qp.results.info.iter))
+        return qp.results.x.copy(), qp.results.info.status, int(qp.results.info.iter)

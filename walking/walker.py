@@ -335,7 +335,8 @@ class Walker:
                 self.balance.plan_from_measured = True
                 self.plan.replan_after_moved_step(
                     self.params, other_side(spec.phase.swing_side or FIRST_SWING_SIDE),
-                    LATERAL_RETURN_M)
+                    LATERAL_RETURN_M, self.balance.recovery_dsp_s(
+                        self.params, self.plan.feet_landed, self.plan.feet_yaw))
         self._start_phase()
 
     # ------------------------------------------------------------------ control
@@ -419,8 +420,9 @@ class Walker:
         # rows (walking.balance). com_des: the CoM plan's position, for the log.
         com_des = self.balance.tick(p, self.spec, self.phase_time, refs, self.plan.feet_yaw,
                                     kin.com, kin.com_velocity, self.stats)
+        weights = self.balance.task_weights(p, phase_weights(p, self.spec.phase))
         tasks = self.tasks.update_rows(refs, references.rotations, self.q0, task_gains(p),
-                                       phase_weights(p, self.spec.phase), references.angular)
+                                       weights, references.angular)
         if self.extra_tasks:
             extra = [checked_rows(task, kin) for task in self.extra_tasks]
             self.extra_rows = tuple(len(rows.acceleration) for rows in extra)
