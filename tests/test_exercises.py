@@ -32,6 +32,7 @@ RIGHT = {
         "w_com_stand", "w_com_dsp", "w_com_ssp", "w_foot_stand", "w_foot_dsp",
         "w_foot_swing", "w_foot_stance", "w_pelvis", "kp_foot")],
     "limits": ["--preset", "seed-feasible", "t_dsp=0.2", "t_ssp=0.2"],
+    "capture-point": ["spread=0.09"],  # the next foot lands out under the capture point
     "preview-horizon": ["preview_horizon=0.8"],
 }
 # Plausible wrong answers, and what is wrong with them.
@@ -43,6 +44,7 @@ WRONG = {
                     "swing_rule=finite-difference"],  # 8 D / T^2 instead of 6 D / T^2
     "weights": ["--preset", "seed-feasible"],  # the preset: its gait is not the exercise's
     "limits": ["torque_limits=false"],  # the method's gait on motors without limits
+    "capture-point": ["spread=0.07"],  # out, but not far enough: it still falls
     "preview-horizon": ["preview_horizon=0.5"],  # too short: 11 mm outside the feet
 }
 
@@ -61,7 +63,7 @@ def test_list_has_every_concept_in_order(capsys):
     lines = capsys.readouterr().out.splitlines()
     ids = [line.split()[0] for line in lines]
     assert ids == ["com-offset", "dsp-timing", "friction", "swing-rules", "weights",
-                   "limits", "preview-horizon", "hand-up", "zmp-planner"]
+                   "limits", "capture-point", "hand-up", "zmp-planner", "preview-horizon"]
     assert [e.number for e in all_exercises()] == sorted(e.number for e in all_exercises())
 
 
@@ -193,9 +195,9 @@ def test_a_teacher_s_exercise_is_one_file(tmp_path):
                     if "EXERCISE = Exercise(" in block).split("```")[0]
     for path in FOLDER.glob("ex_*.py"):
         (tmp_path / path.name).write_text(path.read_text())
-    (tmp_path / "ex_10_high_steps.py").write_text(template)
+    (tmp_path / "ex_11_high_steps.py").write_text(template)
     found = exercises_in(tmp_path)
-    assert [e.id for e in found][-2:] == ["zmp-planner", "high-steps"]
+    assert [e.id for e in found][-2:] == ["preview-horizon", "high-steps"]
     assert len(found) == len(all_exercises()) + 1
 
 

@@ -20,6 +20,7 @@ from walking.errors import TaskError
 from walking.exercises.core import BadAnswer, CheckResult, Measured, Progress, equals
 from walking.footsteps import other_side
 from walking.params import WalkParams
+from walking.push_spec import PushSpec
 
 if TYPE_CHECKING:
     from walking.com_planners import CoMPlanner
@@ -37,13 +38,14 @@ def _quiet(_: str) -> None:
 
 
 def walk(params: WalkParams, progress: Progress = _quiet, extra_tasks: tuple[Task, ...] = (),
-         com_planner: CoMPlanner | None = None) -> Walker:
-    """Walk `params` in DART until it ends (walked, fell, a fault). A student's task or
-    planner that raises is a BadAnswer naming the error."""
+         com_planner: CoMPlanner | None = None, pushes: tuple[PushSpec, ...] = ()) -> Walker:
+    """Walk `params` in DART until it ends (walked, fell, a fault), pushed by `pushes`. A
+    student's task or planner that raises is a BadAnswer naming the error."""
     from walking.walker import Walker
 
     progress("building the walker")
     walker = Walker(params, extra_tasks=extra_tasks, com_planner=com_planner)
+    walker.schedule_pushes(list(pushes))
     planned = walker.planned_duration_s()
 
     def say() -> None:

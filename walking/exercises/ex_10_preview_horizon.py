@@ -1,9 +1,6 @@
-"""Exercise 7: how far ahead a pendulum planner must look (preview control).
-
-This place in the course is the capture point's, once step adjustment (a DCM planner
-that moves the footsteps) lands; until then this exercise, on the zmp-preview planner's
-horizon, stands in for it.
-"""
+"""Exercise 10: how far ahead a pendulum planner must look (preview control). It stood
+in the capture point's place (7) until step adjustment landed; it comes after the
+course's nine now."""
 
 from __future__ import annotations
 
@@ -34,9 +31,6 @@ feasibility check over the first {runs.CHECK_PLAN_STEPS} steps) and walk {DISTAN
 end (walked). Start from the fast gait and sweep the horizon down: where does the plan
 start to need a ZMP off the feet, and where (in the walk) does it need it first?
 
-(This is the place of the capture point in the course: once step adjustment lands, an
-exercise on it comes here.)
-
 Helps: Gait tab, the CoM planner folder (preview horizon, where the ZMP sits on the sole,
 feedback); the light blue ghost line and the dark orange ZMP reference in the scene; the
 Plan tab's ZMP line.
@@ -59,6 +53,6 @@ def check(params: WalkParams, progress: Progress) -> CheckResult:
 
 
 EXERCISE = Exercise(
-    id="preview-horizon", number=7, title="Looking ahead: the preview horizon",
-    concept="preview control of the ZMP (in the capture point's place)",
+    id="preview-horizon", number=10, title="Looking ahead: the preview horizon",
+    concept="preview control of the ZMP",
     statement=STATEMENT, answer=ANSWER_GAIT, check=check, start_preset="fast")
