@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -44,11 +45,23 @@ GOLDEN_DIR = Path(__file__).parent / "golden"
 # about that: classroom still reproduces bit for bit (three fresh processes, measured), and
 # is recorded with it too ("classroom-coulomb"); seed-feasible amplifies it past these
 # windows (two fresh processes 4e-4 m apart by 4 s, another pair one phase sample apart),
-# so it has no coulomb case. name -> (preset, contact solver, windows).
-CASES = {"classroom": ("classroom", "dantzig", ((float("inf"), 1e-6),)),
-         "seed-feasible": ("seed-feasible", "dantzig",
-                           ((2.0, 1e-6), (4.0, 3e-3), (float("inf"), 2e-2))),
-         "classroom-coulomb": ("classroom", "coulomb", ((float("inf"), 1e-6),))}
+# so it has no coulomb case. Its case walks 0.1 m (two steps and the stop: every phase and
+# both feet on the coulomb solver) instead of classroom's 0.5 m: the whole walk cost the
+# suite 29-45 s on a quiet machine (up to 167 s beside other tests), the short one a third.
+
+
+class GoldenCase(NamedTuple):
+    preset: str
+    contact_solver: str
+    windows: tuple[tuple[float, float], ...]  # ((window end [s], tolerance [m]), ...)
+    distance_m: float | None = None  # None: the preset's
+
+
+CASES = {"classroom": GoldenCase("classroom", "dantzig", ((float("inf"), 1e-6),)),
+         "seed-feasible": GoldenCase("seed-feasible", "dantzig",
+                                     ((2.0, 1e-6), (4.0, 3e-3), (float("inf"), 2e-2))),
+         "classroom-coulomb": GoldenCase("classroom", "coulomb", ((float("inf"), 1e-6),),
+                                         distance_m=0.1)}
 SAMPLE_EVERY_TICKS = 50
 # proxsuite's AVX builds round depending on where a solver's buffers sit in memory (up to
 # 7e-10 in x between two new solvers of one QP, RESEARCH.md): fresh processes of one walk
@@ -61,13 +74,16 @@ GOLDEN_PROXSUITE_BUILD = "portable"
 def record(name: str) -> dict:
     """The case's whole walk (Walker.run: its preset on its contact solver), sampled every
     SAMPLE_EVERY_TICKS ticks."""
-    preset, solver, _ = CASES[name]
-    w = Walker(PRESETS[preset].replace(contact_solver=solver))
+    case = CASES[name]
+    params = PRESETS[case.preset].replace(contact_solver=case.contact_solver)
+    if case.distance_m is not None:
+        params = params.replace(distance=case.distance_m)
+    w = Walker(params)
     w.run()
     a = w.log.arrays()
     idx = np.arange(0, len(w.log), SAMPLE_EVERY_TICKS)
     return {
-        "preset": preset,
+        "preset": case.preset,
         "outcome": w.outcome,
         "seconds": w.time_s,
         "t": a["t"][idx].round(6).tolist(),
@@ -99,7 +115,7 @@ def test_golden_trajectory(name):
     assert now["phase"] == golden["phase"]
     t = np.array(golden["t"])
     start = -np.inf
-    for end, tolerance in CASES[name][2]:
+    for end, tolerance in CASES[name].windows:
         window = (t > start) & (t <= end)
         for key in ("com", "left", "right"):
             err = np.abs(np.array(now[key])[window] - np.array(golden[key])[window]).max()
@@ -117,12 +133,13 @@ def test_golden_detects_a_small_change():
     its first DETECT_WALK_S (by 1.9e-5 m, 19 times the tolerance; 2.3e-5 m by 8 s,
     measured): the comparison can fail."""
     golden = json.loads((GOLDEN_DIR / "classroom.json").read_text())
-    p = PRESETS["classroom"].replace(contact_solver=CASES["classroom"][1])
+    p = PRESETS["classroom"].replace(contact_solver=CASES["classroom"].contact_solver)
     w = Walker(p.replace(kp_com=p.kp_com * 1.01))
     w.run(max_sim_time_s=DETECT_WALK_S)
     com = w.log.arrays()["com"][::SAMPLE_EVERY_TICKS]
     n = min(len(com), len(golden["com"]))
-    assert np.abs(com[:n] - np.array(golden["com"])[:n]).max() > 10 * CASES["classroom"][2][0][1]
+    tolerance = CASES["classroom"].windows[0][1]
+    assert np.abs(com[:n] - np.array(golden["com"])[:n]).max() > 10 * tolerance
 
 
 if __name__ == "__main__":
