@@ -126,8 +126,8 @@ def test_a_changed_parameter_after_restore_changes_the_future(turning):
 # without normal force) turn the AVX build's 1e-10 N differences between new solver objects
 # into 1e-8 to 1e-6 (measured: 1.2e-6 after a restore into a reset walker, 4.2e-8 in a fresh
 # process; every other column within 2.6e-10). Restores into the same objects stay exact
-# (the tests above). Known gap: to close with proxsuite's portable build
-# (WALKING_PROXSUITE_BUILD=portable; research-checkpoint's RESEARCH.md: exact there).
+# (the tests above). On proxsuite's portable build (WALKING_PROXSUITE_BUILD=portable) both
+# restores are bit for bit (test_on_the_portable_build_restores_into_new_solvers_are_exact).
 # Not strict: whether the 1e-10 differences appear depends on where the new solvers sit
 # in memory, so these sometimes pass (a clean-clone run passed both, another failed both).
 AVX_CONTACTS_GAP = pytest.mark.xfail(strict=False, reason="contacts columns amplify the AVX "
@@ -214,6 +214,47 @@ def test_a_pickled_checkpoint_continues_in_a_fresh_process(turning, tmp_path):
     run_python(CHILD, tmp_path / "ck.pkl", tmp_path / "out.npz", FUTURE_TICKS)
     assert_same_future(future, load_log(tmp_path / "out.npz"))
 
+
+
+# On the portable build the same two restores into new solver objects are exact: the gap
+# above is the AVX kernels' (their results depend on where a solver's buffers sit), not
+# something the checkpoint leaves out. The build is chosen at import, so both run in
+# fresh processes of their own: one walks the turning walk, checkpoints it, walks on,
+# resets and restores; a second restores that checkpoint from its pickle.
+PORTABLE_PARENT = """
+import sys
+import numpy as np
+sys.path.insert(0, sys.argv[4])
+from tests.test_checkpoint import (BEYOND_TICKS, FUTURE_TICKS, TURN, mid_turning_swing_s,
+                                   walk_on, walk_until)
+from walking.walker import Walker
+from walking._proxsuite import build
+assert build() == "portable", build()
+w = Walker(TURN)
+walk_until(w, mid_turning_swing_s(w))
+ck = w.checkpoint()
+ck.save(sys.argv[1])
+future = walk_on(w, FUTURE_TICKS)
+walk_on(w, BEYOND_TICKS)
+w.reset()
+w.restore(ck)
+again = walk_on(w, FUTURE_TICKS)
+np.savez(sys.argv[2], **future)
+np.savez(sys.argv[3], **again)
+"""
+
+
+@pytest.mark.slow
+def test_on_the_portable_build_restores_into_new_solvers_are_exact(tmp_path):
+    """(c) on proxsuite's portable build: restored into a reset walker, and from the pickle
+    by a new Walker in another process, the future comes out bit for bit in every logged
+    column."""
+    ck, future, again = tmp_path / "ck.pkl", tmp_path / "future.npz", tmp_path / "again.npz"
+    run_python(PORTABLE_PARENT, ck, future, again, ROOT, build="portable")
+    original = load_log(future)
+    assert_same_future(original, load_log(again), exact=True)
+    run_python(CHILD, ck, tmp_path / "child.npz", FUTURE_TICKS, build="portable")
+    assert_same_future(original, load_log(tmp_path / "child.npz"), exact=True)
 
 # ------------------------------------------------------------------ refusals, pieces
 @pytest.mark.slow
