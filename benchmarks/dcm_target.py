@@ -31,7 +31,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from walking.fsm import INITIAL_STAND_S  # noqa: E402
+from walking.fsm import (  # noqa: E402
+    INITIAL_STAND_S,
+    mid_second_double_support_s,
+    mid_second_single_support_s,
+)
 from walking.model import load_robot_model  # noqa: E402
 from walking.presets import PRESETS  # noqa: E402
 
@@ -43,9 +47,10 @@ TORQUE_SLACK = 1e-6
 def moment_s(p, at: str) -> float:
     """Nominal time of a moment of the walk (module docstring)."""
     ssp2 = INITIAL_STAND_S + 2 * p.t_dsp + p.t_ssp  # the second swing starts
-    return {"ssp-early": ssp2 + 0.25 * p.t_ssp, "ssp-mid": ssp2 + 0.5 * p.t_ssp,
+    return {"ssp-early": ssp2 + 0.25 * p.t_ssp,
+            "ssp-mid": mid_second_single_support_s(p.t_dsp, p.t_ssp),
             "ssp-late": ssp2 + 0.75 * p.t_ssp,
-            "dsp-mid": INITIAL_STAND_S + 1.5 * p.t_dsp + p.t_ssp,
+            "dsp-mid": mid_second_double_support_s(p.t_dsp, p.t_ssp),
             "ssp3-mid": ssp2 + p.t_ssp + p.t_dsp + 0.5 * p.t_ssp}[at]
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from walking.fsm import INITIAL_STAND_S  # noqa: E402
+from walking.fsm import mid_second_double_support_s, mid_second_single_support_s  # noqa: E402
 from walking.presets import PRESETS  # noqa: E402
 from walking.pushes import largest_survived, try_push  # noqa: E402
 from walking.walker import Walker  # noqa: E402
@@ -39,8 +39,8 @@ DISTANCE_M = {"fast": 1.0, "classroom": 0.3}
 def moment_s(p, moment: str) -> float:
     """The nominal middle of the second single ("ssp") or double ("dsp") support [s]."""
     if moment == "ssp":
-        return INITIAL_STAND_S + 2 * p.t_dsp + 1.5 * p.t_ssp
-    return INITIAL_STAND_S + 1.5 * p.t_dsp + p.t_ssp
+        return mid_second_single_support_s(p.t_dsp, p.t_ssp)
+    return mid_second_double_support_s(p.t_dsp, p.t_ssp)
 
 
 def main() -> int:

@@ -77,3 +77,11 @@ def test_path_coordinates_invert_points():
             for lateral in (-0.06, 0.0, 0.06):
                 got = path.coordinates(path.offset_point(s, lateral))
                 assert got == pytest.approx((s, lateral), abs=1e-12)
+
+
+def test_the_footprint_check_uses_the_model_s_sole_width():
+    """walking.footsteps keeps the sole's half width as a literal (it stays free of
+    Pinocchio); it must be walking.model's box."""
+    from walking import footsteps, model
+
+    assert footsteps.FOOT_HALF_WIDTH_M == model.FOOT_HALF_WIDTH_M

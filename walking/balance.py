@@ -74,8 +74,7 @@ from walking.step_adjustment import (
     steady_dcm_offset,
 )
 from walking.swing_retarget import RetargetedSwing
-
-PhaseWeights = tuple[float, float, float, float, float, float]  # walking.tasks.TASK_NAMES
+from walking.tasks import PhaseWeights
 
 # The adjustment engages once the measured DCM is this far from the plan's [m] (3x the
 # largest unpushed error of `fast`, 3.4 mm).
@@ -106,8 +105,8 @@ ENGAGED_UPPER_BODY_SCALE = 0.1
 # The DCM feedback's gain k, as k / omega, and the CoP's margin inside the sole [m].
 DCM_FEEDBACK_GAIN = 1.0
 COP_MARGIN_M = 0.01
-FOOT_HALF_LENGTH_M = (M.FOOT_X_MAX_M - M.FOOT_X_MIN_M) / 2
-FOOT_HALF_WIDTH_M = (M.FOOT_Y_MAX_M - M.FOOT_Y_MIN_M) / 2
+FOOT_HALF_LENGTH_M = M.FOOT_HALF_LENGTH_M
+FOOT_HALF_WIDTH_M = M.FOOT_HALF_WIDTH_M
 # After a step that moved, the walk comes back to its line by at most this much a step
 # [m] (in one step, after a 0.4 m side walk, the return was itself a push the other way).
 LATERAL_RETURN_M = 0.03

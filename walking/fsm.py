@@ -56,6 +56,17 @@ class PhaseSpec:
     support_side: str | None  # the side the CoM goes over (DSP and SSP); None when centred
 
 
+def mid_second_single_support_s(t_dsp_s: float, t_ssp_s: float) -> float:
+    """The nominal middle of a walk's second single support (the first swing of the foot
+    that did not step first) [s]: where the push benchmarks and exercises push."""
+    return INITIAL_STAND_S + 2 * t_dsp_s + 1.5 * t_ssp_s
+
+
+def mid_second_double_support_s(t_dsp_s: float, t_ssp_s: float) -> float:
+    """The nominal middle of a walk's second double support [s]."""
+    return INITIAL_STAND_S + 1.5 * t_dsp_s + t_ssp_s
+
+
 def build_schedule(footsteps: list[Footstep], t_dsp_s: float, t_ssp_s: float,
                    initial_stand_s: float = INITIAL_STAND_S) -> list[PhaseSpec]:
     """The phases of a walk over `footsteps`, in order."""

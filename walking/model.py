@@ -36,6 +36,10 @@ FOOT_X_MAX_M = 0.1272
 FOOT_Y_MIN_M = -0.030
 FOOT_Y_MAX_M = 0.031
 FOOT_BOX_HEIGHT_M = 0.02
+# Half the box's length and width [m] (walking.footsteps keeps its own copy of the width
+# to stay free of Pinocchio; tests/test_footsteps.py checks that they agree).
+FOOT_HALF_LENGTH_M = (FOOT_X_MAX_M - FOOT_X_MIN_M) / 2
+FOOT_HALF_WIDTH_M = (FOOT_Y_MAX_M - FOOT_Y_MIN_M) / 2
 
 NQ_BASE = 7
 NV_BASE = 6

@@ -84,10 +84,9 @@ LATERAL_MIN_M = 0.08
 LATERAL_MAX_M = 0.35  # the leg's sideways reach [m]
 SWING_SPEED_MAX_M_S = 2.0  # the swing foot's target moves at most this far per second left
 # The capture row (module docstring): the DCM at touchdown stays this far inside the new
-# foot's outer edge [m]; the sole's half width is FOOT_HALF_WIDTH_M (walking.model's box).
+# foot's outer edge [m], the sole's half width less it.
 CAPTURE_MARGIN_M = 0.01
-FOOT_HALF_WIDTH_M = (M.FOOT_Y_MAX_M - M.FOOT_Y_MIN_M) / 2
-CAPTURE_OUTWARD_MAX_M = FOOT_HALF_WIDTH_M - CAPTURE_MARGIN_M
+CAPTURE_OUTWARD_MAX_M = M.FOOT_HALF_WIDTH_M - CAPTURE_MARGIN_M
 CAPTURE_TOLERANCE_M = 1e-6  # an answer beyond the row by more did not meet it
 # --- the QP's weights (unitless; m and tau are both of order 0.1-1)
 # w_tau = 0.1 (research-dcm's) shortened the swing of a 10 N s push from the left on

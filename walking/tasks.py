@@ -63,8 +63,11 @@ class TaskStack:
 TASK_NAMES = ("com", "left_foot", "right_foot", "chest", "pelvis", "posture")
 
 
-def phase_weights(params: WalkParams, phase: Phase
-                  ) -> tuple[float, float, float, float, float, float]:
+# Task weights in TASK_NAMES' order.
+PhaseWeights = tuple[float, float, float, float, float, float]
+
+
+def phase_weights(params: WalkParams, phase: Phase) -> PhaseWeights:
     """The task weights in `phase`, in TASK_NAMES' order: the CoM's and each foot's of the
     phase (stand, double support, or a swing: the swing foot's and the stance foot's),
     then the chest's, the pelvis' and the posture's."""
@@ -147,7 +150,7 @@ class WalkingTasks:
     def update(self, com_ref: Reference, foot_refs: dict[str, Reference],
                rotations_desired: np.ndarray, q_reference: np.ndarray,
                gains: tuple[float, float, float, float],
-               weights: tuple[float, float, float, float, float, float],
+               weights: PhaseWeights,
                angular_references: np.ndarray) -> TaskStack:
         """Fill the stack at the state in `kin` (updated this tick).
 
@@ -166,7 +169,7 @@ class WalkingTasks:
 
     def update_rows(self, references: np.ndarray, rotations_desired: np.ndarray,
                     q_reference: np.ndarray, gains: tuple[float, float, float, float],
-                    weights: tuple[float, float, float, float, float, float],
+                    weights: PhaseWeights,
                     angular_references: np.ndarray) -> TaskStack:
         """`update` with the references as rows (9, 3): position, velocity and
         acceleration of the CoM, the left foot and the right foot (the walker's form);

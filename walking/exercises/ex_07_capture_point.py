@@ -11,7 +11,7 @@ from walking.exercises.core import (
     equals,
     shown,
 )
-from walking.fsm import INITIAL_STAND_S
+from walking.fsm import mid_second_single_support_s
 from walking.params import WalkParams
 from walking.push_spec import PushSpec
 
@@ -20,11 +20,6 @@ PUSH_DIRECTION_DEG = 90.0  # toward +y: the side of the foot that swings then
 DISTANCE_M = 1.0  # the walk the check runs
 T_SSP_S = 0.35  # fast's timing and step length, kept
 STEP_LENGTH_M = 0.13
-
-
-def push_time_s(params: WalkParams) -> float:
-    """The middle of the second single support (the left foot swings) at its nominal time."""
-    return INITIAL_STAND_S + 2 * params.t_dsp + 1.5 * params.t_ssp
 
 
 STATEMENT = f"""
@@ -58,7 +53,7 @@ def check(params: WalkParams, progress: Progress) -> CheckResult:
         equals("CoM planner", params.com_planner, "zmp-preview"))
     if runs.stop_if_failing(result, "the pushed walk"):
         return result
-    at = push_time_s(params)
+    at = mid_second_single_support_s(params.t_dsp, params.t_ssp)  # the left foot swings
     result.add(shown("the push", f"{PUSH_NS:g} N s toward {PUSH_DIRECTION_DEG:g} deg at "
                                  f"t = {at:.4f} s"))
     walker = runs.walk(params, progress, pushes=(PushSpec(at, PUSH_NS, PUSH_DIRECTION_DEG),))
