@@ -737,6 +737,7 @@ WRITEBACK_BURST = 3000
 WRITEBACK_BURST_RATE = 300.0
 WRITEBACK_MAX_S = 1.0
 NUMBER_CONTROLS = ("GuiSliderMessage", "GuiNumberMessage")
+DUE_MARKER = "/writeback_due"  # a scene node the test adds once WRITEBACK_MAX_S has passed
 
 
 def out_of_range(props: dict, index: int) -> float:
@@ -795,7 +796,8 @@ def in_range_since(history: list[tuple[float, float]], props: dict, after_s: flo
 
 def follow_until_due(tracker: ValueTracker, last_bad_s: float) -> None:
     """Let `tracker` read until a frame has come WRITEBACK_MAX_S after the last bad value
-    (the server streams the scene all the time): all that was due by then is read."""
+    (the test sends every client DUE_MARKER then, if the scene's stream has not come
+    before): all that was due by then is read."""
     due_s = last_bad_s + WRITEBACK_MAX_S
     while tracker.last_frame_s <= due_s and tracker.error is None:
         time.sleep(POLL_S)
@@ -877,6 +879,11 @@ def test_clamped_values_reach_every_client_within_a_second_under_load(app):
         last_bad = to_test.get(timeout=RUNAWAY_S)
         time.sleep(max(0.0, last_bad + WRITEBACK_MAX_S - time.perf_counter()))
         out_on_server = sorted(h.label for h in numbers_here if not h.min <= h.value <= h.max)
+        # A message every client is sent after the moment: its arrival says all that was
+        # due by then has been read. The scene's stream cannot be that message: the bad
+        # value on the rewind timeline shows a moment, which pauses the walk, and the
+        # stream stops with it (on a fast machine before the moment).
+        marker = app.server.scene.add_frame(DUE_MARKER, show_axes=False)
         seen = {name: queue.get(timeout=RUNAWAY_S)  # a runaway guard only
                 for name, queue in results.items()}
         load = os.getloadavg()[0]
@@ -906,4 +913,5 @@ def test_clamped_values_reach_every_client_within_a_second_under_load(app):
     assert out_on_server == [], out_on_server
     assert out_fresh == [], out_fresh
     assert late == [], {label: round(latencies[label], 3) for label in late}
+    marker.remove()
     app.runner.submit(Pause())
