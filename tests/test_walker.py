@@ -57,9 +57,38 @@ def test_qp_failure_holds_last_command_then_stops(walker, monkeypatch):
     assert all(np.array_equal(t, np.clip(good_tau, -walker.robot.effort_limit_nm,
                                           walker.robot.effort_limit_nm)) for t in applied)
     assert walker.fault and "QP failed" in walker.message
+    assert "inside the feet" in walker.fault  # standing: the capture point is over them
     assert walker.finished and not walker.fell
     assert walker.outcome == "fault" and walker.outcome_time_s == pytest.approx(0.07)
     assert walker.stats.qp_failures == QP_HOLD_MAX_TICKS + 1
+
+
+# A sideways push that sends the capture point beyond the feet [N s] (about 0.6 m/s of the
+# CoM: 0.13 m beyond it at classroom's omega), and how long it acts [s].
+OFF_THE_FEET_IMPULSE_NS = 20.0
+OFF_THE_FEET_PUSH_S = 0.05
+
+
+def test_a_qp_that_fails_with_the_capture_point_off_the_feet_is_a_fall(walker, monkeypatch):
+    """The same failure after a push that sent the DCM beyond the feet: no CoP under them
+    can stop the CoM and no controller is left to step, so the verdict is a fall."""
+    walker.reset()
+    for _ in range(50):
+        walker.tick()
+    walker.push(np.array([0.0, OFF_THE_FEET_IMPULSE_NS, 0.0]), OFF_THE_FEET_PUSH_S)
+    for _ in range(round(OFF_THE_FEET_PUSH_S / walking.walker.TIME_STEP_S)):
+        walker.tick()
+
+    def broken(*args, **kwargs):
+        raise QPError("MAX_ITER_REACHED", "injected")
+
+    for qp in walker.controllers.values():
+        monkeypatch.setattr(qp, "solve", broken)
+    for _ in range(QP_HOLD_MAX_TICKS + 5):
+        walker.tick()
+    assert walker.fell and not walker.fault and walker.outcome == "fell"
+    assert walker.fall_reason.startswith("falling: the capture point")
+    assert "outside the feet when the QP failed for 21 ticks" in walker.fall_reason
 
 
 def test_nan_state_is_detected_as_a_fall(walker):

@@ -294,9 +294,7 @@ class Balance:
         """How long the double support after a moved step lasts: RECOVERY_DSP_S when the
         measured DCM is inside both soles' hull (the CoP can bring it back over the feet
         before the next foot lifts), T_DSP when it is not."""
-        hull = convex_hull(np.vstack([foot_rectangle(feet_xy_m[s], feet_yaw_rad[s])
-                                      for s in sorted(feet_xy_m)]))
-        inside = inside_distance(self.dcm, hull) >= RECOVERY_DCM_INSIDE_M
+        inside = inside_feet_m(self.dcm, feet_xy_m, feet_yaw_rad) >= RECOVERY_DCM_INSIDE_M
         return max(params.t_dsp, RECOVERY_DSP_S) if inside else params.t_dsp
 
     def landed_step(self, spec: PhaseSpec) -> Footstep | None:
@@ -356,6 +354,16 @@ def foot_rectangle(centre_m: np.ndarray, yaw_rad: float) -> np.ndarray:
                      [-FOOT_HALF_LENGTH_M, -FOOT_HALF_WIDTH_M],
                      [FOOT_HALF_LENGTH_M, -FOOT_HALF_WIDTH_M]])
     return np.asarray(centre_m, float)[:2] + half @ np.array([[c, s], [-s, c]])
+
+
+def inside_feet_m(point: np.ndarray, feet_xy_m: dict[str, np.ndarray],
+                  feet_yaw_rad: dict[str, float]) -> float:
+    """How far `point` (x, y) is inside the hull of the soles at `feet_xy_m` (their
+    centres) heading `feet_yaw_rad`, by side: negative outside, -inf with no foot [m]."""
+    if not feet_xy_m:
+        return -math.inf
+    return inside_distance(point, convex_hull(np.vstack(
+        [foot_rectangle(feet_xy_m[s], feet_yaw_rad[s]) for s in sorted(feet_xy_m)])))
 
 
 def inside_distance(point: np.ndarray, polygon: np.ndarray) -> float:

@@ -4,7 +4,12 @@
   body other than the feet at the ground (checked every NON_FOOT_CHECK_EVERY_TICKS ticks),
   all from the state read from DART at the tick, so within one tick of the event.
 - A fault: the controller stopped the walk (no usable QP solution for too long, or the
-  walk not ended long after its plan): the walker declares it.
+  walk not ended long after its plan): the walker declares it. When the QP stops with
+  the capture point (the DCM, from DART's CoM) outside the feet on the ground, it is a
+  fall instead (`Verdict.declare_qp_failed`): no CoP under the feet can bring the CoM back
+  (the 0-step capture region is the support polygon) and no controller is left to step,
+  so the robot is falling; the QP of a falling robot often fails before its pelvis tilts
+  past FALL_TILT_RAD (which of the two comes first is chaotic on the method's seed).
 - A touchdown (`swing_over`): a swing ends when its planned time is up and DART reports
   the swing foot on the ground (its vertical force above TOUCHDOWN_FORCE_N), or when it
   has waited TOUCHDOWN_WAIT_MAX_S for that (a swing that timed out in the air). A foot
@@ -22,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from walking.balance import inside_feet_m
 from walking.kinematics import Kinematics
 
 # --- falls ---
@@ -37,6 +43,9 @@ _UPRIGHT_COS = math.cos(FALL_TILT_RAD) + 1e-9
 # --- touchdown ---
 TOUCHDOWN_FORCE_N = 5.0  # vertical force on the swing foot that counts as touchdown
 TOUCHDOWN_WAIT_MAX_S = 0.1  # longest wait for touchdown after the planned swing end
+# A foot whose sole centre is this low counts as on the ground when the QP fails [m]
+# (standing, it is at 0 to within DART's penetration).
+FOOT_ON_GROUND_HEIGHT_M = 0.005
 # A phase is over this close to its planned duration [s] (phase time is a sum of ticks).
 PHASE_END_TOLERANCE_S = 1e-9
 # A touchdown this long before the planned swing end holds the swing foot where it landed
@@ -149,6 +158,30 @@ class Verdict:
         self.fault = reason
         self.fault_time_s = t_s
         self.message = f"stopped at t = {t_s:.3f} s: {reason}"
+
+    def declare_qp_failed(self, ticks: int, t_s: float, dcm_xy_m: np.ndarray,
+                          kin: Kinematics, foot_frame_ids: dict[str, int],
+                          force_left_n: float, force_right_n: float) -> None:
+        """The QP found no solution for `ticks` ticks in a row and the controller stops: a
+        fall if the capture point is outside the feet on the ground (DART's vertical force
+        on them above TOUCHDOWN_FORCE_N, or their sole's centre below
+        FOOT_ON_GROUND_HEIGHT_M: DART drops a loaded foot's contact for a tick at times, and
+        at the first tick; their poses from `kin`), else a fault (module docstring)."""
+        reason = f"QP failed for {ticks} ticks in a row ({self.message})"
+        on_ground = [s for s, f in (("left", force_left_n), ("right", force_right_n))
+                     if f > TOUCHDOWN_FORCE_N
+                     or kin.position(foot_frame_ids[s])[2] < FOOT_ON_GROUND_HEIGHT_M]
+        rotations = {s: kin.rotation(foot_frame_ids[s]) for s in on_ground}
+        inside_m = inside_feet_m(
+            dcm_xy_m, {s: kin.position(foot_frame_ids[s])[:2] for s in on_ground},
+            {s: math.atan2(r[1, 0], r[0, 0]) for s, r in rotations.items()})
+        if inside_m < 0.0:
+            where = ("no foot on the ground" if not on_ground else
+                     f"the capture point {-inside_m * 1e3:.0f} mm outside the feet")
+            self.declare_fall(f"falling: {where} when the {reason}", t_s)
+        else:
+            self.declare_fault(f"{reason}; walk stopped (the capture point "
+                               f"{inside_m * 1e3:.0f} mm inside the feet)", t_s)
 
     def declare_stopped(self, reason: str, t_s: float) -> None:
         self.stopped_reason = reason

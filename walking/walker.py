@@ -435,8 +435,8 @@ class Walker:
         if sol is None:
             self._hold_ticks += 1
             if self.last_solution is None or self._hold_ticks > QP_HOLD_MAX_TICKS:
-                self.verdict.declare_fault(f"QP failed for {self._hold_ticks} ticks in a row "
-                                           f"({self.verdict.message}); walk stopped", sim.time_s)
+                self.verdict.declare_qp_failed(self._hold_ticks, sim.time_s, self.balance.dcm, kin,
+                                               self.robot.foot_frame_id, force_left, force_right)
                 return
             tau = self.last_solution.tau_nm
             status, solve_us, iters = _HELD_CODE, float("nan"), 0
