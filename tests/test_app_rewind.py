@@ -61,7 +61,10 @@ def test_rewind_branch_and_bad_input(app):
     state = wait_processed(app, run.submit(Branch(MOMENT_S)), "the branch")
     assert state.timeline.branch == 1 and state.timeline.abandoned
     assert state.timeline.branched_at_s == pytest.approx(0.3, abs=1e-9)
-    assert state.snapshot.t == pytest.approx(0.3, abs=1e-9) and state.running
+    # The state the test reads is the latest the sim process published when it looked:
+    # the new branch may have walked some ms by then (18 ms once, in CI's suite on three
+    # workers). After the checkpoint, well before where the abandoned future ended.
+    assert 0.3 - 1e-9 <= state.snapshot.t < abandoned_end_s - 0.1 and state.running
     wait_event(lambda: run.abandoned is not None, "the abandoned future")
     ab = run.abandoned
     assert ab.from_s == pytest.approx(0.3) and ab.t_s[-1] >= abandoned_end_s - 0.002
