@@ -37,6 +37,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from bench import machine  # noqa: E402  (benchmarks/, this script's folder)
+
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "controller_ticks_results.json"
 SIDESETS = (("left", "right"), ("left",), ("right",))
@@ -49,6 +51,7 @@ DEFAULT_STATES = 3000
 def record(preset: str, distance_m: float, n_states: int, out: Path) -> None:
     """Walk `preset` and save what the controller used in each tick (module docstring)."""
     from walking.presets import PRESETS
+    from walking.recorder import STATUS_CODE
     from walking.walker import Walker
 
     w = Walker(PRESETS[preset].replace(distance=distance_m))
@@ -67,7 +70,7 @@ def record(preset: str, distance_m: float, n_states: int, out: Path) -> None:
         w.tick()
         if w.spec.phase.value == "stand" and not rows["q"]:
             continue
-        if w.qp_tick[0] != 0 or w.last_solution is None or "refs" not in seen:
+        if w.qp_tick[0] != STATUS_CODE["SOLVED"] or w.last_solution is None or "refs" not in seen:
             raise SystemExit(f"{preset}: the walker's QP did not solve at t = {w.time_s}")
         rows["q"].append(w.kin.q.copy())
         rows["v"].append(w.kin.v.copy())
@@ -83,6 +86,7 @@ def record(preset: str, distance_m: float, n_states: int, out: Path) -> None:
 
 def replay(states: Path, joint_damping: float | None, out: Path) -> None:
     """Time the controller on the recorded states, in this process (module docstring)."""
+    from walking._proxsuite import build
     from walking.contacts import pyramid_mu
     from walking.errors import QPError
     from walking.kinematics import Kinematics
@@ -142,7 +146,8 @@ def replay(states: Path, joint_damping: float | None, out: Path) -> None:
     load = os.getloadavg()[0]
     one_pass(True)
     np.savez(out, times=times, tau=tau, contact=contact, load=load, iterations=iterations,
-             cold_restarts=restarts[0], tau_walker=s["tau"], damping=damping)
+             cold_restarts=restarts[0], tau_walker=s["tau"], damping=damping,
+             proxsuite_build=build())
 
 
 def summary(times: np.ndarray, contact: np.ndarray, iterations: np.ndarray) -> dict:
@@ -186,8 +191,8 @@ def main() -> None:
     me = [sys.executable, __file__, "--states", str(a.states)]
     if a.joint_damping is not None:
         me += ["--joint-damping", str(a.joint_damping)]
-    results = {"machine": os.uname().machine, "cpus": os.cpu_count(), "cpu_pinned": a.cpu,
-               "joint_damping": a.joint_damping, "presets": {}}
+    results = {"machine": machine(), "cpu_pinned": a.cpu, "joint_damping": a.joint_damping,
+               "presets": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for item in a.presets.split(","):
             preset, _, distance = item.partition(":")
@@ -202,6 +207,7 @@ def main() -> None:
                     run = summary(z["times"], z["contact"], z["iterations"])
                     run["cold_restarts"] = int(z["cold_restarts"])
                     run["load_1min"] = float(z["load"])
+                    run["proxsuite_build"] = str(z["proxsuite_build"])
                     # Per tick, the largest torque difference to the walk's own QP [N m]:
                     # the first ticks differ (warm-started from the untimed pass's end).
                     gap = np.abs(z["tau"] - z["tau_walker"]).max(axis=1)
@@ -211,7 +217,8 @@ def main() -> None:
                 print(f"{preset} run {r + 1}: " + ", ".join(
                     f"{name} {v['tick_median_us']:.0f} / {v['tick_p99_us']:.0f} us"
                     for name, v in run.items() if isinstance(v, dict))
-                    + f" (median / p99; load {run['load_1min']:.2f}; torques from the walk's "
+                    + f" (median / p99; proxsuite {run['proxsuite_build']}; load "
+                    f"{run['load_1min']:.2f}; torques from the walk's "
                     f"{run['tau_vs_walk_median_nm']:.0e} / {run['tau_vs_walk_p99_nm']:.0e} N m"
                     f"; cold restarts "
                     f"{run['cold_restarts']})", flush=True)
