@@ -14,7 +14,10 @@ from typing import Any
 from app.notices import NoticeBoard
 
 ERROR_HISTORY = 200
-WEBSOCKET_LOGGER = "websockets"  # its children (the server's connection handler) propagate
+# The websocket library's server side: its connection handler and the connections it
+# serves log here. Not its parent "websockets": a client of the library in the same
+# process (a test's raw client) logs to "websockets.client", and its errors are not ours.
+WEBSOCKET_LOGGER = "websockets.server"
 
 
 class ErrorLog:

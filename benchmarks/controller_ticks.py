@@ -3,7 +3,7 @@ and by contact set: the figure to put beside TSID's (issue 26).
 
     python benchmarks/controller_ticks.py                        # classroom and fast
     python benchmarks/controller_ticks.py --presets fast --states 3000 --runs 3 --cpu 0
-    python benchmarks/controller_ticks.py --joint-damping 0      # like-for-like with TSID
+    python benchmarks/controller_ticks.py --joint-damping 0      # only this damping
 
 A walk of each preset records, for `--states` consecutive ticks from the first after
 the initial stand, what the controller used in that tick: DART's state as Pinocchio's
@@ -17,7 +17,11 @@ timed pass in order (each QP warm-started from the previous tick, as in the walk
 Stages: kinematics, task rows, the QP's data (our damped dynamics and kernels), proxsuite's
 update (its scaling), proxsuite's solve.
 
-Prints median and p99 per tick [us] per contact set and per stage, and writes
+Each run times the walk's QP (the preset's joint damping) and, interleaved, the same QP
+without the damping model (TSID has none: the like-for-like problem beside it), unless
+`--joint-damping` names one value. Prints median and p99 per tick [us] per contact set
+and per stage, then the table to put beside TSID's (`../shared/tools/tsid_compare.py`
+times TSID on the same kind of states), and writes
 benchmarks/controller_ticks_results.json. A measurement: nothing is asserted.
 """
 
@@ -46,6 +50,8 @@ SET_NAMES = ("double support", "left foot", "right foot")
 STAGES = ("kinematics", "task rows", "QP data", "proxsuite update", "proxsuite solve")
 DEFAULT_PRESETS = "classroom:0.3,fast:1.0"  # preset:distance [m], enough for 3000 ticks
 DEFAULT_STATES = 3000
+VARIANT_ON = "ours (damping and joint rows on)"
+VARIANT_OFF = "ours, damping off"
 
 
 def record(preset: str, distance_m: float, n_states: int, out: Path) -> None:
@@ -175,7 +181,8 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3, help="timing processes per preset")
     ap.add_argument("--cpu", type=int, default=None, help="pin each run to this core")
     ap.add_argument("--joint-damping", type=float, default=None,
-                    help="the QP's damping model [N m s/rad] (default: the preset's)")
+                    help="time only this damping model [N m s/rad] (default: the "
+                    "preset's and none, interleaved)")
     ap.add_argument("--record", nargs=3, metavar=("PRESET", "DISTANCE", "OUT"),
                     help=argparse.SUPPRESS)
     ap.add_argument("--replay", nargs=2, metavar=("STATES", "OUT"), help=argparse.SUPPRESS)
@@ -189,50 +196,77 @@ def main() -> None:
     pin = ([shutil.which("taskset") or "taskset", "-c", str(a.cpu)]
            if a.cpu is not None else [])
     me = [sys.executable, __file__, "--states", str(a.states)]
-    if a.joint_damping is not None:
-        me += ["--joint-damping", str(a.joint_damping)]
-    results = {"machine": machine(), "cpu_pinned": a.cpu, "joint_damping": a.joint_damping,
-               "presets": {}}
+    # The issue's columns: the walk's QP (the preset's joint damping), and the same without
+    # the damping model (the like-for-like problem beside TSID, which has none); each run
+    # times both, interleaved, in fresh processes.
+    variants = ({VARIANT_ON: None, VARIANT_OFF: 0.0} if a.joint_damping is None
+                else {f"ours, damping {a.joint_damping:g} N m s/rad": a.joint_damping})
+    results = {"machine": machine(), "cpu_pinned": a.cpu, "presets": {}}
+    table = []
     with tempfile.TemporaryDirectory() as tmp:
         for item in a.presets.split(","):
             preset, _, distance = item.partition(":")
             states = Path(tmp) / f"states-{preset}.npz"
             subprocess.run(me + ["--record", preset, distance or "1.0", str(states)],
                            check=True)
-            runs = []
+            runs: dict[str, list] = {v: [] for v in variants}
             for r in range(a.runs):
-                out = Path(tmp) / f"times-{preset}-{r}.npz"
-                subprocess.run(pin + me + ["--replay", str(states), str(out)], check=True)
-                with np.load(out) as z:
-                    run = summary(z["times"], z["contact"], z["iterations"])
-                    run["cold_restarts"] = int(z["cold_restarts"])
-                    run["load_1min"] = float(z["load"])
-                    run["proxsuite_build"] = str(z["proxsuite_build"])
-                    # Per tick, the largest torque difference to the walk's own QP [N m]:
-                    # the first ticks differ (warm-started from the untimed pass's end).
-                    gap = np.abs(z["tau"] - z["tau_walker"]).max(axis=1)
-                    run["tau_vs_walk_median_nm"] = float(np.median(gap))
-                    run["tau_vs_walk_p99_nm"] = float(np.percentile(gap, 99))
-                runs.append(run)
-                print(f"{preset} run {r + 1}: " + ", ".join(
-                    f"{name} {v['tick_median_us']:.0f} / {v['tick_p99_us']:.0f} us"
-                    for name, v in run.items() if isinstance(v, dict))
-                    + f" (median / p99; proxsuite {run['proxsuite_build']}; load "
-                    f"{run['load_1min']:.2f}; torques from the walk's "
-                    f"{run['tau_vs_walk_median_nm']:.0e} / {run['tau_vs_walk_p99_nm']:.0e} N m"
-                    f"; cold restarts "
-                    f"{run['cold_restarts']})", flush=True)
+                for variant, damping in variants.items():
+                    out = Path(tmp) / f"times-{preset}-{r}-{len(runs[variant])}.npz"
+                    extra = [] if damping is None else ["--joint-damping", str(damping)]
+                    subprocess.run(pin + me + extra + ["--replay", str(states), str(out)],
+                                   check=True)
+                    run = _run_summary(out)
+                    runs[variant].append(run)
+                    print(f"{preset} run {r + 1}, {variant}: " + ", ".join(
+                        f"{name} {v['tick_median_us']:.0f} / {v['tick_p99_us']:.0f} us"
+                        for name, v in run.items() if isinstance(v, dict))
+                        + f" (median / p99; proxsuite {run['proxsuite_build']}; load "
+                        f"{run['load_1min']:.2f}; torques from the walk's "
+                        f"{run['tau_vs_walk_median_nm']:.0e} / "
+                        f"{run['tau_vs_walk_p99_nm']:.0e} N m; cold restarts "
+                        f"{run['cold_restarts']})", flush=True)
             results["presets"][preset] = runs
+            first = runs[next(iter(variants))]
             for name in SET_NAMES:
-                if name in runs[0]:
+                if name in first[0]:
                     stages = ", ".join(
-                        f"{stage} {np.median([r[name][f'{stage} median us'] for r in runs]):.0f}"
+                        f"{stage} {np.median([r[name][f'{stage} median us'] for r in first]):.0f}"
                         for stage in STAGES)
-                    iters = np.median([r[name]["qp_iterations_median"] for r in runs])
-                    print(f"  {preset} {name} (n={runs[0][name]['n']}), stage medians [us]: "
+                    iters = np.median([r[name]["qp_iterations_median"] for r in first])
+                    print(f"  {preset} {name} (n={first[0][name]['n']}), stage medians [us]: "
                           f"{stages}; QP iterations median {iters:g}")
+            n_double = first[0].get("double support", {}).get("n", 0)
+            table.append(f"| `{preset}` ({n_double:,} of {first[0]['all']['n']:,} in double "
+                         "support) | " + " | ".join(_span(rs) for rs in runs.values()) + " |")
+    print(f"\nper tick, median / p99 [us], {a.runs} runs each (the lowest to the highest):")
+    print("| per tick, median / p99 [us] | " + " | ".join(variants) + " |")
+    print("| --- |" + " --- |" * len(variants))
+    print("\n".join(table))
     RESULTS.write_text(json.dumps(results, indent=1) + "\n")
     print(f"wrote {RESULTS.relative_to(HERE.parent)}")
+
+
+def _run_summary(out: Path) -> dict:
+    with np.load(out) as z:
+        run = summary(z["times"], z["contact"], z["iterations"])
+        run["cold_restarts"] = int(z["cold_restarts"])
+        run["load_1min"] = float(z["load"])
+        run["proxsuite_build"] = str(z["proxsuite_build"])
+        run["joint_damping_nms_rad"] = float(z["damping"])
+        # Per tick, the largest torque difference to the walk's own QP [N m]: the first
+        # ticks differ (warm-started from the untimed pass's end); without damping, all do.
+        gap = np.abs(z["tau"] - z["tau_walker"]).max(axis=1)
+        run["tau_vs_walk_median_nm"] = float(np.median(gap))
+        run["tau_vs_walk_p99_nm"] = float(np.percentile(gap, 99))
+    return run
+
+
+def _span(runs: list[dict]) -> str:
+    """'lowest-highest / lowest-highest' of the runs' medians and p99s over all ticks."""
+    med = sorted(r["all"]["tick_median_us"] for r in runs)
+    p99 = sorted(r["all"]["tick_p99_us"] for r in runs)
+    return f"{med[0]:.0f}-{med[-1]:.0f} / {p99[0]:.0f}-{p99[-1]:.0f}"
 
 
 if __name__ == "__main__":
