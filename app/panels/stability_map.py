@@ -177,8 +177,10 @@ class StabilityMapPanel:
         return True
 
     def _refuse(self, why: str, previous: str) -> None:
+        # The previous choice back first (the panel's own write-back, no client), then the
+        # notice: whoever sees the refusal sees the dropdown already restored.
+        self.dropdown.value = previous
         self._say(f"{WARNING} refused: {why}")
-        self.dropdown.value = previous  # the panel's own write-back (no client)
 
     def _show(self, label: str, table: SweepTable | None) -> None:
         with self._lock:
