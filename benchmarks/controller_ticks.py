@@ -211,8 +211,8 @@ def main() -> None:
                            check=True)
             runs: dict[str, list] = {v: [] for v in variants}
             for r in range(a.runs):
-                for variant, damping in variants.items():
-                    out = Path(tmp) / f"times-{preset}-{r}-{len(runs[variant])}.npz"
+                for k, (variant, damping) in enumerate(variants.items()):
+                    out = Path(tmp) / f"times-{preset}-{r}-{k}.npz"
                     extra = [] if damping is None else ["--joint-damping", str(damping)]
                     subprocess.run(pin + me + extra + ["--replay", str(states), str(out)],
                                    check=True)

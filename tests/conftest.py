@@ -15,7 +15,7 @@ RUNAWAY_S = 600
 # and single support, the feasibility check, a push that the DCM step adjustment answers):
 # run once before the workers start, it fills numba's on-disk cache, which every worker and
 # every subprocess then loads (about 1 s) instead of compiling the same kernels side by
-# side (about 30 s of CPU each in a fresh clone, and the workers start together).
+# side (about 25 s of CPU each in a fresh clone, and the workers start together).
 KERNEL_WARMUP_WALK = [
     "--preset", "fast", "--max-time", "1.0", "--step-adjustment", "dcm",
     "--push", "0.8:3:90", "--no-plots", "--no-replay",

@@ -168,12 +168,13 @@ class Verdict:
         FOOT_ON_GROUND_HEIGHT_M: DART drops a loaded foot's contact for a tick at times, and
         at the first tick; their poses from `kin`), else a fault (module docstring)."""
         reason = f"QP failed for {ticks} ticks in a row ({self.message})"
-        on_ground = [s for s, f in (("left", force_left_n), ("right", force_right_n))
-                     if f > TOUCHDOWN_FORCE_N
-                     or kin.position(foot_frame_ids[s])[2] < FOOT_ON_GROUND_HEIGHT_M]
+        forces_n = {"left": force_left_n, "right": force_right_n}
+        positions = {s: kin.position(frame) for s, frame in foot_frame_ids.items()}
+        on_ground = [s for s, f in forces_n.items()
+                     if f > TOUCHDOWN_FORCE_N or positions[s][2] < FOOT_ON_GROUND_HEIGHT_M]
         rotations = {s: kin.rotation(foot_frame_ids[s]) for s in on_ground}
         inside_m = inside_feet_m(
-            dcm_xy_m, {s: kin.position(foot_frame_ids[s])[:2] for s in on_ground},
+            dcm_xy_m, {s: positions[s][:2] for s in on_ground},
             {s: math.atan2(r[1, 0], r[0, 0]) for s, r in rotations.items()})
         if inside_m < 0.0:
             where = ("no foot on the ground" if not on_ground else
